@@ -1,0 +1,72 @@
+"""The end-to-end demo on what the toolkit has so far: load the G1 and draw it in a few poses."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from beat2g1 import __version__
+from beat2g1.motion import canonicalize
+from beat2g1.preview import contact_sheet, draw_pose
+from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
+
+#: Demo poses: joint angles (rad) set on top of a base pose, "standing" or "zero" (q = 0, the MJCF's
+#: reference configuration: arms down, elbows bent 90 degrees).
+DEMO_POSES: dict[str, tuple[str, dict[str, float]]] = {
+    "standing (default)": ("standing", {}),
+    "zero configuration": ("zero", {}),
+    "arms out sideways": ("standing", {"left_shoulder_roll_joint": 1.5708, "right_shoulder_roll_joint": -1.5708,
+                          "left_elbow_joint": 0.0, "right_elbow_joint": 0.0,
+                          "left_shoulder_pitch_joint": 0.0, "right_shoulder_pitch_joint": 0.0}),
+    "squat": ("standing", {"left_hip_pitch_joint": -1.1, "right_hip_pitch_joint": -1.1,
+                           "left_knee_joint": 1.9, "right_knee_joint": 1.9,
+                           "left_ankle_pitch_joint": -0.8, "right_ankle_pitch_joint": -0.8}),
+    "right hand raised": ("standing", {"right_shoulder_pitch_joint": -2.6, "right_shoulder_roll_joint": -0.3,
+                                       "right_elbow_joint": 0.3}),
+    "waist twist, gesturing": ("standing", {"waist_yaw_joint": 0.6, "left_shoulder_pitch_joint": -0.9,
+                                            "left_elbow_joint": 0.6, "right_shoulder_pitch_joint": -0.4,
+                                            "right_shoulder_roll_joint": -0.6, "right_elbow_joint": 0.9}),
+}
+
+
+def demo_joint_positions(robot: G1) -> dict[str, np.ndarray]:
+    """``{pose name: (29,) q}`` for :data:`DEMO_POSES`, clipped to the joint limits."""
+    poses = {}
+    for name, (base, values) in DEMO_POSES.items():
+        start = robot.standing_joint_positions if base == "standing" else None
+        poses[name] = np.clip(robot.joint_vector(values, base=start), robot.joint_lower, robot.joint_upper)
+    return poses
+
+
+def run_demo(out_dir: str | os.PathLike[str], robot: G1 | None = None) -> list[Path]:
+    """Write ``g1_poses.png`` (front and side view of each demo pose, soles grounded) and
+    ``g1_poses.json`` (the poses, the robot asset and its sha256) into ``out_dir``."""
+    robot = robot or load_g1()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    poses = demo_joint_positions(robot)
+    q = np.stack(list(poses.values()))
+    root = np.tile(robot.standing_root_position, (len(q), 1))
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (len(q), 1))
+    grounded = [canonicalize(root[k:k + 1], quat[k:k + 1], q[k:k + 1], robot=robot)[0] for k in range(len(q))]
+    root = np.concatenate([g.root_pos for g in grounded])
+    body_poses = fk(root, quat, q, robot)
+    tiles = [draw_pose(robot, body_poses, k, name) for k, name in enumerate(poses)]
+    sheet = contact_sheet(tiles, columns=3,
+                          footer=f"beat2g1 {__version__} | {ROBOT_NAME} | g1.xml sha256 {robot.asset.sha256}")
+    png, meta = out / "g1_poses.png", out / "g1_poses.json"
+    if not cv2.imwrite(str(png), sheet):
+        raise OSError(f"could not write {png}")
+    meta.write_text(json.dumps({
+        "beat2g1_version": __version__,
+        "robot": ROBOT_NAME,
+        "robot_asset": {"mjcf": str(robot.asset.mjcf_path), "sha256": robot.asset.sha256,
+                        "source": robot.asset.source},
+        "poses": {name: {"root_pos": root[k].tolist(), "q": q[k].tolist()} for k, name in enumerate(poses)},
+        "joint_names": list(robot.joint_names),
+    }, indent=1) + "\n")
+    return [png, meta]

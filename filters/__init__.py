@@ -1,0 +1,1 @@
+"""Quality filters: per-clip statistics of retargeted motion, and threshold rules applied separately."""

@@ -1,0 +1,1 @@
+"""Static leaderboard site generated from stored result files (reads result JSON only)."""

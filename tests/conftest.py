@@ -1,0 +1,22 @@
+"""Shared fixtures: the G1 model (loaded once) and reproducible random in-limit motions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from beat2g1.robot import G1, load_g1
+
+
+@pytest.fixture(scope="session")
+def robot() -> G1:
+    return load_g1()
+
+
+def random_motion(robot: G1, frames: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """In-limit joint angles and a floating base that moves and turns (random walk, random quats)."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.joint_lower, robot.joint_upper, (frames, robot.joint_lower.size))
+    root_pos = robot.standing_root_position + np.cumsum(rng.normal(0.0, 0.05, (frames, 3)), axis=0)
+    quat = rng.normal(size=(frames, 4))
+    return root_pos, quat / np.linalg.norm(quat, axis=1, keepdims=True), q

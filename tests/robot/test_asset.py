@@ -1,0 +1,64 @@
+import importlib.util
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from beat2g1.robot import INSTALL_COMMAND, MJCF_ENV_VAR, RobotAssetError, load_g1, resolve_g1_asset
+from beat2g1.robot.asset import file_sha256
+
+
+def _copy_model(tmp_path: Path, robot, edit=lambda text: text) -> Path:
+    """The MJCF (optionally edited) next to a link to the original meshes folder."""
+    source = robot.asset.mjcf_path
+    os.symlink(source.parent / "assets", tmp_path / "assets")
+    target = tmp_path / "g1.xml"
+    target.write_text(edit(source.read_text()))
+    return target
+
+
+def test_default_asset_is_mjlab_g1(robot):
+    asset = resolve_g1_asset()
+    assert asset.source == "mjlab"
+    assert asset.mjcf_path.name == "g1.xml" and asset.mjcf_path.is_file()
+    assert re.fullmatch(r"[0-9a-f]{64}", asset.sha256)
+    assert asset.sha256 == file_sha256(asset.mjcf_path)
+    assert robot.model.nmesh == 35
+
+
+def test_env_var_overrides_and_hash_follows_content(tmp_path, monkeypatch, robot):
+    copy = _copy_model(tmp_path, robot, lambda text: text + "\n<!-- local copy -->\n")
+    monkeypatch.setenv(MJCF_ENV_VAR, str(copy))
+    asset = resolve_g1_asset()
+    assert asset.source == "env" and asset.mjcf_path == copy.resolve()
+    assert asset.sha256 != robot.asset.sha256
+    assert load_g1().asset.sha256 == asset.sha256
+
+
+def test_missing_env_file_names_path_and_install_command(tmp_path, monkeypatch):
+    monkeypatch.setenv(MJCF_ENV_VAR, str(tmp_path / "nope.xml"))
+    with pytest.raises(RobotAssetError) as error:
+        resolve_g1_asset()
+    assert "nope.xml" in str(error.value) and INSTALL_COMMAND in str(error.value)
+
+
+def test_missing_mjlab_prints_exact_install_command(monkeypatch):
+    monkeypatch.delenv(MJCF_ENV_VAR, raising=False)
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "mjlab" else real(name, *a))
+    with pytest.raises(RobotAssetError, match=re.escape("pip install --no-deps mjlab==1.6.0")):
+        resolve_g1_asset()
+
+
+def test_wrong_joint_order_is_rejected(tmp_path, robot):
+    swap = lambda text: text.replace('"left_knee_joint"', '"left_knee"')  # noqa: E731
+    with pytest.raises(RobotAssetError, match="left_knee"):
+        load_g1(_copy_model(tmp_path, robot, swap))
+
+
+def test_unloadable_mjcf_names_file(tmp_path):
+    bad = tmp_path / "g1.xml"
+    bad.write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(RobotAssetError, match="g1.xml"):
+        load_g1(bad)

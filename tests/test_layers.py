@@ -1,0 +1,36 @@
+"""Dependencies point one way: the core imports no other package of ours; leaderboard reads files only."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CORE = ["beat2g1/robot", "beat2g1/motion", "beat2g1/rotations.py", "beat2g1/arrays.py"]
+FORBIDDEN = {
+    "core": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo"}, CORE),
+    "filters": ({"benchmark", "leaderboard", "beat2g1.cli"}, ["filters"]),
+    "benchmark": ({"leaderboard", "beat2g1.cli"}, ["benchmark"]),
+    "leaderboard": ({"beat2g1", "filters", "benchmark"}, ["leaderboard"]),
+}
+
+
+def imports(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+@pytest.mark.parametrize("layer", FORBIDDEN)
+def test_layer_imports(layer):
+    forbidden, places = FORBIDDEN[layer]
+    files = [p for place in places for p in ((ROOT / place).rglob("*.py") if (ROOT / place).is_dir()
+                                              else [ROOT / place])]
+    assert files
+    for path in files:
+        for name in imports(path):
+            assert not any(name == f or name.startswith(f + ".") for f in forbidden), f"{path}: imports {name}"
