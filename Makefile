@@ -27,6 +27,8 @@ lint: $(STAMP)
 
 perf: $(STAMP)
 	$(BIN)/python perf/fk.py
+	$(BIN)/python perf/smplx_fk.py
+	$(BIN)/python perf/segment.py
 
 clean:
 	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache

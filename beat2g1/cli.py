@@ -7,13 +7,18 @@ import sys
 from collections.abc import Sequence
 
 from beat2g1 import __version__
+from beat2g1.segment import SegmentConfig
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from beat2g1.demo import run_demo
 
-    for path in run_demo(args.out):
+    written, outcomes = run_demo(args.out)
+    for path in written:
         print(f"wrote {path}")
+    print(f"sample corpus in {args.out}/sample")
+    _print_segment_summary(outcomes, f"{args.out}/segments")
+    print("(the quarantined takes are the sample corpus's deliberately broken files)")
     return 0
 
 
@@ -38,6 +43,70 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sample(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from beat2g1.sample import write_sample_corpus
+    from beat2g1.smplx import write_standin_body_model
+
+    console = Console()
+    if args.out is None:
+        if args.body_model is None:
+            raise SystemExit("beat2g1 sample: give --out DIR (corpus and stand-in body model) and/or --body-model PATH")
+        console.print(f"wrote stand-in body model (NOT SMPL-X) {write_standin_body_model(args.body_model)}")
+        return 0
+    root = write_sample_corpus(args.out, body_model=args.body_model)
+    meta = json.loads((root.parent / "beat2g1_sample.json").read_text())
+    table = Table("take", "audio (s)", "frames", "words", "deliberately bad")
+    for take in meta["takes"]:
+        bad = take.get("defect", {}).get("kind") or take.get("broken", {}).get("what") or ""
+        table.add_row(take["id"], f"{take['audio_seconds']:.1f}", str(take["frames"]), str(take["words"]), bad)
+    console.print(table)
+    console.print(f"wrote the sample corpus {root} and the stand-in body model (NOT SMPL-X) "
+                  f"{root.parent / meta['body_model']}")
+    return 0
+
+
+def _cmd_segment(args: argparse.Namespace) -> int:
+    from beat2g1.segment import segment_corpus
+
+    config = SegmentConfig(min_pause=args.min_pause, min_clip_frames=args.min_frames, max_clip_frames=args.max_frames)
+    outcomes = segment_corpus(args.beat2, args.out, config, progress=not args.quiet)
+    _print_segment_summary(outcomes, args.out)
+    return 0
+
+
+def _print_segment_summary(outcomes, out: str) -> None:
+    from collections import defaultdict
+
+    from rich.console import Console
+    from rich.table import Table
+
+    rows = defaultdict(lambda: [0, 0, 0, 0, 0, 0])  # takes, quarantined, clips, marked, dropped, frames
+    for o in outcomes:
+        row = rows[o.speaker]
+        row[0] += 1
+        row[1] += o.error is not None
+        row[2] += len(o.clips)
+        row[3] += o.marked
+        row[4] += len(o.dropped)
+        row[5] += o.frames
+    table = Table("speaker", "takes", "quarantined", "clips", "marked", "dropped", "minutes", title="segmentation")
+    for speaker, (takes, bad, clips, marked, dropped, frames) in sorted(rows.items()):
+        table.add_row(speaker, str(takes), str(bad), str(clips), str(marked), str(dropped), f"{frames / 1800:.2f}")
+    total = [sum(r[k] for r in rows.values()) for k in range(6)]
+    table.add_row("all", *map(str, total[:5]), f"{total[5] / 1800:.2f}", style="bold")
+    console = Console()
+    console.print(table)
+    for o in outcomes:
+        if o.error:
+            console.print(f"[red]quarantined[/red] {o.take}: {o.error}")
+    console.print(f"clips in {out}/clips, report {out}/segment_report.json")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="beat2g1",
@@ -46,9 +115,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"beat2g1 {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    demo = commands.add_parser("demo", help="run the end-to-end demo (writes pose previews)",
-                               description="Load the G1 and write front/side stick-figure previews of a few "
-                                           "poses, with the robot asset's sha256, to OUT.")
+    demo = commands.add_parser("demo", help="run the end-to-end demo on the embedded sample corpus",
+                               description="Load the G1 and write stick-figure previews of a few poses (with the "
+                                           "robot asset's sha256), generate the sample corpus in BEAT2 format, and "
+                                           "segment it into utterance clips, all under OUT.")
     demo.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
     demo.set_defaults(run=_cmd_demo)
 
@@ -57,16 +127,38 @@ def build_parser() -> argparse.ArgumentParser:
                                             "the standing pose and the sole points.")
     robot.add_argument("--mjcf", default=None, help="G1 MJCF to load (default: $BEAT2G1_G1_MJCF or mjlab's)")
     robot.set_defaults(run=_cmd_robot)
+
+    sample = commands.add_parser("sample", help="generate the embedded sample corpus (BEAT2 format)",
+                                 description="Write a deterministic, synthetic BEAT2-format tree (speech-like audio, "
+                                             "MFA-style TextGrids, SMPL-X motion, a split CSV, deliberately bad takes "
+                                             "and files) and the stand-in body model, which is NOT SMPL-X.")
+    sample.add_argument("--out", default=None, help="folder to write beat_english_v2.0.0/ into")
+    sample.add_argument("--body-model", default=None, metavar="PATH",
+                        help="where to write the stand-in body model (default: OUT/standin_body_model.npz)")
+    sample.set_defaults(run=_cmd_sample)
+
+    segment = commands.add_parser("segment", help="cut BEAT2 takes into utterance clips at speech pauses",
+                                  description="Split every take of a BEAT2 tree at word-level pauses into clips "
+                                              "(motion npz, audio wav, words json) under OUT/clips.")
+    segment.add_argument("--beat2", required=True, help="BEAT2 folder (beat_english_v2.0.0 or its parent)")
+    segment.add_argument("--out", required=True, help="output folder")
+    defaults = SegmentConfig()
+    segment.add_argument("--min-pause", type=float, default=defaults.min_pause, help="seconds (default %(default)s)")
+    segment.add_argument("--min-frames", type=int, default=defaults.min_clip_frames, help="default %(default)s")
+    segment.add_argument("--max-frames", type=int, default=defaults.max_clip_frames, help="default %(default)s")
+    segment.add_argument("--quiet", action="store_true", help="no progress bar")
+    segment.set_defaults(run=_cmd_segment)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from beat2g1.beat2 import Beat2Error
     from beat2g1.robot import RobotAssetError
 
     try:
         return args.run(args)
-    except RobotAssetError as error:
+    except (RobotAssetError, Beat2Error) as error:
         print(f"beat2g1 {args.command}: {error}", file=sys.stderr)
         return 2
 

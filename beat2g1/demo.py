@@ -1,4 +1,9 @@
-"""The end-to-end demo on what the toolkit has so far: load the G1 and draw it in a few poses."""
+"""The end-to-end demo on what the toolkit has so far, on the embedded sample corpus.
+
+1. Load the G1 and draw it in a few poses (``g1_poses.png``, ``g1_poses.json``).
+2. Generate the sample corpus in BEAT2's formats (``sample/``) with the stand-in body model.
+3. Segment it into utterance clips at speech pauses (``segments/clips``, ``segments/segment_report.json``).
+"""
 
 from __future__ import annotations
 
@@ -13,6 +18,8 @@ from beat2g1 import __version__
 from beat2g1.motion import canonicalize
 from beat2g1.preview import contact_sheet, draw_pose
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
+from beat2g1.sample import write_sample_corpus
+from beat2g1.segment import TakeOutcome, segment_corpus
 
 #: Demo poses: joint angles (rad) set on top of a base pose, "standing" or "zero" (q = 0, the MJCF's
 #: reference configuration: arms down, elbows bent 90 degrees).
@@ -42,7 +49,7 @@ def demo_joint_positions(robot: G1) -> dict[str, np.ndarray]:
     return poses
 
 
-def run_demo(out_dir: str | os.PathLike[str], robot: G1 | None = None) -> list[Path]:
+def write_pose_sheet(out_dir: str | os.PathLike[str], robot: G1 | None = None) -> list[Path]:
     """Write ``g1_poses.png`` (front and side view of each demo pose, soles grounded) and
     ``g1_poses.json`` (the poses, the robot asset and its sha256) into ``out_dir``."""
     robot = robot or load_g1()
@@ -70,3 +77,11 @@ def run_demo(out_dir: str | os.PathLike[str], robot: G1 | None = None) -> list[P
         "joint_names": list(robot.joint_names),
     }, indent=1) + "\n")
     return [png, meta]
+
+
+def run_demo(out_dir: str | os.PathLike[str], progress: bool = True) -> tuple[list[Path], list[TakeOutcome]]:
+    """Steps 1-3 of the module docstring; returns the files of step 1 and the segmentation outcomes."""
+    out = Path(out_dir)
+    written = write_pose_sheet(out)
+    root = write_sample_corpus(out / "sample")
+    return written, segment_corpus(root, out / "segments", progress=progress)

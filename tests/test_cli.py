@@ -6,8 +6,10 @@ import pytest
 from beat2g1.cli import build_parser, main
 
 
-def test_demo_writes_pose_sheet(tmp_path, robot, capsys):
+def test_demo_runs_end_to_end(tmp_path, robot, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "sample" / "beat_english_v2.0.0" / "train_test_split.csv").is_file()
+    assert len(list((tmp_path / "segments" / "clips").glob("*.json"))) > 50
     image = cv2.imread(str(tmp_path / "g1_poses.png"))
     assert image is not None and image.shape[0] > 400 and image.shape[1] > 1000
     assert image.std() > 10  # something was drawn
@@ -28,7 +30,25 @@ def test_missing_asset_is_a_clean_error(tmp_path, capsys):
     assert "pip install --no-deps mjlab==1.6.0" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["robot"]])
+def test_sample_then_segment(tmp_path, capsys):
+    assert main(["sample", "--out", str(tmp_path / "sample")]) == 0
+    assert "2_bram_0_2_2" in capsys.readouterr().out
+    assert main(["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "quarantined 1_ada_0_3_3: MotionFileError" in out and "segmentation" in out
+    report = json.loads((tmp_path / "seg" / "segment_report.json").read_text())
+    assert report["segment_config"]["max_clip_frames"] == 600
+    clips = list((tmp_path / "seg" / "clips").glob("*.json"))
+    assert len(clips) > 50
+    assert sum(bool(t["error"]) for t in report["takes"]) == 3
+
+
+def test_sample_body_model_only(tmp_path, capsys):
+    assert main(["sample", "--body-model", str(tmp_path / "m.npz")]) == 0
+    assert (tmp_path / "m.npz").is_file() and "NOT SMPL-X" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"]])
 def test_help_on_every_subcommand(command, capsys):
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args([*command, "--help"])

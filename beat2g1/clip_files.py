@@ -1,0 +1,92 @@
+"""Utterance clips on disk: ``<clip_id>.npz`` (BEAT2 motion layout), ``.wav`` (float32) and ``.json``.
+
+The JSON is written last, so a clip is complete exactly when its JSON exists; every file is written
+atomically (temporary name, then rename), so an interrupted run never leaves a half-written clip.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from beat2g1.beat2 import Audio, Beat2Motion, Word, load_audio, load_motion, save_audio, save_motion
+
+CLIP_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ClipRecord:
+    """A clip's metadata (the ``.json``); times in seconds, frames at 30 fps."""
+
+    clip_id: str
+    take: str
+    speaker: str
+    emotion: str
+    split: str | None
+    start_frame: int
+    end_frame: int
+    words: tuple[Word, ...]   # relative to the clip onset
+    reasons: tuple[str, ...]  # problems found when cutting; empty for a clean clip
+
+    @property
+    def transcript(self) -> str:
+        return " ".join(w.text for w in self.words)
+
+    def to_dict(self) -> dict:
+        return {
+            "format_version": CLIP_FORMAT_VERSION, "clip_id": self.clip_id, "take": self.take,
+            "speaker": self.speaker, "emotion": self.emotion, "split": self.split,
+            "start_frame": self.start_frame, "end_frame": self.end_frame, "transcript": self.transcript,
+            "words": [[w.text, round(w.start, 6), round(w.end, 6)] for w in self.words],
+            "reasons": list(self.reasons),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str) -> ClipRecord:
+        if data.get("format_version") != CLIP_FORMAT_VERSION:
+            raise ValueError(f"{source}: field 'format_version' is {data.get('format_version')!r}, expected "
+                             f"{CLIP_FORMAT_VERSION}; re-run `beat2g1 segment` with this toolkit version")
+        try:
+            return cls(
+                clip_id=data["clip_id"], take=data["take"], speaker=data["speaker"], emotion=data["emotion"],
+                split=data["split"], start_frame=int(data["start_frame"]), end_frame=int(data["end_frame"]),
+                words=tuple(Word(str(t), float(a), float(b)) for t, a, b in data["words"]),
+                reasons=tuple(data["reasons"]),
+            )
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValueError(f"{source}: missing or malformed field ({error}); re-run `beat2g1 segment`") from error
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    os.replace(tmp, path)
+
+
+def write_clip(folder: str | os.PathLike[str], record: ClipRecord, motion: Beat2Motion, audio: Audio) -> Path:
+    """Write one clip's three files into ``folder``; returns the JSON path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    save_motion(folder / f"{record.clip_id}.npz", motion)
+    save_audio(folder / f"{record.clip_id}.wav", audio, subtype="FLOAT")
+    path = folder / f"{record.clip_id}.json"
+    _write_json(path, record.to_dict())
+    return path
+
+
+def read_clip(json_path: str | os.PathLike[str]) -> tuple[ClipRecord, Beat2Motion, Audio]:
+    """Read a clip written by :func:`write_clip` from its JSON path."""
+    path = Path(json_path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: cannot read clip metadata: {error}") from error
+    record = ClipRecord.from_dict(data, str(path))
+    return record, load_motion(path.with_suffix(".npz")), load_audio(path.with_suffix(".wav"))
+
+
+def list_clips(folder: str | os.PathLike[str]) -> list[Path]:
+    """JSON paths of the complete clips in ``folder``, sorted by clip id."""
+    return sorted(Path(folder).glob("*.json"))

@@ -1,0 +1,12 @@
+"""The embedded sample corpus: synthetic takes in BEAT2's exact file formats, for offline runs and tests."""
+
+from beat2g1.sample.corpus import (
+    BODY_MODEL_FILE,
+    BROKEN_FILES,
+    LANGUAGE_DIR,
+    MOTION_DEFECTS,
+    SampleConfig,
+    write_sample_corpus,
+)
+
+__all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "LANGUAGE_DIR", "MOTION_DEFECTS", "SampleConfig", "write_sample_corpus"]

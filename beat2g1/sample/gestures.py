@@ -1,0 +1,161 @@
+"""SMPL-X pose sequences for the sample corpus: an idle stance with speech-timed gestures.
+
+All rotations are local to the parent joint in the SMPL-X rest (T-pose) frame: Y up, facing +z,
+subject's left = +x.  A take is built from:
+
+* idle stance: arms hanging slightly forward and out, elbows bent 15 degrees, breathing (spine pitch,
+  0.25 Hz), slow upper-body twist (spine1 yaw) and head wander;
+* beat gestures on stressed words: the upper arm swings from its rest direction towards a
+  stroke direction while the elbow flexes, peaking just after the stressed syllable's onset
+  (preparation 0.35 s, hold 0.1 s, retraction 0.5 s); overlapping strokes blend continuously;
+* head nods (10 degrees of head pitch) on some stressed words, jaw opening on voiced syllables;
+* weight shifts every 8-15 s: the pelvis moves up to 3 cm sideways while both hips and ankles roll
+  by the angle that keeps the feet planted (legs stay straight and parallel).
+
+:class:`MotionStyle` carries the per-speaker choices and the deliberate defects of some takes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from beat2g1.sample.script import Script
+from beat2g1.smplx import JOINT_NAMES
+
+FPS = 30
+J = {name: JOINT_NAMES.index(name) for name in JOINT_NAMES[:25]}
+DEFECTS = ("arms_through_torso", "beyond_reach", "jitter", "feet_sliding", "length_mismatch")
+
+
+@dataclass(frozen=True)
+class MotionStyle:
+    """How one speaker moves in one take (angles in rad, lengths in m)."""
+
+    gesture_rate: float = 0.6      # probability that a stressed content word gets a stroke
+    amplitude: float = 1.0         # scales stroke directions' departure from rest and elbow flexion
+    right_handed: float = 0.7      # probability that a stroke uses the right arm
+    facing: float = 0.0            # constant heading of the pelvis about +y
+    leg_length: float = 0.85       # hip joint to floor, for the weight-shift compensation
+    defect: str | None = None      # one of DEFECTS, or None for a clean take
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _pulse(t: np.ndarray, peak: float, rise: float = 0.35, hold: float = 0.1, fall: float = 0.5) -> np.ndarray:
+    """0 -> 1 -> 0 envelope: up over ``rise`` s before ``peak``, ``hold`` s at 1, down over ``fall`` s."""
+    return _smoothstep((t - peak + rise) / rise) * (1.0 - _smoothstep((t - peak - hold) / fall))
+
+
+def _swing(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Shortest rotations (T, 3) rotvec taking unit ``rest`` (3,) onto unit ``target`` (T, 3)."""
+    axis = np.cross(rest, target)
+    sin = np.linalg.norm(axis, axis=1, keepdims=True)
+    angle = np.arctan2(sin, target @ rest[:, None])
+    return np.where(sin > 1e-12, axis / np.where(sin > 1e-12, sin, 1.0) * angle, 0.0)
+
+
+def _about(axis: str, angle: np.ndarray) -> np.ndarray:
+    """(T, 3) rotation vectors about a principal axis."""
+    vectors = np.zeros((np.size(angle), 3))
+    vectors[:, "xyz".index(axis)] = angle
+    return vectors
+
+
+def _arm(t, strokes, side: str, style: MotionStyle, rng: np.random.Generator):
+    """Shoulder and elbow rotation vectors (T, 3) of one arm from its strokes [(peak time, weight)]."""
+    sign = 1.0 if side == "left" else -1.0
+    rest = np.array([sign * 0.22, -0.97, 0.10])
+    rest /= np.linalg.norm(rest)
+    direction = np.tile(rest, (t.size, 1))
+    total = np.zeros(t.size)
+    elbow = np.zeros(t.size)
+    blended = np.zeros((t.size, 3))
+    for peak in strokes:
+        weight = _pulse(t, peak)
+        if style.defect == "arms_through_torso":  # upper arm across the front, forearm folded into the chest
+            target, flexion = np.array([-sign * 0.7, 0.15, 0.7]), 2.4
+        elif style.defect == "beyond_reach":      # arm thrown straight up, fully extended
+            target, flexion = np.array([sign * 0.25, 0.96, 0.10]), 0.0
+        else:
+            target = np.array([sign * rng.uniform(0.15, 0.6), rng.uniform(-0.55, -0.05), rng.uniform(0.55, 0.95)])
+            target = rest + style.amplitude * (target / np.linalg.norm(target) - rest)
+            flexion = style.amplitude * rng.uniform(0.7, 1.4)
+        blended += weight[:, None] * target / np.linalg.norm(target)
+        elbow += weight * flexion
+        total += weight
+    share = np.maximum(total, 1.0)
+    direction = rest * np.maximum(0.0, 1.0 - total)[:, None] + blended / share[:, None]
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    rest_flexion = 0.26
+    flexion = rest_flexion * np.maximum(0.0, 1.0 - total) + elbow / share
+    # Elbow flexion brings the forearm forward (+z): about -y for the left arm, +y for the right.
+    return _swing(np.array([sign, 0.0, 0.0]), direction), _about("y", -sign * flexion), total
+
+
+def gesture_motion(script: Script, frames: int, style: MotionStyle, rng: np.random.Generator):
+    """Return ``poses (T, 165)`` axis-angle and ``pelvis_offset (T, 3)`` metres (Y-up) for a take.
+
+    ``pelvis_offset`` is the displacement of the pelvis from its standing position (weight shifts,
+    and for the ``feet_sliding`` defect a drift with the legs held still).
+    """
+    t = np.arange(frames) / FPS
+    rotvec = np.zeros((frames, 55, 3))
+    stressed = [w.syllables[w.stressed_syllable][0] for w in script.words if w.stressed_syllable >= 0]
+    strokes = {"left": [], "right": []}
+    nods = []
+    last = -np.inf
+    for onset in stressed:
+        if onset - last > 0.6 and rng.random() < style.gesture_rate:
+            strokes["right" if rng.random() < style.right_handed else "left"].append(onset + 0.05)
+            last = onset
+        elif rng.random() < 0.25:
+            nods.append(onset)
+    activity = np.zeros(frames)
+    for side in ("left", "right"):
+        shoulder, elbow, weight = _arm(t, strokes[side], side, style, rng)
+        rotvec[:, J[f"{side}_shoulder"]] = shoulder
+        rotvec[:, J[f"{side}_elbow"]] = elbow
+        rotvec[:, J[f"{side}_wrist"]] = _about("x", -0.2 * weight)
+        rotvec[:, J[f"{side}_collar"]] = _about("z", (0.08 if side == "left" else -0.08) * weight)
+        activity = np.maximum(activity, weight)
+    if style.defect == "jitter":  # 9-13 Hz tremor of 3-5 degrees on both arms
+        for name in ("left_shoulder", "right_shoulder", "left_elbow", "right_elbow"):
+            frequency, amplitude = rng.uniform(9.0, 13.0, 3), np.radians(rng.uniform(3.0, 5.0, 3))
+            rotvec[:, J[name]] += amplitude * np.sin(2 * np.pi * np.outer(t, frequency) + rng.uniform(0, 6, 3))
+    breathing = np.radians(1.0) * np.sin(2 * np.pi * 0.25 * t)
+    twist = np.radians(5.0) * np.sin(2 * np.pi * 0.04 * t + rng.uniform(0, 6))
+    rotvec[:, J["spine1"]] = _about("x", 0.5 * breathing) + _about("y", twist)
+    rotvec[:, J["spine2"]] = _about("x", breathing + np.radians(3.0) * activity)
+    nod = sum((_pulse(t, onset, 0.15, 0.05, 0.3) for onset in nods), np.zeros(frames))
+    rotvec[:, J["neck"]] = _about("y", np.radians(4.0) * np.sin(2 * np.pi * 0.07 * t))
+    rotvec[:, J["head"]] = _about("x", np.radians(10.0) * nod)
+    voiced = np.zeros(frames)
+    for word in script.words:
+        for start, end in word.syllables:
+            voiced = np.maximum(voiced, _pulse(t, (start + end) / 2, 0.06, (end - start) * 0.4, 0.08))
+    rotvec[:, J["jaw"]] = _about("x", np.radians(6.0) * voiced)
+
+    # Weight shifts along the body's lateral axis (x in the body frame), feet kept planted.
+    lateral = np.zeros(frames)
+    clock, position = float(rng.uniform(2.0, 6.0)), 0.0
+    while clock < t[-1]:
+        target = float(rng.uniform(-0.03, 0.03))
+        lateral += (target - position) * _smoothstep((t - clock) / 1.5)
+        position, clock = target, clock + float(rng.uniform(8.0, 15.0))
+    tilt = -np.arcsin(lateral / style.leg_length)
+    for name in ("left_hip", "right_hip"):
+        rotvec[:, J[name]] = _about("z", tilt)
+    for name in ("left_ankle", "right_ankle"):
+        rotvec[:, J[name]] = _about("z", -tilt)
+    facing = Rotation.from_rotvec(_about("y", np.full(frames, style.facing)))
+    offset = facing.apply(np.stack([lateral, -style.leg_length * (1 - np.cos(tilt)), np.zeros(frames)], 1))
+    if style.defect == "feet_sliding":  # the body glides about while the legs stay still
+        offset += 0.25 * np.stack([np.sin(2 * np.pi * t / 3.0), np.zeros(frames), np.sin(2 * np.pi * t / 4.0)], 1)
+    rotvec[:, J["pelvis"]] = facing.as_rotvec()
+    return rotvec.reshape(frames, 165), offset, voiced
