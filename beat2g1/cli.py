@@ -6,6 +6,8 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+import numpy as np
+
 from beat2g1 import __version__
 from beat2g1.segment import SegmentConfig
 
@@ -107,6 +109,31 @@ def _print_segment_summary(outcomes, out: str) -> None:
     console.print(f"clips in {out}/clips, report {out}/segment_report.json")
 
 
+def _cmd_retarget(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from beat2g1.retarget import preset
+    from beat2g1.retarget.run import retarget_folder
+
+    rows = retarget_folder(args.clips, args.out, args.body_model, preset(args.preset), progress=not args.quiet)
+    done = [r for r in rows if r["error"] is None]
+    table = Table("clips", "frames", "mean error (mm)", "solves/frame", "capped", "unreached", "hand penetration",
+                  "mean jerk (m/s^3)", title=f"retargeting ({args.preset})")
+    frames = sum(r["frames"] for r in done) or 1
+    table.add_row(str(len(done)), str(frames), f"{1000 * np.mean([r['mean_error'] for r in done] or [0]):.2f}",
+                  f"{sum(r['iterations'] * r['frames'] for r in done) / frames:.2f}",
+                  str(sum(r["capped"] for r in done)), str(sum(r["unreached"] for r in done)),
+                  str(sum(r["penetration"] for r in done)), f"{np.mean([r['jerk'] for r in done] or [0]):.2f}")
+    console = Console()
+    console.print(table)
+    for r in rows:
+        if r["error"]:
+            console.print(f"[red]quarantined[/red] {r['clip_id']}: {r['error']}")
+    console.print(f"G1 clips in {args.out}/clips, report {args.out}/retarget_report.json")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="beat2g1",
@@ -148,6 +175,18 @@ def build_parser() -> argparse.ArgumentParser:
     segment.add_argument("--max-frames", type=int, default=defaults.max_clip_frames, help="default %(default)s")
     segment.add_argument("--quiet", action="store_true", help="no progress bar")
     segment.set_defaults(run=_cmd_segment)
+
+    retarget = commands.add_parser("retarget", help="retarget SMPL-X clips to the G1 with mink IK",
+                                   description="Retarget every clip in CLIPS (from `beat2g1 segment`) to G1 qpos, "
+                                               "with a per-clip report (errors, iterations, limits, hand clearance).")
+    retarget.add_argument("--clips", required=True, help="folder of clips (OUT/clips of `beat2g1 segment`)")
+    retarget.add_argument("--out", required=True, help="output folder")
+    retarget.add_argument("--body-model", required=True, metavar="PATH",
+                          help="SMPL-X model file (your SMPLX_NEUTRAL_2020.npz, or the sample's stand-in)")
+    retarget.add_argument("--preset", default="default", choices=["default", "gmr"],
+                          help="retargeter configuration (default: %(default)s)")
+    retarget.add_argument("--quiet", action="store_true", help="no progress bar")
+    retarget.set_defaults(run=_cmd_retarget)
     return parser
 
 
@@ -155,10 +194,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from beat2g1.beat2 import Beat2Error
     from beat2g1.robot import RobotAssetError
+    from beat2g1.smplx import BodyModelError
 
     try:
         return args.run(args)
-    except (RobotAssetError, Beat2Error) as error:
+    except (RobotAssetError, Beat2Error, BodyModelError) as error:
         print(f"beat2g1 {args.command}: {error}", file=sys.stderr)
         return 2
 

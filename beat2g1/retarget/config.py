@@ -1,0 +1,175 @@
+"""Retargeting configurations: the toolkit's default and a reproduction of GMR's published setup.
+
+Every number that changes a retargeted clip lives in :class:`RetargetConfig` (versioned, recorded
+in each clip's report and in the dataset manifest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+RETARGET_CONFIG_VERSION = 1
+
+#: Joint velocity limits (rad/s) of the Unitree G1 URDF, by joint-name fragment (g1.md, "Effort and velocity").
+G1_VELOCITY_LIMITS: tuple[tuple[str, float], ...] = (
+    ("hip_pitch", 32.0), ("hip_yaw", 32.0), ("waist_yaw", 32.0), ("hip_roll", 20.0), ("knee", 20.0),
+    ("shoulder", 37.0), ("elbow", 37.0), ("wrist_roll", 37.0), ("ankle", 30.0), ("waist_roll", 30.0),
+    ("waist_pitch", 30.0), ("wrist_pitch", 22.0), ("wrist_yaw", 22.0),
+)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One frame task: robot ``body`` (or site) tracks a target built from SMPL-X ``joint``.
+
+    ``position_cost`` / ``orientation_cost`` weight the metre and radian errors (mink ``FrameTask``).
+    ``stage`` selects the solver stage (GMR uses two; the default uses one).  For the GMR preset,
+    ``scale`` is GMR's per-body scale factor, ``rotation_offset`` its wxyz offset (right-multiplied)
+    and ``position_offset`` its offset in the offset-rotated frame.
+    """
+
+    body: str
+    joint: str
+    position_cost: float
+    orientation_cost: float
+    stage: int = 1
+    frame_type: str = "body"
+    scale: float = 1.0
+    rotation_offset: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    position_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class CollisionSpec:
+    """Hands-vs-body protection with mink's ``CollisionAvoidanceLimit`` on the robot's capsules."""
+
+    moving: tuple[str, ...] = ("left_hand_collision", "right_hand_collision",
+                               "left_wrist_collision", "right_wrist_collision")
+    obstacles: tuple[str, ...] = ("torso_collision", "pelvis_collision", "head_collision",
+                                  "left_thigh_collision", "right_thigh_collision")
+    # The limit is a linearisation and, once two capsules touch, only stops them approaching further; a
+    # 3 cm margin absorbs the linearisation error of one-frame steps (measured: 1 cm lets hands sink up
+    # to 1 cm into the torso on the sample's arms-through-torso take, 3 cm keeps every frame clear).
+    minimum_distance: float = 0.03      # m kept between the capsules' surfaces
+    detection_distance: float = 0.15    # m; pairs farther apart are not constrained
+    gain: float = 0.85
+
+
+@dataclass(frozen=True)
+class RetargetConfig:
+    """How SMPL-X joints become G1 configurations.
+
+    Attributes:
+        name: ``"default"`` (this toolkit's method) or ``"gmr"`` (GMR's published configuration).
+        targets: ``"segments"`` scales the subject's own segment lengths to the robot's;
+            ``"gmr"`` applies GMR's height guess ``h = 1.66 + 0.1 beta_0`` and per-body scales.
+        tasks: the frame tasks.
+        posture_cost: weak pull towards the standing pose (per joint-name fragment, else ``posture_default``).
+        damping: damping of the IK QP (mink ``solve_ik(damping=...)``).
+        task_lm_damping: Levenberg-Marquardt term of each frame task, which softens unreachable targets.
+        dt: IK time step in seconds; with the velocity limit active it bounds each solve's step to
+            ``velocity * dt`` (the default uses one frame, 1/30 s).
+        max_iterations: solves per frame before giving up (the frame is then counted as capped).
+        first_frame_iterations: solves allowed for frame 0, which starts from the standing pose.
+        position_tolerance: a frame has converged when every position-tracked frame is within this
+            distance of its target (m) ...
+        step_tolerance: ... or when a solve changes no joint by more than this (rad): the target is
+            as close as the limits allow.
+        error_decrease: GMR's rule instead: stop when the stage error drops by less than this.
+        velocity_limit: pass mink's ``VelocityLimit`` (by keyword; GMR's call silently drops it).
+        collision: hands-vs-body limit, or None.
+        smoothing_cutoff_hz: zero-phase low-pass on the joint trajectories after IK (0: off).
+    """
+
+    version: int = RETARGET_CONFIG_VERSION
+    name: str = "default"
+    targets: str = "segments"
+    tasks: tuple[TaskSpec, ...] = ()
+    posture_default: float = 0.02
+    posture_cost: tuple[tuple[str, float], ...] = ()
+    damping: float = 1e-3
+    task_lm_damping: float = 1e-2
+    solver: str = "daqp"
+    dt: float = 1.0 / 30.0
+    max_iterations: int = 8
+    first_frame_iterations: int = 60
+    position_tolerance: float = 5e-3
+    step_tolerance: float = 2e-3
+    error_decrease: float | None = None
+    velocity_limit: bool = True
+    velocity_limits: tuple[tuple[str, float], ...] = G1_VELOCITY_LIMITS
+    collision: CollisionSpec | None = field(default_factory=CollisionSpec)
+    smoothing_cutoff_hz: float = 8.0
+    joint_ranges: tuple[tuple[str, float, float], ...] = ()  # narrowed ranges (GMR's XML); empty: the model's
+
+
+def default_config() -> RetargetConfig:
+    """The toolkit's retargeter: one stage, segment-length scaling, collision and velocity limits."""
+    tasks = (
+        TaskSpec("pelvis", "pelvis", 10.0, 5.0),
+        TaskSpec("torso_link", "spine3", 0.0, 4.0),
+        *(TaskSpec(f"{s}_knee_link", f"{s}_knee", 2.0, 0.0) for s in ("left", "right")),
+        *(TaskSpec(f"{s}_ankle_roll_link", f"{s}_ankle", 10.0, 3.0) for s in ("left", "right")),
+        *(TaskSpec(f"{s}_elbow_link", f"{s}_elbow", 3.0, 0.0) for s in ("left", "right")),
+        *(TaskSpec(f"{s}_wrist_yaw_link", f"{s}_wrist", 6.0, 0.0) for s in ("left", "right")),
+    )
+    # Waist joints are held harder (waist twist is a known GMR artefact); wrists have no orientation task.
+    posture = (("waist", 0.5), ("wrist", 0.2))
+    return RetargetConfig(tasks=tasks, posture_cost=posture)
+
+
+def gmr_config() -> RetargetConfig:
+    """GMR's SMPL-X -> G1 setup (``ik_configs/smplx_to_g1.json``, retargeting.md §1): two stages,
+    ``lm_damping`` 1, damping 0.5, dt = 0.002, up to 11 solves per stage while the error drops by
+    more than 1e-3, ConfigurationLimit only, no posture/collision handling, narrowed joint ranges."""
+    pelvis_off = (0.5, -0.5, -0.5, -0.5)
+    hip_off = (0.4268, -0.5638, -0.5638, -0.4268)
+    tasks = []
+    for stage, weights in ((1, {"pelvis": (100, 10), "hip": (0, 10), "knee": (0, 10), "toe": (100, 10),
+                                "torso": (0, 10), "arm": (0, 10)}),
+                           (2, {"pelvis": (100, 5), "hip": (10, 5), "knee": (10, 5), "toe": (100, 50),
+                                "torso": (0, 10), "arm": (10, 5)})):
+        tasks.append(TaskSpec("pelvis", "pelvis", *weights["pelvis"], stage, scale=0.9, rotation_offset=pelvis_off))
+        tasks.append(TaskSpec("torso_link", "spine3", *weights["torso"], stage, scale=0.9, rotation_offset=pelvis_off))
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            tasks += [
+                TaskSpec(f"{side}_hip_roll_link", f"{side}_hip", *weights["hip"], stage, scale=0.9,
+                         rotation_offset=hip_off),
+                TaskSpec(f"{side}_knee_link", f"{side}_knee", *weights["knee"], stage, scale=0.9,
+                         rotation_offset=pelvis_off),
+                TaskSpec(f"{side}_toe_link", f"{side}_foot", *weights["toe"], stage, frame_type="site", scale=0.9,
+                         rotation_offset=pelvis_off, position_offset=(0.0, 0.02 * sign, 0.0)),
+                TaskSpec(f"{side}_shoulder_yaw_link", f"{side}_shoulder", *weights["arm"], stage, scale=0.8,
+                         rotation_offset=(0.7071, 0.0, -0.7071, 0.0) if side == "left" else (0.0, 0.7071, 0.0, 0.7071)),
+                TaskSpec(f"{side}_elbow_link", f"{side}_elbow", *weights["arm"], stage, scale=0.8,
+                         rotation_offset=(1.0, 0.0, 0.0, 0.0) if side == "left" else (0.0, 0.0, 0.0, -1.0)),
+                TaskSpec(f"{side}_wrist_yaw_link", f"{side}_wrist", *weights["arm"], stage, scale=0.8,
+                         rotation_offset=(1.0, 0.0, 0.0, 0.0) if side == "left" else (0.0, 0.0, 0.0, -1.0)),
+            ]
+    ranges = []
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        def mirrored(low: float, high: float) -> tuple[float, float]:
+            return (low, high) if sign > 0 else (-high, -low)
+
+        ranges += [
+            (f"{side}_hip_pitch_joint", -1.57, 1.57), (f"{side}_hip_roll_joint", *mirrored(-0.52, 1.57)),
+            (f"{side}_hip_yaw_joint", -1.57, 1.57), (f"{side}_shoulder_pitch_joint", -3.09, 1.149),
+            (f"{side}_shoulder_roll_joint", *mirrored(-0.6, 2.25)), (f"{side}_shoulder_yaw_joint", *mirrored(-1.4, 2.0)),
+            (f"{side}_elbow_joint", -1.05, 1.7),
+        ]
+    ranges.append(("waist_yaw_joint", -1.57, 1.57))
+    return RetargetConfig(
+        name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0, dt=0.002,
+        max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0, error_decrease=1e-3, velocity_limit=False,
+        collision=None, smoothing_cutoff_hz=0.0, joint_ranges=tuple(ranges),
+    )
+
+
+PRESETS = {"default": default_config, "gmr": gmr_config}
+
+
+def preset(name: str) -> RetargetConfig:
+    """A named configuration; ``ValueError`` lists the known names."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown retarget preset {name!r}; choose one of {', '.join(PRESETS)}")
+    return PRESETS[name]()
