@@ -140,28 +140,30 @@ def gmr_config() -> RetargetConfig:
                 TaskSpec(f"{side}_toe_link", f"{side}_foot", *weights["toe"], stage, frame_type="site", scale=0.9,
                          rotation_offset=pelvis_off, position_offset=(0.0, 0.02 * sign, 0.0)),
                 TaskSpec(f"{side}_shoulder_yaw_link", f"{side}_shoulder", *weights["arm"], stage, scale=0.8,
-                         rotation_offset=(0.7071, 0.0, -0.7071, 0.0) if side == "left" else (0.0, 0.7071, 0.0, 0.7071)),
+                         rotation_offset=(0.7071, 0.0, -0.7071, 0.0) if side == "left"
+                         else (0.0, 0.7071, 0.0, 0.7071)),
                 TaskSpec(f"{side}_elbow_link", f"{side}_elbow", *weights["arm"], stage, scale=0.8,
                          rotation_offset=(1.0, 0.0, 0.0, 0.0) if side == "left" else (0.0, 0.0, 0.0, -1.0)),
                 TaskSpec(f"{side}_wrist_yaw_link", f"{side}_wrist", *weights["arm"], stage, scale=0.8,
                          rotation_offset=(1.0, 0.0, 0.0, 0.0) if side == "left" else (0.0, 0.0, 0.0, -1.0)),
             ]
-    ranges = []
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        def mirrored(low: float, high: float) -> tuple[float, float]:
-            return (low, high) if sign > 0 else (-high, -low)
+    def mirrored(side: str, low: float, high: float) -> tuple[float, float]:
+        return (low, high) if side == "left" else (-high, -low)
 
+    ranges = []
+    for side in ("left", "right"):
         ranges += [
-            (f"{side}_hip_pitch_joint", -1.57, 1.57), (f"{side}_hip_roll_joint", *mirrored(-0.52, 1.57)),
+            (f"{side}_hip_pitch_joint", -1.57, 1.57), (f"{side}_hip_roll_joint", *mirrored(side, -0.52, 1.57)),
             (f"{side}_hip_yaw_joint", -1.57, 1.57), (f"{side}_shoulder_pitch_joint", -3.09, 1.149),
-            (f"{side}_shoulder_roll_joint", *mirrored(-0.6, 2.25)), (f"{side}_shoulder_yaw_joint", *mirrored(-1.4, 2.0)),
-            (f"{side}_elbow_joint", -1.05, 1.7),
+            (f"{side}_shoulder_roll_joint", *mirrored(side, -0.6, 2.25)),
+            (f"{side}_shoulder_yaw_joint", *mirrored(side, -1.4, 2.0)), (f"{side}_elbow_joint", -1.05, 1.7),
         ]
     ranges.append(("waist_yaw_joint", -1.57, 1.57))
     return RetargetConfig(
-        name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0, dt=0.002,
-        max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0, error_decrease=1e-3, velocity_limit=False,
-        collision=None, smoothing_cutoff_hz=0.0, joint_ranges=tuple(ranges),
+        name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0,
+        dt=0.002, max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0,
+        error_decrease=1e-3, velocity_limit=False, collision=None, smoothing_cutoff_hz=0.0,
+        joint_ranges=tuple(ranges),
     )
 
 

@@ -3,9 +3,10 @@
 Each frame sets every task's target, then repeats ``solve_ik`` + ``integrate_inplace`` until it has
 converged or hits the cap.  Convergence (default): every position-tracked frame within
 ``position_tolerance`` of its target, or a solve that moves no joint by more than ``step_tolerance``
-(the limits allow no closer); smooth 30 fps motion usually converges in one solve from the warm start.
-GMR's rule instead: the stage error decreasing by less than ``error_decrease``.  Limits are passed to ``solve_ik`` **by keyword** (GMR passes them positionally
-into ``safety_break``, which silently drops its velocity limit).  A QP that has no solution never
+(the limits allow no closer); smooth 30 fps motion usually converges in one solve from the warm
+start.  GMR's rule instead: the stage error decreasing by less than ``error_decrease``.  Limits are
+passed to ``solve_ik`` **by keyword** (GMR passes them positionally into ``safety_break``, which
+silently drops its velocity limit).  A QP that has no solution never
 aborts the clip: the frame keeps the previous configuration and is counted in ``failed``.
 """
 
