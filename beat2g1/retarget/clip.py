@@ -70,7 +70,7 @@ class Retargeter:
             quat = _low_pass(quat * np.concatenate([[1.0], np.cumprod(flips)])[:, None], cutoff, fps)
             quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
         poses = fk(root_pos, quat, q, robot)
-        report = build_report(robot, config, targets, solution, poses, q, fps)
+        report = build_report(robot, config, targets, solution, poses, q, fps, human)
         if config.targets == "gmr":  # GMR's HEIGHT_ADJUST: lowest body origin over the clip to z = 0
             root_pos = root_pos - [0.0, 0.0, poses.positions[..., 2].min()]
             canonical, applied = RobotMotion(root_pos, quat, q, fps), Canonicalization(0.0, np.zeros(3), 0.0)

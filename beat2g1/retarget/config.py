@@ -51,7 +51,7 @@ class CollisionSpec:
     # 3 cm margin absorbs the linearisation error of one-frame steps (measured: 1 cm lets hands sink up
     # to 1 cm into the torso on the sample's arms-through-torso take, 3 cm keeps every frame clear).
     minimum_distance: float = 0.03      # m kept between the capsules' surfaces
-    detection_distance: float = 0.15    # m; pairs farther apart are not constrained
+    detection_distance: float = 0.10    # m; pairs farther apart are not constrained
     gain: float = 0.85
 
 
@@ -99,22 +99,26 @@ class RetargetConfig:
     velocity_limit: bool = True
     velocity_limits: tuple[tuple[str, float], ...] = G1_VELOCITY_LIMITS
     collision: CollisionSpec | None = field(default_factory=CollisionSpec)
-    smoothing_cutoff_hz: float = 8.0
+    smoothing_cutoff_hz: float = 0.0
     joint_ranges: tuple[tuple[str, float, float], ...] = ()  # narrowed ranges (GMR's XML); empty: the model's
 
 
 def default_config() -> RetargetConfig:
-    """The toolkit's retargeter: one stage, segment-length scaling, collision and velocity limits."""
+    """The toolkit's retargeter: one stage, segment-length scaling, collision and velocity limits.
+
+    No knee tasks: with the hip fixed by the pelvis pose and the ankle's position and orientation
+    tracked, each leg's six joints are already determined (a knee target would only add conflicts and
+    25 % more time per solve).
+    """
     tasks = (
         TaskSpec("pelvis", "pelvis", 10.0, 5.0),
         TaskSpec("torso_link", "spine3", 0.0, 4.0),
-        *(TaskSpec(f"{s}_knee_link", f"{s}_knee", 2.0, 0.0) for s in ("left", "right")),
         *(TaskSpec(f"{s}_ankle_roll_link", f"{s}_ankle", 10.0, 3.0) for s in ("left", "right")),
         *(TaskSpec(f"{s}_elbow_link", f"{s}_elbow", 3.0, 0.0) for s in ("left", "right")),
-        *(TaskSpec(f"{s}_wrist_yaw_link", f"{s}_wrist", 6.0, 0.0) for s in ("left", "right")),
+        *(TaskSpec(f"{s}_wrist_yaw_link", f"{s}_wrist", 6.0, 0.5) for s in ("left", "right")),
     )
-    # Waist joints are held harder (waist twist is a known GMR artefact); wrists have no orientation task.
-    posture = (("waist", 0.5), ("wrist", 0.2))
+    # Waist joints are held harder (waist twist is a known GMR artefact).
+    posture = (("waist", 0.5),)
     return RetargetConfig(tasks=tasks, posture_cost=posture)
 
 

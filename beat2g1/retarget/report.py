@@ -12,6 +12,7 @@ from beat2g1.retarget.model import GMR_TOE_OFFSET
 from beat2g1.retarget.solver import Solution
 from beat2g1.retarget.targets import Targets
 from beat2g1.robot import G1, BodyPoses
+from beat2g1.smplx import JOINT_NAMES, JointPoses
 
 LIMIT_MARGIN = 1e-3  # rad: a joint this close to a limit "sits at" it
 
@@ -20,16 +21,19 @@ LIMIT_MARGIN = 1e-3  # rad: a joint this close to a limit "sits at" it
 class RetargetReport:
     """Figures for one clip (metres, radians, counts).
 
-    ``position_error`` maps each position-tracked body to ``(mean, max)`` distance to its target;
+    ``position_error`` maps each position-tracked body to ``(mean, 95th percentile, max)`` distance to
+    its target over the frames;
     ``joints_at_limit`` maps joints to the share of frames within ``LIMIT_MARGIN`` of a limit (only
     joints that ever get there); ``min_hand_body_distance`` is the smallest surface distance between the
     hand/wrist capsules and the torso, pelvis, head and thigh capsules (< 0: penetration), and
-    ``hand_penetration_frames`` counts frames where it is below 0.
+    ``hand_penetration_frames`` counts frames where it is below 0.  ``limb_direction_error_deg`` is the
+    mean angle between the robot's thighs, shins, upper arms and forearms and the subject's: unlike the
+    position error it does not depend on how a preset scales its targets, so presets compare on it.
     """
 
     preset: str
     frames: int
-    position_error: dict[str, tuple[float, float]]
+    position_error: dict[str, tuple[float, float, float]]
     iterations_mean: float
     iterations_max: int
     capped_frames: int
@@ -39,13 +43,14 @@ class RetargetReport:
     min_hand_body_distance: float
     hand_penetration_frames: int
     mean_jerk: float
+    limb_direction_error_deg: float
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @property
     def mean_position_error(self) -> float:
-        return float(np.mean([mean for mean, _ in self.position_error.values()]))
+        return float(np.mean([mean for mean, _, _ in self.position_error.values()]))
 
 
 def tracked_points(robot: G1, poses: BodyPoses, config: RetargetConfig) -> np.ndarray:
@@ -65,15 +70,33 @@ def jerk(positions: np.ndarray, fps: float) -> np.ndarray:
     return np.linalg.norm(np.diff(positions, n=3, axis=0), axis=-1) * fps**3
 
 
+#: (robot body from, robot body to, SMPL-X joint from, SMPL-X joint to) per limb segment, both sides.
+LIMBS = tuple((f"{s}_{a}", f"{s}_{b}", f"{s}_{c}", f"{s}_{d}") for s in ("left", "right") for a, b, c, d in (
+    ("hip_roll_link", "knee_link", "hip", "knee"), ("knee_link", "ankle_roll_link", "knee", "ankle"),
+    ("shoulder_roll_link", "elbow_link", "shoulder", "elbow"), ("elbow_link", "wrist_yaw_link", "elbow", "wrist")))
+
+
+def limb_direction_error(robot: G1, poses: BodyPoses, human: JointPoses, heading: np.ndarray) -> float:
+    """Mean angle (deg) between robot limb segments and the subject's bones (rotated by ``heading``)."""
+    angles = []
+    for a, b, c, d in LIMBS:
+        mine = poses.position(b) - poses.position(a)
+        theirs = (human.positions[:, JOINT_NAMES.index(d)] - human.positions[:, JOINT_NAMES.index(c)]) @ heading.T
+        cos = np.einsum("ij,ij->i", mine, theirs) / (np.linalg.norm(mine, axis=1) * np.linalg.norm(theirs, axis=1))
+        angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return float(np.mean(angles))
+
+
 def build_report(robot: G1, config: RetargetConfig, targets: Targets, solution: Solution, poses: BodyPoses,
-                 q: np.ndarray, fps: float) -> RetargetReport:
+                 q: np.ndarray, fps: float, human: JointPoses) -> RetargetReport:
     """Report for the final joint trajectory ``q (T, 29)`` with body ``poses`` in the targets' frame."""
     error = np.linalg.norm(tracked_points(robot, poses, config) - targets.positions, axis=-1)
     position_error, seen = {}, set()
     for k, task in enumerate(config.tasks):
         if task.position_cost > 0 and task.body not in seen:
             seen.add(task.body)
-            position_error[task.body] = (float(error[:, k].mean()), float(error[:, k].max()))
+            position_error[task.body] = (float(error[:, k].mean()), float(np.percentile(error[:, k], 95)),
+                                         float(error[:, k].max()))
     near = (q - robot.joint_lower < LIMIT_MARGIN) | (robot.joint_upper - q < LIMIT_MARGIN)
     at_limit = {name: float(share) for name, share in zip(robot.joint_names, near.mean(axis=0), strict=True) if share}
     spec = config.collision or CollisionSpec()
@@ -86,4 +109,5 @@ def build_report(robot: G1, config: RetargetConfig, targets: Targets, solution: 
         unreached_frames=int(solution.unreached.sum()),
         joints_at_limit=at_limit, min_hand_body_distance=float(clearance.min()),
         hand_penetration_frames=int((clearance < 0).sum()), mean_jerk=float(jerks.mean()) if jerks.size else 0.0,
+        limb_direction_error_deg=limb_direction_error(robot, poses, human, targets.heading),
     )

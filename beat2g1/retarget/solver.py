@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from beat2g1.retarget.config import RetargetConfig
+from beat2g1.retarget.geometry import segment_distance
 from beat2g1.retarget.targets import Targets
 from beat2g1.rotations import matrix_to_quat_wxyz
 
@@ -72,6 +73,14 @@ class IKSolver:
                 minimum_distance_from_collisions=spec.minimum_distance,
                 collision_detection_distance=spec.detection_distance))
         self.lower, self.upper = model.jnt_range[1:, 0], model.jnt_range[1:, 1]
+        self.pairs = None
+        if config.collision is not None:
+            spec = config.collision
+            ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in (*spec.moving, *spec.obstacles)]
+            moving, obstacles = np.array(ids[:len(spec.moving)]), np.array(ids[len(spec.moving):])
+            self.pairs = (np.repeat(moving, obstacles.size), np.tile(obstacles, moving.size))
+            capsule = model.geom_type == int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+            self.half_length = np.where(capsule, model.geom_size[:, 1], 0.0)
         # Position-tracked frames, read straight from MuJoCo's data after each solve.
         tracked = [(k, t) for k, t in enumerate(config.tasks) if t.position_cost > 0]
         self.tracked_tasks = np.array([k for k, _ in tracked], dtype=int)
@@ -80,11 +89,33 @@ class IKSolver:
         self.tracked_sites = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, t.body)
                                        for _, t in tracked if t.frame_type == "site"], dtype=int)
 
-    def _solve(self, configuration: mink.Configuration, tasks: list) -> np.ndarray:
-        velocity = mink.solve_ik(configuration, tasks, self.config.dt, self.config.solver,
+    def _clearance(self, data: mujoco.MjData) -> float:
+        """Smallest surface distance (m) between the protected capsule pairs, exact (segment distance)."""
+        a, b = self.pairs
+        axis = data.geom_xmat.reshape(-1, 3, 3)[:, :, 2] * self.half_length[:, None]
+        pos = data.geom_xpos
+        distance = segment_distance(pos[a] + axis[a], pos[a] - axis[a], pos[b] + axis[b], pos[b] - axis[b])
+        return float((distance - self.model.geom_size[a, 0] - self.model.geom_size[b, 0]).min())
+
+    def _solve(self, configuration: mink.Configuration, tasks: list, clearance: float) -> tuple[np.ndarray, float]:
+        """One QP step from a configuration whose hand-body ``clearance`` is known; returns the velocity
+        and the new clearance.  With collision protection the step is halved (up to 6 times) while it
+        would make the hands penetrate the body, because the collision limit is only a linearisation."""
+        dt = self.config.dt
+        velocity = mink.solve_ik(configuration, tasks, dt, self.config.solver,
                                  damping=self.config.damping, safety_break=False, limits=self.limits)
-        configuration.integrate_inplace(velocity, self.config.dt)
-        return velocity
+        if self.pairs is None:
+            configuration.integrate_inplace(velocity, dt)
+            return velocity, clearance
+        start = configuration.q.copy()
+        for _ in range(7):
+            configuration.integrate_inplace(velocity, dt)
+            after = self._clearance(configuration.data)
+            if after >= min(0.0, clearance):
+                return velocity, after
+            configuration.update(start)
+            velocity = velocity * 0.5
+        return np.zeros_like(velocity), clearance
 
     def _position_error(self, data: mujoco.MjData, targets: np.ndarray) -> float:
         """Largest distance (m) between a position-tracked frame and its target ``(K, 3)``."""
@@ -113,6 +144,7 @@ class IKSolver:
         capped = np.zeros(frames, dtype=bool)
         failed = np.zeros(frames, dtype=bool)
         unreached = np.zeros(frames, dtype=bool)
+        clearance = self._clearance(configuration.data) if self.pairs is not None else np.inf
         for t in range(frames):
             for k in range(count):
                 self.tasks[k].set_target(mink.SE3(wxyz_xyz=poses[t, k]))
@@ -125,7 +157,7 @@ class IKSolver:
                     if cfg.error_decrease is not None:
                         error = self._stage_error(configuration, indices)
                     for _ in range(cap):
-                        velocity = self._solve(configuration, active)
+                        velocity, clearance = self._solve(configuration, active, clearance)
                         iterations[t] += 1
                         if cfg.error_decrease is not None:
                             new_error = self._stage_error(configuration, indices)

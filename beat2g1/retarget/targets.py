@@ -16,7 +16,8 @@ Default ("segments") targets keep the subject's limb *directions* and the robot'
   ``G_spine3 C``;
 * knee = hip + L_thigh u(hip -> knee), ankle = knee + L_shin u(knee -> ankle), and likewise
   elbow/wrist from the shoulder, with ``L`` the robot's segment lengths and ``u`` the subject's unit
-  bone directions; feet keep the subject's ankle orientation ``G_ankle C``.
+  bone directions; feet keep the subject's ankle orientation ``G_ankle C`` and hands its wrist
+  orientation ``G_wrist C_hand`` (see :func:`_wrist_offset`).
 
 The result is rotated about the vertical through the frame-0 pelvis so that the robot starts facing +x
 at the origin (a large initial heading difference breaks warm-started IK, GMR #24).
@@ -25,14 +26,14 @@ GMR targets follow GMR exactly (see :func:`gmr_targets`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from beat2g1.retarget.config import RetargetConfig
 from beat2g1.robot import G1, fk
 from beat2g1.rotations import heading, quat_wxyz_to_matrix, rotation_z
-from beat2g1.smplx import JOINT_NAMES, JointPoses
+from beat2g1.smplx import JOINT_NAMES, Y_UP_TO_Z_UP, JointPoses
 
 C = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 J = {name: k for k, name in enumerate(JOINT_NAMES)}
@@ -40,10 +41,14 @@ J = {name: k for k, name in enumerate(JOINT_NAMES)}
 
 @dataclass(frozen=True)
 class Targets:
-    """Per-task target poses: ``positions (T, K, 3)`` m and ``rotations (T, K, 3, 3)``, world frame."""
+    """Per-task target poses: ``positions (T, K, 3)`` m and ``rotations (T, K, 3, 3)``, world frame.
+
+    ``heading`` is the rotation that was applied to the subject's world to get here (identity if none).
+    """
 
     positions: np.ndarray
     rotations: np.ndarray
+    heading: np.ndarray = field(default_factory=lambda: np.eye(3))
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,7 @@ class RobotSegments:
     shin: float
     upper_arm: float
     forearm: float
+    wrist_offset: np.ndarray         # (2, 3, 3) hand orientation offsets, left/right (see ``of``)
 
     @classmethod
     def of(cls, robot: G1) -> RobotSegments:
@@ -69,6 +75,7 @@ class RobotSegments:
             return float(np.mean([np.linalg.norm(p[f"{s}_{b}"] - p[f"{s}_{a}"]) for s in ("left", "right")]))
 
         return cls(
+            wrist_offset=np.stack([_wrist_offset(robot, side) for side in ("left", "right")]),
             pelvis_height=float(p["pelvis"][2] - poses.sole_points[0, ..., 2].min()),
             hip=np.stack([p[f"{s}_hip_roll_link"] - p["pelvis"] for s in ("left", "right")]),
             torso=p["torso_link"] - p["pelvis"],
@@ -77,6 +84,22 @@ class RobotSegments:
             thigh=length("hip_roll_link", "knee_link"), shin=length("knee_link", "ankle_roll_link"),
             upper_arm=length("shoulder_roll_link", "elbow_link"), forearm=length("elbow_link", "wrist_yaw_link"),
         )
+
+
+def _wrist_offset(robot: G1, side: str) -> np.ndarray:
+    """``C`` for a hand: SMPL-X's rest wrist frame is a T-pose hand (arm out sideways, palm down).  The G1
+    matches it with a straight elbow (+pi/2) and the shoulder roll that makes its arm horizontal, with hand
+    orientation ``R_wrist``; so ``C = R_yz^T Rz(-pi/2) R_wrist`` (the robot turned to face -y,
+    the subject's rest heading), so that ``G_wrist C`` is the robot hand orientation for the subject's."""
+    sign = 1.0 if side == "left" else -1.0
+    rolls = np.linspace(1.0, 1.8, 801)
+    q = np.zeros((rolls.size, 29))
+    q[:, robot.joint_index(f"{side}_shoulder_roll_joint")] = sign * rolls
+    q[:, robot.joint_index(f"{side}_elbow_joint")] = np.pi / 2
+    poses = fk(np.zeros((rolls.size, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (rolls.size, 1)), q, robot, sole_points=False)
+    rise = poses.position(f"{side}_wrist_yaw_link")[:, 2] - poses.position(f"{side}_shoulder_roll_link")[:, 2]
+    wrist = poses.rotations[int(np.argmin(np.abs(rise))), robot.body_index(f"{side}_wrist_yaw_link")]
+    return Y_UP_TO_Z_UP.T @ rotation_z(-np.pi / 2) @ wrist
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -116,6 +139,7 @@ def segment_targets(
         points |= {f"{side}_hip": hip, f"{side}_knee": knee, f"{side}_ankle": ankle, f"{side}_shoulder": shoulder,
                    f"{side}_elbow": elbow, f"{side}_wrist": wrist}
         frames_rot[f"{side}_ankle"] = G[:, J[f"{side}_ankle"]] @ C
+        frames_rot[f"{side}_wrist"] = G[:, J[f"{side}_wrist"]] @ robot.wrist_offset[k]
     positions = np.stack([points.get(t.joint, pelvis) for t in config.tasks], axis=1)
     rotations = np.stack([frames_rot.get(t.joint, G[:, J[t.joint]] @ C) for t in config.tasks], axis=1)
     return _start_facing_x(Targets(positions, rotations), pelvis_rot[0], pelvis[0])
@@ -143,4 +167,4 @@ def gmr_targets(human: JointPoses, betas: np.ndarray, config: RetargetConfig) ->
 def _start_facing_x(targets: Targets, pelvis_rotation: np.ndarray, pelvis_position: np.ndarray) -> Targets:
     undo = rotation_z(-heading(pelvis_rotation))
     origin = np.array([pelvis_position[0], pelvis_position[1], 0.0])
-    return Targets((targets.positions - origin) @ undo.T, undo @ targets.rotations)
+    return Targets((targets.positions - origin) @ undo.T, undo @ targets.rotations, undo)
