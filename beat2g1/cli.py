@@ -15,12 +15,13 @@ from beat2g1.segment import SegmentConfig
 def _cmd_demo(args: argparse.Namespace) -> int:
     from beat2g1.demo import run_demo
 
-    written, outcomes = run_demo(args.out)
+    written, outcomes, rows = run_demo(args.out)
     for path in written:
         print(f"wrote {path}")
     print(f"sample corpus in {args.out}/sample")
     _print_segment_summary(outcomes, f"{args.out}/segments")
     print("(the quarantined takes are the sample corpus's deliberately broken files)")
+    _print_retarget_summary(rows, "default", f"{args.out}/g1")
     return 0
 
 
@@ -110,16 +111,21 @@ def _print_segment_summary(outcomes, out: str) -> None:
 
 
 def _cmd_retarget(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.table import Table
-
     from beat2g1.retarget import preset
     from beat2g1.retarget.run import retarget_folder
 
     rows = retarget_folder(args.clips, args.out, args.body_model, preset(args.preset), progress=not args.quiet)
+    _print_retarget_summary(rows, args.preset, args.out)
+    return 0
+
+
+def _print_retarget_summary(rows: list[dict], name: str, out: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
     done = [r for r in rows if r["error"] is None]
     table = Table("clips", "frames", "mean error (mm)", "solves/frame", "capped", "unreached", "hand penetration",
-                  "mean jerk (m/s^3)", title=f"retargeting ({args.preset})")
+                  "mean jerk (m/s^3)", title=f"retargeting ({name})")
     frames = sum(r["frames"] for r in done) or 1
     table.add_row(str(len(done)), str(frames), f"{1000 * np.mean([r['mean_error'] for r in done] or [0]):.2f}",
                   f"{sum(r['iterations'] * r['frames'] for r in done) / frames:.2f}",
@@ -130,8 +136,7 @@ def _cmd_retarget(args: argparse.Namespace) -> int:
     for r in rows:
         if r["error"]:
             console.print(f"[red]quarantined[/red] {r['clip_id']}: {r['error']}")
-    console.print(f"G1 clips in {args.out}/clips, report {args.out}/retarget_report.json")
-    return 0
+    console.print(f"G1 clips in {out}/clips, report {out}/retarget_report.json")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,6 +3,8 @@
 1. Load the G1 and draw it in a few poses (``g1_poses.png``, ``g1_poses.json``).
 2. Generate the sample corpus in BEAT2's formats (``sample/``) with the stand-in body model.
 3. Segment it into utterance clips at speech pauses (``segments/clips``, ``segments/segment_report.json``).
+4. Retarget every clip to the G1 (``g1/clips``, ``g1/retarget_report.json``) and draw six frames of the
+   first clip (``g1_clip.png``).
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ import numpy as np
 from beat2g1 import __version__
 from beat2g1.motion import canonicalize
 from beat2g1.preview import contact_sheet, draw_pose
+from beat2g1.retarget import default_config
+from beat2g1.retarget.run import retarget_folder
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
-from beat2g1.sample import write_sample_corpus
+from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 from beat2g1.segment import TakeOutcome, segment_corpus
 
 #: Demo poses: joint angles (rad) set on top of a base pose, "standing" or "zero" (q = 0, the MJCF's
@@ -79,9 +83,29 @@ def write_pose_sheet(out_dir: str | os.PathLike[str], robot: G1 | None = None) -
     return [png, meta]
 
 
-def run_demo(out_dir: str | os.PathLike[str], progress: bool = True) -> tuple[list[Path], list[TakeOutcome]]:
-    """Steps 1-3 of the module docstring; returns the files of step 1 and the segmentation outcomes."""
+def draw_clip(qpos_file: Path, png: Path, robot: G1, frames: int = 6) -> Path:
+    """Front and side views of ``frames`` evenly spaced frames of a retargeted clip (``qpos`` npz)."""
+    with np.load(qpos_file) as data:
+        qpos = data["qpos"]
+    picks = np.linspace(0, len(qpos) - 1, frames).round().astype(int)
+    poses = fk(qpos[picks, :3], qpos[picks, 3:7], qpos[picks, 7:], robot)
+    tiles = [draw_pose(robot, poses, k, f"{qpos_file.stem} t={t / 30:.1f}s") for k, t in enumerate(picks)]
+    if not cv2.imwrite(str(png), contact_sheet(tiles, columns=3, footer=f"g1.xml sha256 {robot.asset.sha256}")):
+        raise OSError(f"could not write {png}")
+    return png
+
+
+def run_demo(out_dir: str | os.PathLike[str],
+             progress: bool = True) -> tuple[list[Path], list[TakeOutcome], list[dict]]:
+    """Steps 1-4 of the module docstring; returns the files written, the segmentation outcomes and the
+    retargeting rows."""
     out = Path(out_dir)
-    written = write_pose_sheet(out)
+    robot = load_g1()
+    written = write_pose_sheet(out, robot)
     root = write_sample_corpus(out / "sample")
-    return written, segment_corpus(root, out / "segments", progress=progress)
+    outcomes = segment_corpus(root, out / "segments", progress=progress)
+    rows = retarget_folder(out / "segments" / "clips", out / "g1", out / "sample" / BODY_MODEL_FILE,
+                           default_config(), progress=progress)
+    first = next(r["clip_id"] for r in rows if r["error"] is None)
+    written.append(draw_clip(out / "g1" / "clips" / f"{first}.npz", out / "g1_clip.png", robot))
+    return written, outcomes, rows

@@ -10,6 +10,8 @@ def test_demo_runs_end_to_end(tmp_path, robot, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "sample" / "beat_english_v2.0.0" / "train_test_split.csv").is_file()
     assert len(list((tmp_path / "segments" / "clips").glob("*.json"))) > 50
+    assert len(list((tmp_path / "g1" / "clips").glob("*.npz"))) > 50
+    assert cv2.imread(str(tmp_path / "g1_clip.png")) is not None
     image = cv2.imread(str(tmp_path / "g1_poses.png"))
     assert image is not None and image.shape[0] > 400 and image.shape[1] > 1000
     assert image.std() > 10  # something was drawn
@@ -43,12 +45,35 @@ def test_sample_then_segment(tmp_path, capsys):
     assert sum(bool(t["error"]) for t in report["takes"]) == 3
 
 
+def test_retarget_a_few_clips(tmp_path, capsys):
+    import shutil
+
+    assert main(["sample", "--out", str(tmp_path / "sample")]) == 0
+    assert main(["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]) == 0
+    few = tmp_path / "few"
+    few.mkdir()
+    for path in sorted((tmp_path / "seg" / "clips").glob("2_bram_0_1_1-*"))[:6]:
+        shutil.copy(path, few)
+    (few / "broken-000000.json").write_text("{}")
+    capsys.readouterr()
+    assert main(["retarget", "--clips", str(few), "--out", str(tmp_path / "g1"), "--body-model",
+                 str(tmp_path / "sample" / "standin_body_model.npz"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "retargeting (default)" in out and "quarantined broken-000000" in out
+    report = json.loads((tmp_path / "g1" / "retarget_report.json").read_text())
+    assert report["retarget_config"]["name"] == "default" and report["body_model_is_standin"]
+    done = [r for r in report["clips"] if r["error"] is None]
+    assert len(done) == 2 and all(r["penetration"] == 0 for r in done)
+    clip = json.loads((tmp_path / "g1" / "clips" / f"{done[0]['clip_id']}.json").read_text())
+    assert clip["robot_asset_sha256"] and clip["retarget_report"]["frames"] == done[0]["frames"]
+
+
 def test_sample_body_model_only(tmp_path, capsys):
     assert main(["sample", "--body-model", str(tmp_path / "m.npz")]) == 0
     assert (tmp_path / "m.npz").is_file() and "NOT SMPL-X" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"]])
+@pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"], ["retarget"]])
 def test_help_on_every_subcommand(command, capsys):
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args([*command, "--help"])

@@ -1,0 +1,28 @@
+"""Duration filter: audio and motion lengths of a clip must agree (paper: at most one motion frame apart).
+
+With ``T`` motion frames at ``fps`` and ``A`` seconds of audio:
+
+    frame_difference = | A fps - T |      frames (rounded to 1e-9 frame, so that 301/30 s vs 300 frames is 1)
+
+Statistics: ``motion_frames``, ``audio_frames`` (``A fps``, fractional) and ``frame_difference``.
+"""
+
+from __future__ import annotations
+
+from filters.clip import ClipKinematics
+from filters.rules import Rule
+
+RULES = (
+    Rule("duration", "frame_difference", "duration.frame_difference", "frames",
+         "audio and motion lengths differ"),
+)
+
+
+def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+    """Per-clip duration statistics (module docstring); ``config`` has no parameters for it."""
+    audio_frames = clip.audio_seconds * clip.fps
+    return {
+        "duration.motion_frames": clip.num_frames,
+        "duration.audio_frames": float(audio_frames),
+        "duration.frame_difference": round(abs(audio_frames - clip.num_frames), 9),
+    }

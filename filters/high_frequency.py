@@ -1,0 +1,69 @@
+"""High-frequency filter: the share of joint-motion spectral energy above a cutoff frequency.
+
+With ``T`` frames at ``fps``, the analysed signal of joint ``j`` is its velocity (``signal =
+"velocity"``, default) ``x_tj = (q_{t+1,j} - q_tj) fps`` (rad/s, ``n = T - 1`` samples) or its angle
+(``signal = "position"``, ``n = T``).  Each joint's signal has its mean removed, is multiplied by a
+Hann window (``window = "hann"``; ``"none"`` for a rectangular one) and Fourier transformed:
+
+    P_j(f_k) = |sum_t w_t x_tj exp(-2 pi i k t / n)|^2,   f_k = k fps / n,  k = 1..n/2
+    energy_share = sum_j sum_{f_k > cutoff} P_j(f_k) / sum_j sum_k P_j(f_k)
+
+Velocity is the default because it weights the spectrum by f^2: a 3-5 degree tremor at 10 Hz carries
+more velocity energy than a 30 degree gesture at 1 Hz, while its share of *angle* energy is about 1 %.
+The Hann window keeps the spectral leakage of slow motion (the clip's start and end do not match)
+out of the high band.  Pooling over joints weights each joint by its energy, so numerical noise on
+a still joint does not count.  Statistics: ``energy_share`` (0 for a still or < 4-frame clip),
+``worst_joint`` (the joint with the most energy above the cutoff, ``""`` if none) and
+``worst_joint_share`` (that joint's own share).  ``cutoff_hz`` must be below the Nyquist frequency
+``fps / 2``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from filters.clip import ClipKinematics
+from filters.rules import Rule
+
+RULES = (
+    Rule("high_frequency", "energy_share", "high_frequency.energy_share", "1",
+         "too much of the joint motion is above the cutoff frequency (jitter, tremor, noise)"),
+)
+
+
+def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+    """Per-clip spectral statistics (module docstring) under ``config.high_frequency``."""
+    section = config.high_frequency
+    fps, q = clip.fps, clip.motion.q
+    if not section.cutoff_hz < fps / 2.0:
+        raise ValueError(f"high_frequency.cutoff_hz: expected a cutoff below the Nyquist frequency "
+                         f"{fps / 2.0:g} Hz of this {fps:g} fps clip, got {section.cutoff_hz:g} Hz")
+    out: dict[str, float | int | str] = {
+        "high_frequency.cutoff_hz": section.cutoff_hz,
+        "high_frequency.signal": section.signal,
+        "high_frequency.window": section.window,
+        "high_frequency.energy_share": 0.0,
+        "high_frequency.worst_joint": "",
+        "high_frequency.worst_joint_share": 0.0,
+    }
+    x = np.diff(q, axis=0) * fps if section.signal == "velocity" else q
+    n = x.shape[0]
+    if n < 4:
+        return out
+    x = x - x.mean(axis=0)
+    if section.window == "hann":
+        x = x * np.hanning(n)[:, None]
+    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    high_band = np.fft.rfftfreq(n, 1.0 / fps) > section.cutoff_hz
+    total_j = power[1:].sum(axis=0)
+    high_j = power[high_band].sum(axis=0)
+    total = total_j.sum()
+    # Below ~1e-20 (rad/s)^2 of total energy the clip is still: the share of round-off is meaningless.
+    if total <= 1e-20 * n:
+        return out
+    worst = int(np.argmax(high_j))
+    out["high_frequency.energy_share"] = float(high_j.sum() / total)
+    if high_j[worst] > 1e-9 * total:
+        out["high_frequency.worst_joint"] = clip.robot.joint_names[worst]
+        out["high_frequency.worst_joint_share"] = float(high_j[worst] / total_j[worst])
+    return out

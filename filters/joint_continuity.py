@@ -1,0 +1,59 @@
+"""Joint-continuity filter: discontinuities (per-frame jumps) and excessive speeds of the configuration.
+
+With ``T`` frames at ``fps`` frames per second:
+
+    jump_tj  = |q_{t+1,j} - q_tj|                                   rad/frame, t = 0..T-2
+    speed_tj = |q_{t+1,j} - q_{t-1,j}| fps / 2  (central difference; one-sided at the ends)   rad/s
+    root jump_t = |p_{t+1} - p_t|                                    m/frame (pelvis position)
+    root turn_t = 2 acos(|<quat_t, quat_{t+1}>|)                     rad/frame (pelvis rotation angle)
+
+A single-frame glitch shows in ``max_jump_rad`` at full size (the central speed halves it); sustained
+fast motion shows in ``max_speed_rad_s``.  Statistics: ``max_jump_rad``, ``jump_joint``,
+``jump_frame`` (the frame the jump lands on), ``max_speed_rad_s``, ``speed_joint``,
+``root_max_jump_m``, ``root_max_turn_rad``.  A one-frame clip has all zeros.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from filters.clip import ClipKinematics
+from filters.rules import Rule
+
+RULES = (
+    Rule("joint_continuity", "max_jump_rad", "joint_continuity.max_jump_rad", "rad/frame",
+         "a joint angle jumps between two frames"),
+    Rule("joint_continuity", "max_speed_rad_s", "joint_continuity.max_speed_rad_s", "rad/s",
+         "a joint moves faster than the robot can follow"),
+    Rule("joint_continuity", "root_max_jump_m", "joint_continuity.root_max_jump_m", "m/frame",
+         "the pelvis teleports between two frames"),
+    Rule("joint_continuity", "root_max_turn_rad", "joint_continuity.root_max_turn_rad", "rad/frame",
+         "the pelvis orientation flips between two frames"),
+)
+
+
+def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+    """Per-clip continuity statistics (module docstring); ``config`` has no parameters for it."""
+    motion, names = clip.motion, clip.robot.joint_names
+    q = motion.q
+    if motion.num_frames < 2:
+        return {"joint_continuity.max_jump_rad": 0.0, "joint_continuity.jump_joint": "",
+                "joint_continuity.jump_frame": -1, "joint_continuity.max_speed_rad_s": 0.0,
+                "joint_continuity.speed_joint": "", "joint_continuity.root_max_jump_m": 0.0,
+                "joint_continuity.root_max_turn_rad": 0.0}
+    jump = np.abs(np.diff(q, axis=0))
+    t, j = np.unravel_index(int(np.argmax(jump)), jump.shape)
+    speed = np.abs(np.gradient(q, 1.0 / motion.fps, axis=0))
+    sj = int(np.argmax(speed.max(axis=0)))
+    root_jump = np.linalg.norm(np.diff(motion.root_pos, axis=0), axis=1)
+    dots = np.abs(np.einsum("ti,ti->t", motion.root_quat_wxyz[1:], motion.root_quat_wxyz[:-1]))
+    turn = 2.0 * np.arccos(np.minimum(dots, 1.0))
+    return {
+        "joint_continuity.max_jump_rad": float(jump[t, j]),
+        "joint_continuity.jump_joint": names[j],
+        "joint_continuity.jump_frame": int(t + 1),
+        "joint_continuity.max_speed_rad_s": float(speed[:, sj].max()),
+        "joint_continuity.speed_joint": names[sj],
+        "joint_continuity.root_max_jump_m": float(root_jump.max()),
+        "joint_continuity.root_max_turn_rad": float(turn.max()),
+    }

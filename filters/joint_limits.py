@@ -1,0 +1,48 @@
+"""Joint-limit filter: how far, and how often, joint angles leave or approach their position limits.
+
+For joint ``j`` with limits ``[l_j, u_j]`` (rad, from the MJCF) and angle ``q_tj``:
+
+    violation_tj = max(l_j - q_tj, q_tj - u_j, 0)                    (rad, 0 inside the limits)
+    near_tj      = q_tj < l_j + margin  or  q_tj > u_j - margin      (within ``margin_rad`` of a limit, or past it)
+
+Statistics per clip: ``max_violation_rad`` (max over frames and joints), ``worst_joint`` (its joint,
+``""`` if none), ``violation_frames`` (frames with any violation > 0), ``near_limit_frames`` and
+``near_limit_fraction`` (frames with any ``near``), and ``violation_rad.<joint>`` (max over frames,
+per joint, all 29).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from filters.clip import ClipKinematics
+from filters.rules import Rule
+
+RULES = (
+    Rule("joint_limits", "max_violation_rad", "joint_limits.max_violation_rad", "rad",
+         "a joint goes past its position limit by more than the tolerance"),
+    Rule("joint_limits", "near_limit_fraction", "joint_limits.near_limit_fraction", "1",
+         "joints sit within the margin of a limit in too large a share of the frames"),
+)
+
+
+def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+    """Per-clip joint-limit statistics (module docstring) under ``config.joint_limits``."""
+    margin = config.joint_limits.margin_rad
+    robot, q = clip.robot, clip.motion.q
+    lower, upper = robot.joint_lower, robot.joint_upper
+    violation = np.maximum(np.maximum(lower - q, q - upper), 0.0)
+    per_joint = violation.max(axis=0)
+    near = ((q < lower + margin) | (q > upper - margin)).any(axis=1)
+    worst = int(np.argmax(per_joint))
+    out: dict[str, float | int | str] = {
+        "joint_limits.margin_rad": margin,
+        "joint_limits.max_violation_rad": float(per_joint[worst]),
+        "joint_limits.worst_joint": robot.joint_names[worst] if per_joint[worst] > 0.0 else "",
+        "joint_limits.violation_frames": int((violation > 0.0).any(axis=1).sum()),
+        "joint_limits.near_limit_frames": int(near.sum()),
+        "joint_limits.near_limit_fraction": float(near.mean()),
+    }
+    for name, value in zip(robot.joint_names, per_joint.tolist(), strict=True):
+        out[f"joint_limits.violation_rad.{name}"] = value
+    return out

@@ -1,0 +1,422 @@
+"""Self-collision filter: penetration between G1 links, on the convex hulls of the link meshes.
+
+Geometry
+--------
+Every mesh geom of the MJCF (the visual STL meshes, 35 on 30 bodies: the torso carries torso, logo
+and head meshes, each wrist_yaw link its rubber hand) is loaded with trimesh and placed in its
+body frame with the geom pose **as authored in the MJCF** (``mujoco.MjSpec``: ``geom.pos``,
+``geom.quat``, ``mesh.scale``).  MuJoCo's compiled ``model.geom_pos/geom_quat`` are *not* used: the
+compiler re-centres mesh vertices on their inertial frame and moves the geom pose to compensate, so
+raw STL vertices placed with the compiled pose would be wrong by centimetres.  (Tested: the placed
+vertices coincide with ``model.mesh_vert`` placed by ``data.geom_xpos/geom_xmat`` to 1e-8 m.)
+
+Each link mesh is replaced by its convex hull (``geometry = "convex_hull"``), collided with
+python-fcl's GJK/EPA (libccd), so a collision comes with a penetration depth: the length of the
+smallest translation that separates the two hulls, in metres.  The triangle-mesh alternative
+(``geometry = "mesh"``, fcl BVH models) only reports *whether* surfaces intersect: its "depth" is
+that of one triangle pair, not a separation distance, and a link fully inside another (no surface
+crossing) is not seen.  Measured on 6,000 frames of gesture-like motion plus 600 frames with
+constructed hand-through-torso poses (``perf/filters.py``; figures are in its output and the filter
+report): every frame in which the meshes intersect is a hull collision too (hull ⊇ mesh); hulls
+additionally flag frames where links are close but the meshes do not touch, the hull filling the
+meshes' concavities (torso flanks under the arms, hip and pelvis shells), with hull depths of a few
+millimetres on those frames.  The depth threshold of the rule sits above that over-approximation.
+Hulls are also 2-4x cheaper than BVH meshes per narrow-phase call.
+
+Pairs
+-----
+Link pairs are all pairs of the 30 bodies except parent-child pairs (their meshes overlap at the
+joint) and, with the default policy, link pairs whose hulls already touch in the standing pose
+(measured: left/right knee-ankle_roll and waist_yaw-torso), because a touching structural overlap
+is not a defect: 435 - 29 - 3 = 403 link pairs, 546 mesh pairs.
+
+Acceleration (verdicts identical to the brute-force all-pairs check)
+--------------------------------------------------------------------
+Per chunk of frames, vectorised over frames and mesh pairs:
+
+1. bounding spheres of the hulls (centre = centre of the hull's bounding box in its body frame):
+   a pair with ``|c_a - c_b| > r_a + r_b + margin`` cannot touch;
+2. oriented bounding boxes of the hulls (trimesh's minimum-volume OBB), in the frame of link ``a``:
+   the separating-axis test on the 15 box axes; separated boxes cannot contain touching hulls;
+3. only the remaining (frame, pair) candidates go to fcl, with hull ``a`` fixed at the identity and
+   hull ``b`` at the relative pose ``R_a^T R_b``, ``R_a^T (p_b - p_a)`` (one transform per call).
+
+Both culls are conservative (the containers contain the hulls, and the margin of 0.1 mm exceeds
+GJK's tolerance), so skipped pairs are exactly pairs fcl would call separated.  The brute-force
+reference (:meth:`SelfCollisionChecker.check_brute_force`) sets every hull's world pose and calls fcl
+on all 546 pairs of every frame.
+
+Statistics per clip: ``max_depth_m`` (deepest penetration over frames and pairs, 0 without
+collision), ``collision_frames`` (frames where any pair collides, any depth), ``collision_fraction``,
+``worst_pair`` (``"link_a|link_b"``, parent-side link first, ``""`` without collision),
+``worst_frame`` (-1 without collision) and ``link_pairs`` (pairs checked).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import fcl
+import mujoco
+import numpy as np
+import trimesh
+
+from beat2g1.robot import G1, BodyPoses, RobotAssetError, fk
+from beat2g1.rotations import quat_wxyz_to_matrix
+from filters.clip import ClipKinematics
+from filters.rules import Rule
+
+GEOMETRIES = ("convex_hull", "mesh")
+PAIR_POLICIES = ("exclude_parent_child_and_standing_contacts", "exclude_parent_child")
+#: Culling margin (m): far larger than GJK's tolerance, far smaller than any geometry.
+CULL_MARGIN_M = 1e-4
+#: Frames per vectorised culling chunk (bounded memory: ~200 kB per frame of temporaries).
+CHUNK_FRAMES = 512
+
+RULES = (
+    Rule("self_collision", "max_depth_m", "self_collision.max_depth_m", "m",
+         "links penetrate deeper than the allowed depth"),
+    Rule("self_collision", "collision_fraction", "self_collision.collision_fraction", "1",
+         "links touch in too large a share of the frames"),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class LinkMesh:
+    """One mesh geom of the MJCF, in its body's frame.
+
+    Attributes:
+        name: the MJCF mesh name (e.g. ``"left_rubber_hand"``).
+        body: index of the carrying body in :attr:`G1.body_names`.
+        path: the STL file.
+        vertices, faces: ``(V, 3)`` metres in the body frame, ``(F, 3)`` vertex indices.
+        hull_vertices, hull_faces: the convex hull of ``vertices``.
+    """
+
+    name: str
+    body: int
+    path: Path
+    vertices: np.ndarray
+    faces: np.ndarray
+    hull_vertices: np.ndarray
+    hull_faces: np.ndarray
+
+
+@functools.cache
+def link_meshes(robot: G1) -> tuple[LinkMesh, ...]:
+    """Load every mesh geom of ``robot``'s MJCF, placed with its authored geom pose (see module doc).
+
+    Raises:
+        RobotAssetError: an STL file is missing or empty, or the MJCF uses a mesh/geom feature this
+            loader does not reproduce (mesh ``refpos``/``refquat``, non-quaternion geom orientation).
+    """
+    path = robot.asset.mjcf_path
+    spec = mujoco.MjSpec.from_file(str(path))
+    meshdir = Path(spec.meshdir or "")
+    meshdir = meshdir if meshdir.is_absolute() else path.parent / meshdir
+    meshes = {mesh.name: mesh for mesh in spec.meshes}
+    loaded = []
+    for geom in spec.geoms:
+        if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+            continue
+        mesh = meshes[geom.meshname]
+        where = f"{path}: mesh {mesh.name!r}"
+        if np.any(np.asarray(mesh.refpos) != 0.0) or np.any(np.asarray(mesh.refquat) != [1.0, 0.0, 0.0, 0.0]):
+            raise RobotAssetError(f"{where}: refpos/refquat are not supported by the self-collision loader")
+        if geom.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT:
+            raise RobotAssetError(f"{where}: geom orientation given as {geom.alt.type.name}; expected a quat")
+        stl = Path(mesh.file) if Path(mesh.file).is_absolute() else meshdir / mesh.file
+        if not stl.is_file():
+            raise RobotAssetError(f"{where}: file {stl} does not exist; reinstall the robot asset")
+        surface = trimesh.load(stl, force="mesh")
+        if len(surface.vertices) < 4:
+            raise RobotAssetError(f"{where}: {stl} has {len(surface.vertices)} vertices; expected a closed surface")
+        quat = np.asarray(geom.quat, dtype=np.float64)
+        rotation = quat_wxyz_to_matrix(quat / np.linalg.norm(quat))
+        vertices = (np.asarray(surface.vertices) * np.asarray(mesh.scale)) @ rotation.T + np.asarray(geom.pos)
+        faces = np.asarray(surface.faces, dtype=np.int64)
+        hull = trimesh.Trimesh(vertices, faces, process=False).convex_hull
+        body = robot.body_index(geom.parent.name)
+        arrays = (vertices, faces, np.asarray(hull.vertices, dtype=np.float64), np.asarray(hull.faces, np.int64))
+        for array in arrays:
+            array.setflags(write=False)
+        loaded.append(LinkMesh(mesh.name, body, stl, *arrays))
+    if not loaded:
+        raise RobotAssetError(f"{path}: no mesh geoms; the self-collision filter needs the link meshes")
+    return tuple(loaded)
+
+
+@dataclass(frozen=True)
+class CollisionFrames:
+    """Self-collision of every frame of a clip.
+
+    Attributes:
+        colliding: ``(T,)`` some link pair touches or penetrates.
+        depth_m: ``(T,)`` deepest penetration of the frame in metres (0 where none).
+        worst_pair: ``(T,)`` index into :attr:`SelfCollisionChecker.link_pair_names` of the deepest
+            pair of the frame, -1 where none.
+        pair_depth_m: ``(L,)`` deepest penetration of each link pair over the clip, -1 if it never touches.
+        counts: (frame, mesh pair) tests done at each stage: ``"pairs"`` (all), ``"sphere"``
+            (passed the sphere cull), ``"box"`` (passed the box cull), ``"narrow"`` (fcl calls).
+    """
+
+    colliding: np.ndarray
+    depth_m: np.ndarray
+    worst_pair: np.ndarray
+    pair_depth_m: np.ndarray
+    counts: dict[str, int]
+
+
+class SelfCollisionChecker:
+    """Collision model of one robot: link meshes, checked pairs, culling volumes, fcl objects.
+
+    Args:
+        robot: the embodiment.
+        geometry: ``"convex_hull"`` (GJK/EPA penetration depth) or ``"mesh"`` (BVH triangle meshes;
+            verdict only, see the module docstring).
+        pairs: one of :data:`PAIR_POLICIES`.
+    """
+
+    def __init__(self, robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]):
+        if geometry not in GEOMETRIES:
+            raise ValueError(f"geometry: expected one of {', '.join(GEOMETRIES)}, got {geometry!r}")
+        if pairs not in PAIR_POLICIES:
+            raise ValueError(f"pairs: expected one of {', '.join(PAIR_POLICIES)}, got {pairs!r}")
+        self.robot, self.geometry, self.pairs = robot, geometry, pairs
+        self.meshes = link_meshes(robot)
+        self._mesh_body = np.array([mesh.body for mesh in self.meshes])
+        # Identity-posed copy ("anchor") and freely posed copy ("moving") of every mesh: a geometry
+        # must not be shared between two fcl objects (each takes ownership of its pointer).
+        self._anchor = [fcl.CollisionObject(self._shape(mesh)) for mesh in self.meshes]
+        self._moving = [fcl.CollisionObject(self._shape(mesh)) for mesh in self.meshes]
+        self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
+        self._culling_volumes()
+        self._choose_pairs()
+
+    @staticmethod
+    @functools.cache
+    def for_robot(robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]) -> SelfCollisionChecker:
+        """The (cached) checker for ``robot``; building one loads the meshes (about 1 s)."""
+        return SelfCollisionChecker(robot, geometry, pairs)
+
+    def _shape(self, mesh: LinkMesh):
+        if self.geometry == "convex_hull":
+            faces = np.column_stack([np.full(len(mesh.hull_faces), 3), mesh.hull_faces]).ravel()
+            return fcl.Convex(mesh.hull_vertices, len(mesh.hull_faces), faces)
+        model = fcl.BVHModel()
+        model.beginModel(len(mesh.vertices), len(mesh.faces))
+        model.addSubModel(mesh.vertices, mesh.faces)
+        model.endModel()
+        return model
+
+    def _culling_volumes(self) -> None:
+        centres, radii, box_rotation, box_centre, box_half = [], [], [], [], []
+        for mesh in self.meshes:
+            points = mesh.hull_vertices
+            centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+            centres.append(centre)
+            radii.append(np.linalg.norm(points - centre, axis=1).max())
+            # Box axes: principal axes of the hull's vertices (a min-volume OBB costs ~0.1 s per mesh).
+            middle = points.mean(axis=0)
+            rotation = np.linalg.eigh(np.cov((points - middle).T))[1]
+            local = (points - middle) @ rotation
+            middle = middle + rotation @ (0.5 * (local.min(axis=0) + local.max(axis=0)))
+            half = np.abs((points - middle) @ rotation).max(axis=0)  # contains every hull vertex
+            box_rotation.append(rotation)
+            box_centre.append(middle)
+            box_half.append(half)
+        self._sphere_centre, self._sphere_radius = np.array(centres), np.array(radii)
+        self._box_rotation, self._box_centre = np.array(box_rotation), np.array(box_centre)
+        self._box_half = np.array(box_half) + 0.5 * CULL_MARGIN_M
+
+    def _choose_pairs(self) -> None:
+        robot = self.robot
+        parents = robot.body_parents
+        links = [(a, b) for a, b in itertools.combinations(range(robot.num_bodies), 2)
+                 if parents[a] != b and parents[b] != a]
+        meshes_of = {b: np.flatnonzero(self._mesh_body == b) for b in range(robot.num_bodies)}
+        excluded: list[tuple[int, int]] = []
+        if self.pairs == "exclude_parent_child_and_standing_contacts":
+            everything = self._expand(links, meshes_of)
+            standing = robot.standing_qpos[None]
+            poses = fk(standing[:, :3], standing[:, 3:7], standing[:, 7:], robot, sole_points=False)
+            touching = self._brute_force(poses, *everything, len(links)).pair_depth_m >= 0.0
+            excluded = [pair for pair, hit in zip(links, touching, strict=True) if hit]
+            links = [pair for pair, hit in zip(links, touching, strict=True) if not hit]
+        self.link_pairs = np.array(links, dtype=np.int64).reshape(-1, 2)
+        self.link_pair_names = tuple(self._name(pair) for pair in links)
+        self.excluded_link_pairs = tuple(self._name(pair) for pair in excluded)
+        self.mesh_pairs, self.mesh_pair_link = self._expand(links, meshes_of)
+
+    def _name(self, pair: tuple[int, int]) -> str:
+        return f"{self.robot.body_names[pair[0]]}|{self.robot.body_names[pair[1]]}"
+
+    @staticmethod
+    def _expand(links, meshes_of) -> tuple[np.ndarray, np.ndarray]:
+        pairs, owner = [], []
+        for k, (a, b) in enumerate(links):
+            for i, j in itertools.product(meshes_of[a], meshes_of[b]):
+                pairs.append((i, j))
+                owner.append(k)
+        return np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(owner, dtype=np.int64)
+
+    @property
+    def num_link_pairs(self) -> int:
+        return len(self.link_pair_names)
+
+    # ----------------------------------------------------------------------------------------------
+    def check(self, poses: BodyPoses) -> CollisionFrames:
+        """Self-collision of every frame, with the two culls of the module docstring and fcl."""
+        self._check_poses(poses)
+        frames = poses.positions.shape[0]
+        # Frame-last storage behind the BodyPoses views: (B, 3, T) and (B, 3, 3, T).
+        position = poses.positions.transpose(1, 2, 0)
+        rotation = poses.rotations.transpose(1, 2, 3, 0)
+        hits_t, hits_pair, hits_depth = [], [], []
+        counts = {"pairs": frames * len(self.mesh_pairs), "sphere": 0, "box": 0, "narrow": 0}
+        for start in range(0, frames, CHUNK_FRAMES):
+            stop = min(start + CHUNK_FRAMES, frames)
+            t, pair, rel_rotation, rel_translation = self._candidates(
+                position[..., start:stop], rotation[..., start:stop], counts)
+            depth = self._narrow_phase(pair, rel_rotation, rel_translation)
+            hit = depth >= 0.0
+            hits_t.append(t[hit] + start)
+            hits_pair.append(pair[hit])
+            hits_depth.append(depth[hit])
+        counts["narrow"] = counts["box"]
+        return self._summarise(frames, np.concatenate(hits_t), np.concatenate(hits_pair),
+                               np.concatenate(hits_depth), counts)
+
+    def check_brute_force(self, poses: BodyPoses) -> CollisionFrames:
+        """Reference check: every hull placed in the world frame, fcl on every mesh pair of every frame."""
+        self._check_poses(poses)
+        return self._brute_force(poses, self.mesh_pairs, self.mesh_pair_link, self.num_link_pairs)
+
+    def _check_poses(self, poses: BodyPoses) -> None:
+        if poses.asset_sha256 != self.robot.asset.sha256 or poses.positions.shape[1] != self.robot.num_bodies:
+            raise ValueError(
+                f"poses: computed for robot asset {poses.asset_sha256[:12]} with {poses.positions.shape[1]} "
+                f"bodies; this checker's robot is {self.robot.asset.sha256[:12]} with {self.robot.num_bodies}"
+            )
+
+    def _brute_force(self, poses: BodyPoses, mesh_pairs, pair_link, num_links) -> CollisionFrames:
+        frames = poses.positions.shape[0]
+        world = self._moving
+        hits_t, hits_pair, hits_depth = [], [], []
+        for t in range(frames):
+            for obj, body in zip(world, self._mesh_body, strict=True):
+                obj.setRotation(poses.rotations[t, body])
+                obj.setTranslation(poses.positions[t, body])
+            for k, (a, b) in enumerate(mesh_pairs):
+                result = fcl.CollisionResult()
+                if fcl.collide(world[a], world[b], self._request, result):
+                    hits_t.append(t)
+                    hits_pair.append(k)
+                    hits_depth.append(max(0.0, result.contacts[0].penetration_depth))
+        total = frames * len(mesh_pairs)
+        counts = {"pairs": total, "sphere": total, "box": total, "narrow": total}
+        return self._summarise(frames, np.array(hits_t, dtype=np.int64), np.array(hits_pair, dtype=np.int64),
+                               np.array(hits_depth, dtype=np.float64), counts, pair_link, num_links)
+
+    def _candidates(self, position, rotation, counts):
+        """(frame, mesh pair) candidates surviving both culls, with ``b``'s pose in ``a``'s frame."""
+        a, b = self.mesh_pairs[:, 0], self.mesh_pairs[:, 1]
+        body = self._mesh_body
+        # 1. Bounding spheres: world centres (G, 3, n) = p_body + R_body c.
+        rot_g = rotation[body]
+        centre = position[body] + np.einsum("gijt,gj->git", rot_g, self._sphere_centre)
+        gap = centre[a] - centre[b]
+        distance2 = np.einsum("pit,pit->pt", gap, gap)
+        reach = self._sphere_radius[a] + self._sphere_radius[b] + CULL_MARGIN_M
+        pair, t = np.nonzero(distance2 <= (reach * reach)[:, None])
+        counts["sphere"] += pair.size
+        # Relative pose of b in a's body frame: R = R_a^T R_b, p = R_a^T (p_b - p_a).
+        ba, bb = body[a[pair]], body[b[pair]]
+        rot_a = rotation[ba, :, :, t]                                       # (n, 3, 3)
+        rot_b = rotation[bb, :, :, t]
+        rel_rotation = np.matmul(rot_a.transpose(0, 2, 1), rot_b)
+        rel_translation = np.einsum("nji,nj->ni", rot_a, position[bb, :, t] - position[ba, :, t])
+        # 2. Oriented boxes, separating-axis test in a's frame (15 axes).
+        ga, gb = a[pair], b[pair]
+        box_a = self._box_rotation[ga]
+        axes_b = np.matmul(rel_rotation, self._box_rotation[gb])            # b's box axes in a's frame
+        centre_b = np.einsum("nij,nj->ni", rel_rotation, self._box_centre[gb]) + rel_translation
+        c = np.matmul(box_a.transpose(0, 2, 1), axes_b)                     # C_ij = A_i . B_j
+        abs_c = np.abs(c) + 1e-12
+        d = np.einsum("nji,nj->ni", box_a, centre_b - self._box_centre[ga])  # centre offset on A's axes
+        ea, eb = self._box_half[ga], self._box_half[gb]
+        separated = (np.abs(d) > ea + np.einsum("nij,nj->ni", abs_c, eb)).any(axis=1)
+        d_b = np.einsum("nij,ni->nj", c, d)
+        separated |= (np.abs(d_b) > eb + np.einsum("nij,ni->nj", abs_c, ea)).any(axis=1)
+        for i, j in itertools.product(range(3), range(3)):
+            i1, i2, j1, j2 = (i + 1) % 3, (i + 2) % 3, (j + 1) % 3, (j + 2) % 3
+            radius = (ea[:, i1] * abs_c[:, i2, j] + ea[:, i2] * abs_c[:, i1, j]
+                      + eb[:, j1] * abs_c[:, i, j2] + eb[:, j2] * abs_c[:, i, j1])
+            separated |= np.abs(d[:, i2] * c[:, i1, j] - d[:, i1] * c[:, i2, j]) > radius
+        keep = ~separated
+        counts["box"] += int(keep.sum())
+        return t[keep], pair[keep], rel_rotation[keep], rel_translation[keep]
+
+    def _narrow_phase(self, pair: np.ndarray, rel_rotation: np.ndarray, rel_translation: np.ndarray) -> np.ndarray:
+        """fcl on each candidate: depth in metres, -1 where separated."""
+        depth = np.full(pair.size, -1.0)
+        anchor, moving, request = self._anchor, self._moving, self._request
+        a_list = self.mesh_pairs[pair, 0].tolist()
+        b_list = self.mesh_pairs[pair, 1].tolist()
+        for k, (a, b) in enumerate(zip(a_list, b_list, strict=True)):
+            obj = moving[b]
+            obj.setRotation(rel_rotation[k])
+            obj.setTranslation(rel_translation[k])
+            result = fcl.CollisionResult()
+            if fcl.collide(anchor[a], obj, request, result):
+                depth[k] = max(0.0, result.contacts[0].penetration_depth)
+        return depth
+
+    def _summarise(self, frames, t, pair, depth, counts, pair_link=None, num_links=None) -> CollisionFrames:
+        pair_link = self.mesh_pair_link if pair_link is None else pair_link
+        num_links = self.num_link_pairs if num_links is None else num_links
+        link = pair_link[pair]
+        colliding = np.zeros(frames, dtype=bool)
+        colliding[t] = True
+        frame_depth = np.zeros(frames)
+        worst = np.full(frames, -1, dtype=np.int64)
+        if t.size:
+            order = np.lexsort((depth, t))           # by frame, then depth: last of each frame is deepest
+            last = np.r_[t[order][1:] != t[order][:-1], True]
+            chosen = order[last]
+            frame_depth[t[chosen]] = depth[chosen]
+            worst[t[chosen]] = link[chosen]
+        pair_depth = np.full(num_links, -1.0)
+        np.maximum.at(pair_depth, link, depth)
+        return CollisionFrames(colliding=colliding, depth_m=frame_depth, worst_pair=worst,
+                               pair_depth_m=pair_depth, counts=counts)
+
+
+def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+    """Per-clip self-collision statistics (module docstring) under ``config.self_collision``."""
+    section = config.self_collision
+    checker = SelfCollisionChecker.for_robot(clip.robot, section.geometry, section.pairs)
+    frames = checker.check(clip.poses)
+    return summary(frames, checker, section)
+
+
+def summary(frames: CollisionFrames, checker: SelfCollisionChecker, section) -> dict[str, float | int | str]:
+    """The statistics row of a :class:`CollisionFrames` (also used for the brute-force reference)."""
+    worst_frame = int(np.argmax(frames.depth_m)) if frames.colliding.any() else -1
+    if worst_frame >= 0 and not frames.colliding[worst_frame]:
+        worst_frame = int(np.flatnonzero(frames.colliding)[0])
+    collisions = int(frames.colliding.sum())
+    worst_pair = checker.link_pair_names[frames.worst_pair[worst_frame]] if worst_frame >= 0 else ""
+    return {
+        "self_collision.geometry": section.geometry,
+        "self_collision.pairs": section.pairs,
+        "self_collision.link_pairs": checker.num_link_pairs,
+        "self_collision.max_depth_m": float(frames.depth_m.max(initial=0.0)),
+        "self_collision.collision_frames": collisions,
+        "self_collision.collision_fraction": collisions / frames.colliding.size,
+        "self_collision.worst_pair": worst_pair,
+        "self_collision.worst_frame": worst_frame,
+    }

@@ -1,0 +1,44 @@
+"""Smoothness filter: jerk of the world-space body positions, as the paper's Jerk metric defines it.
+
+For body ``b`` at world position ``p_tb`` (m, from forward kinematics of the full floating-base
+motion), with ``T`` frames at ``fps``:
+
+    j_tb = | p_{t+3,b} - 3 p_{t+2,b} + 3 p_{t+1,b} - p_tb | fps^3      m/s^3,  t = 0..T-4
+
+(third-order forward finite difference scaled by fps^3; metrics.md §1).  All 30 G1 bodies count.
+Statistics: ``jerk_mean_m_s3`` (mean over all valid frame-body pairs: the paper's per-clip Jerk),
+``jerk_p99_m_s3`` (99th percentile, linear interpolation) and ``jerk_max_m_s3``.  Clips shorter than
+4 frames have no valid pair and report 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from filters.clip import ClipKinematics
+from filters.rules import Rule
+
+PERCENTILE = 99.0
+
+RULES = (
+    Rule("smoothness", "jerk_mean_m_s3", "smoothness.jerk_mean_m_s3", "m/s^3",
+         "the motion is jerky on average"),
+    Rule("smoothness", "jerk_p99_m_s3", "smoothness.jerk_p99_m_s3", "m/s^3",
+         "the motion has jerky bursts"),
+)
+
+
+def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+    """Per-clip jerk statistics (module docstring); ``config`` has no parameters for it."""
+    frames = clip.num_frames
+    if frames < 4:
+        return {"smoothness.jerk_mean_m_s3": 0.0, "smoothness.jerk_p99_m_s3": 0.0, "smoothness.jerk_max_m_s3": 0.0}
+    # Frame-last storage behind the BodyPoses view: (B, 3, T), contiguous along frames.
+    p = clip.poses.positions.transpose(1, 2, 0)
+    third = (p[..., 3:] - p[..., :-3]) + 3.0 * (p[..., 1:-2] - p[..., 2:-1])
+    jerk = np.sqrt(np.einsum("bit,bit->bt", third, third)).ravel() * clip.fps**3
+    return {
+        "smoothness.jerk_mean_m_s3": float(jerk.mean()),
+        "smoothness.jerk_p99_m_s3": float(np.percentile(jerk, PERCENTILE)),
+        "smoothness.jerk_max_m_s3": float(jerk.max()),
+    }

@@ -1,0 +1,116 @@
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from beat2g1.motion import RobotMotion
+from beat2g1.robot import fk
+from filters import decide
+from filters.self_collision import link_meshes, statistics
+from filters.statistics import clip_statistics
+from filters.synthetic import HAND_IN_TORSO, gesture_motion, standing_motion, with_joints
+from tests.filters.conftest import clip_of
+
+
+def mujoco_pose(robot, qpos):
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(robot.model, data)
+    return data
+
+
+def mesh_geoms(robot) -> dict[str, int]:
+    model = robot.model
+    return {model.mesh(model.geom_dataid[g]).name: g for g in range(model.ngeom)
+            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH}
+
+
+def test_mesh_vertices_coincide_with_mujoco_at_a_random_pose(robot):
+    rng = np.random.default_rng(7)
+    quat = rng.normal(size=4)
+    qpos = np.concatenate([[0.3, -0.2, 0.9], quat / np.linalg.norm(quat),
+                           rng.uniform(robot.joint_lower, robot.joint_upper)])
+    data = mujoco_pose(robot, qpos)
+    poses = fk(qpos[None, :3], qpos[None, 3:7], qpos[None, 7:], robot)
+    model, geoms = robot.model, mesh_geoms(robot)
+    meshes = link_meshes(robot)
+    assert len(meshes) == len(geoms) == 35
+    for mesh in meshes:
+        g = geoms[mesh.name]
+        assert model.geom_bodyid[g] - 1 == mesh.body
+        mine = mesh.vertices @ poses.rotations[0, mesh.body].T + poses.positions[0, mesh.body]
+        m = model.geom_dataid[g]
+        local = model.mesh_vert[model.mesh_vertadr[m]:model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+        theirs = local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+        # MuJoCo de-duplicates and re-centres vertices: compare the point sets both ways.
+        assert cKDTree(mine).query(theirs)[0].max() < 1e-6, mesh.name
+        assert cKDTree(theirs).query(mine)[0].max() < 1e-6, mesh.name
+
+
+def test_standing_pose_collides_with_nothing_and_excludes_structural_contacts(robot, checker, config):
+    stats = statistics(clip_of(standing_motion(3, robot), robot), config)
+    assert stats["self_collision.collision_frames"] == 0 and stats["self_collision.max_depth_m"] == 0.0
+    assert stats["self_collision.worst_pair"] == "" and stats["self_collision.worst_frame"] == -1
+    assert set(checker.excluded_link_pairs) == {"left_knee_link|left_ankle_roll_link",
+                                                "right_knee_link|right_ankle_roll_link", "waist_yaw_link|torso_link"}
+    assert checker.num_link_pairs == 30 * 29 // 2 - 29 - 3
+    assert not any(a == robot.body_names[robot.body_parents[robot.body_names.index(b)]]
+                   for a, b in (name.split("|") for name in checker.link_pair_names))
+
+
+def hull_overlap(a: np.ndarray, b: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Overlap of two convex point sets along each unit direction: max_a n.a - min_b n.b (>= depth)."""
+    return (a @ directions.T).max(axis=0) - (b @ directions.T).min(axis=0)
+
+
+def test_hand_through_torso_has_the_right_pair_and_depth(robot, checker, config):
+    motion = with_joints(standing_motion(5, robot), HAND_IN_TORSO, robot=robot)
+    clip = clip_of(motion, robot)
+    stats = statistics(clip, config)
+    depth = stats["self_collision.max_depth_m"]
+    assert stats["self_collision.worst_pair"] == "torso_link|left_wrist_yaw_link"
+    assert stats["self_collision.collision_frames"] == 5 and 0.03 < depth < 0.06
+    # Independent 1: MuJoCo's own convex collision of the same two mesh geoms (its GJK/EPA, its mesh loading).
+    geoms = mesh_geoms(robot)
+    data = mujoco_pose(robot, motion.qpos[0])
+    distance = mujoco.mj_geomDistance(robot.model, data, geoms["torso_link"], geoms["left_rubber_hand"], 0.0, None)
+    assert abs(-distance - depth) < 1e-3
+    # Independent 2: the penetration depth is the minimum over directions of the hulls' overlap.
+    meshes = {m.name: m for m in link_meshes(robot)}
+    torso, hand = meshes["torso_link"], meshes["left_rubber_hand"]
+    a = clip.poses.positions[0, torso.body] + torso.hull_vertices @ clip.poses.rotations[0, torso.body].T
+    b = clip.poses.positions[0, hand.body] + hand.hull_vertices @ clip.poses.rotations[0, hand.body].T
+    k = np.arange(20000) + 0.5
+    polar, azimuth = np.arccos(1 - 2 * k / k.size), np.pi * (1 + 5**0.5) * k
+    sphere = np.column_stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)])
+    overlap = hull_overlap(a, b, sphere)
+    assert overlap.min() >= depth - 1e-6                              # EPA found the minimum...
+    assert overlap.min() - depth < 1e-3                                # ...and no direction does much better
+    assert decide(clip_statistics(clip, config), config).failed_filters == ("self_collision",)
+
+
+def test_accelerated_check_agrees_with_brute_force(robot, checker):
+    frames = 240
+    motion = gesture_motion(frames, seed=11, robot=robot)
+    q = motion.q.copy()
+    # Blend into and out of the hand-in-torso pose over frames 60-180: shallow to deep collisions.
+    weight = np.clip(1.0 - np.abs(np.arange(frames) - 120) / 60.0, 0.0, 1.0)
+    for name, value in HAND_IN_TORSO.items():
+        j = robot.joint_index(name)
+        q[:, j] = (1 - weight) * q[:, j] + weight * value
+    blended = RobotMotion(motion.root_pos, motion.root_quat_wxyz, q)
+    poses = fk(blended.root_pos, blended.root_quat_wxyz, blended.q, robot)
+    fast, slow = checker.check(poses), checker.check_brute_force(poses)
+    assert fast.colliding.sum() > 20                                  # the test does exercise collisions
+    np.testing.assert_array_equal(fast.colliding, slow.colliding)
+    assert np.abs(fast.depth_m - slow.depth_m).max() < 1e-3
+    np.testing.assert_array_equal(fast.pair_depth_m >= 0, slow.pair_depth_m >= 0)
+    assert fast.counts["narrow"] < slow.counts["narrow"] / 20          # the culls do skip most pairs
+
+
+def test_poses_of_another_robot_are_rejected(robot, checker):
+    motion = standing_motion(2, robot)
+    poses = fk(motion.root_pos, motion.root_quat_wxyz, motion.q, robot)
+    from dataclasses import replace
+    with pytest.raises(ValueError, match="robot asset"):
+        checker.check(replace(poses, asset_sha256="0" * 64))
