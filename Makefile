@@ -29,6 +29,7 @@ perf: $(STAMP)
 	$(BIN)/python perf/fk.py
 	$(BIN)/python perf/smplx_fk.py
 	$(BIN)/python perf/segment.py
+	$(BIN)/python perf/retarget.py
 
 clean:
 	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache

@@ -89,8 +89,9 @@ def draw_clip(qpos_file: Path, png: Path, robot: G1, frames: int = 6) -> Path:
         qpos = data["qpos"]
     picks = np.linspace(0, len(qpos) - 1, frames).round().astype(int)
     poses = fk(qpos[picks, :3], qpos[picks, 3:7], qpos[picks, 7:], robot)
-    tiles = [draw_pose(robot, poses, k, f"{qpos_file.stem} t={t / 30:.1f}s") for k, t in enumerate(picks)]
-    if not cv2.imwrite(str(png), contact_sheet(tiles, columns=3, footer=f"g1.xml sha256 {robot.asset.sha256}")):
+    tiles = [draw_pose(robot, poses, k, f"t = {t / 30:.1f} s") for k, t in enumerate(picks)]
+    footer = f"clip {qpos_file.stem} retargeted to the G1 | g1.xml sha256 {robot.asset.sha256}"
+    if not cv2.imwrite(str(png), contact_sheet(tiles, columns=3, footer=footer)):
         raise OSError(f"could not write {png}")
     return png
 
