@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import Audio, Beat2Motion, Word, load_audio, load_motion, save_audio, save_motion
 
 CLIP_FORMAT_VERSION = 1
@@ -60,9 +61,8 @@ class ClipRecord:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1) + "\n")
 
 
 def write_clip(folder: str | os.PathLike[str], record: ClipRecord, motion: Beat2Motion, audio: Audio) -> Path:

@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import Audio, Beat2Error, Beat2Motion, Take, Word, discover, load_take
 from beat2g1.clip_files import ClipRecord, write_clip
 
@@ -233,10 +234,8 @@ def segment_corpus(
         "takes": [{**asdict(o), "dropped": [asdict(d) | {"words": [w.text for w in d.words]} for d in o.dropped]}
                   for o in outcomes],
     }
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = out / "segment_report.json.tmp"
-    tmp.write_text(json.dumps(report, indent=1) + "\n")
-    os.replace(tmp, out / "segment_report.json")
+    with atomic_path(out / "segment_report.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=1) + "\n")
     return outcomes
 
 

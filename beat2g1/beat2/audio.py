@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import soundfile
 
-from beat2g1.beat2._files import atomic_path
+from beat2g1.atomic import atomic_path
 from beat2g1.beat2.errors import AudioFileError
 
 AUDIO_SAMPLE_RATE = 16000

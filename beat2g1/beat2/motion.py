@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beat2g1.beat2._files import atomic_path
+from beat2g1.atomic import atomic_path
 from beat2g1.beat2.errors import FrameRateError, MotionFileError, NonFiniteFramesError
 
 MOTION_FPS = 30

@@ -25,7 +25,7 @@ from praatio.utilities import errors as praat_errors
 from praatio.utilities import textgrid_io
 from praatio.utilities.constants import INTERVAL_TIER
 
-from beat2g1.beat2._files import atomic_path
+from beat2g1.atomic import atomic_path
 from beat2g1.beat2.errors import IntervalOrderError, TextGridError, WordsBeyondAudioError
 
 SILENCE_TOKENS = frozenset({"", "sil", "sp", "spn", "<eps>"})  # MFA conventions: treated as pauses, not words

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from beat2g1.arrays import as_frames
+from beat2g1.atomic import atomic_path
 from beat2g1.motion.frame39 import FEATURE_NAMES
 
 NORM_STATS_VERSION = 1
@@ -118,10 +119,8 @@ class NormStats:
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write JSON (atomically: a temporary file renamed into place)."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], feature_names: tuple[str, ...] | None = FEATURE_NAMES) -> NormStats:

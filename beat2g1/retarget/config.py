@@ -78,7 +78,9 @@ class RetargetConfig:
         error_decrease: GMR's rule instead: stop when the stage error drops by less than this.
         velocity_limit: pass mink's ``VelocityLimit`` (by keyword; GMR's call silently drops it).
         collision: hands-vs-body limit, or None.
-        smoothing_cutoff_hz: zero-phase low-pass on the joint trajectories after IK (0: off).
+        smoothing_cutoff_hz: zero-phase low-pass on the joint trajectories after IK (0: off, the
+            default: the warm-started, damped IK adds no jitter of its own, a filter would hide the input's
+            jitter from the high-frequency filter, and at 8 Hz it pushed hands ~2 mm into the torso).
     """
 
     version: int = RETARGET_CONFIG_VERSION

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beat2g1.beat2._files import atomic_path
+from beat2g1.atomic import atomic_path
 from beat2g1.clip_files import list_clips, read_clip
 from beat2g1.retarget.clip import Retargeter, RetargetResult
 from beat2g1.retarget.config import RetargetConfig

@@ -1,4 +1,4 @@
-"""Atomic file replacement shared by the BEAT2 writers."""
+"""Atomic file replacement shared by every writer: readers never see a half-written file."""
 
 from __future__ import annotations
 
