@@ -30,6 +30,7 @@ perf: $(STAMP)
 	$(BIN)/python perf/smplx_fk.py
 	$(BIN)/python perf/segment.py
 	$(BIN)/python perf/retarget.py
+	$(BIN)/python perf/filters.py
 
 clean:
 	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache

@@ -15,13 +15,16 @@ from beat2g1.segment import SegmentConfig
 def _cmd_demo(args: argparse.Namespace) -> int:
     from beat2g1.demo import run_demo
 
-    written, outcomes, rows = run_demo(args.out)
-    for path in written:
+    result = run_demo(args.out)
+    for path in result.written:
         print(f"wrote {path}")
     print(f"sample corpus in {args.out}/sample")
-    _print_segment_summary(outcomes, f"{args.out}/segments")
+    _print_segment_summary(result.segmentation, f"{args.out}/segments")
     print("(the quarantined takes are the sample corpus's deliberately broken files)")
-    _print_retarget_summary(rows, "default", f"{args.out}/g1")
+    _print_retarget_summary(result.retargeting, "default", f"{args.out}/g1")
+    _print_filter_summary(result.decisions, result.quarantined, f"{args.out}/quality/statistics.parquet")
+    print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
+          f"reports in {args.out}/quality/ablation")
     return 0
 
 
@@ -139,6 +142,38 @@ def _print_retarget_summary(rows: list[dict], name: str, out: str) -> None:
     console.print(f"G1 clips in {out}/clips, report {out}/retarget_report.json")
 
 
+def _cmd_filter(args: argparse.Namespace) -> int:
+    from beat2g1.quality import filter_folder
+    from filters import load_config
+
+    table, decisions, quarantined = filter_folder(args.g1, args.out, load_config(args.config),
+                                                  progress=not args.quiet)
+    _print_filter_summary(decisions, quarantined, f"{args.out}/statistics.parquet")
+    return 0
+
+
+def _print_filter_summary(decisions, quarantined: list[dict], stats: str) -> None:
+    from collections import Counter
+
+    from rich.console import Console
+    from rich.table import Table
+
+    speakers = sorted({d.clip_id.split("_")[0] + "_" + d.clip_id.split("_")[1] for d in decisions})
+    table = Table("speaker", "clips", "kept", "dropped", "dropped by (clips)", title="quality filters")
+    for speaker in speakers:
+        mine = [d for d in decisions if d.clip_id.startswith(speaker + "_")]
+        reasons = Counter(f for d in mine for f in d.failed_filters)
+        table.add_row(speaker, str(len(mine)), str(sum(d.keep for d in mine)), str(sum(not d.keep for d in mine)),
+                      ", ".join(f"{name} {count}" for name, count in sorted(reasons.items())))
+    table.add_row("all", str(len(decisions)), str(sum(d.keep for d in decisions)),
+                  str(sum(not d.keep for d in decisions)), "", style="bold")
+    console = Console()
+    console.print(table)
+    for q in quarantined:
+        console.print(f"[red]quarantined[/red] {q['clip_id']}: {q['error']}")
+    console.print(f"statistics of all clips in {stats}; each decision beside its clip (*.decision.json)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="beat2g1",
@@ -192,6 +227,21 @@ def build_parser() -> argparse.ArgumentParser:
                           help="retargeter configuration (default: %(default)s)")
     retarget.add_argument("--quiet", action="store_true", help="no progress bar")
     retarget.set_defaults(run=_cmd_retarget)
+
+    quality = commands.add_parser("filter", help="quality-filter retargeted clips (statistics, then decisions)",
+                                  description="Compute every quality filter's statistics for the clips of "
+                                              "`beat2g1 retarget` (OUT/statistics.parquet, all clips) and decide "
+                                              "keep/drop per clip with every failed rule (<clip>.decision.json).")
+    quality.add_argument("--g1", required=True, help="output folder of `beat2g1 retarget`")
+    quality.add_argument("--out", required=True, help="folder for statistics.parquet")
+    quality.add_argument("--config", default=None, metavar="TOML",
+                         help="filter configuration (default: filters/defaults.toml)")
+    quality.add_argument("--quiet", action="store_true", help="no progress bar")
+    quality.set_defaults(run=_cmd_filter)
+
+    from filters.ablate import configure_parser
+
+    configure_parser(commands.add_parser("ablate", help="apply a threshold grid to stored filter statistics"))
     return parser
 
 
@@ -200,10 +250,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from beat2g1.beat2 import Beat2Error
     from beat2g1.robot import RobotAssetError
     from beat2g1.smplx import BodyModelError
+    from filters import ConfigError
 
     try:
         return args.run(args)
-    except (RobotAssetError, Beat2Error, BodyModelError) as error:
+    except (RobotAssetError, Beat2Error, BodyModelError, ConfigError) as error:
         print(f"beat2g1 {args.command}: {error}", file=sys.stderr)
         return 2
 

@@ -5,25 +5,33 @@
 3. Segment it into utterance clips at speech pauses (``segments/clips``, ``segments/segment_report.json``).
 4. Retarget every clip to the G1 (``g1/clips``, ``g1/retarget_report.json``) and draw six frames of the
    first clip (``g1_clip.png``).
+5. Quality-filter the retargeted clips (``quality/statistics.parquet``, ``g1/clips/*.decision.json``) and
+   run the example threshold ablation on the stored statistics (``quality/ablation/``).
 """
 
 from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+import filters
 from beat2g1 import __version__
 from beat2g1.motion import canonicalize
 from beat2g1.preview import contact_sheet, draw_pose
+from beat2g1.quality import filter_folder
 from beat2g1.retarget import default_config
 from beat2g1.retarget.run import retarget_folder
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 from beat2g1.segment import TakeOutcome, segment_corpus
+from filters import AblationResult, Decision, apply_grid, load_grid, write_reports
+
+EXAMPLE_GRID = Path(filters.__file__).parent / "example_grid.toml"
 
 #: Demo poses: joint angles (rad) set on top of a base pose, "standing" or "zero" (q = 0, the MJCF's
 #: reference configuration: arms down, elbows bent 90 degrees).
@@ -96,10 +104,18 @@ def draw_clip(qpos_file: Path, png: Path, robot: G1, frames: int = 6) -> Path:
     return png
 
 
-def run_demo(out_dir: str | os.PathLike[str],
-             progress: bool = True) -> tuple[list[Path], list[TakeOutcome], list[dict]]:
-    """Steps 1-4 of the module docstring; returns the files written, the segmentation outcomes and the
-    retargeting rows."""
+@dataclass(frozen=True)
+class DemoResult:
+    written: list[Path]
+    segmentation: list[TakeOutcome]
+    retargeting: list[dict]
+    decisions: list[Decision]
+    quarantined: list[dict]
+    ablation: AblationResult
+
+
+def run_demo(out_dir: str | os.PathLike[str], progress: bool = True) -> DemoResult:
+    """Steps 1-5 of the module docstring."""
     out = Path(out_dir)
     robot = load_g1()
     written = write_pose_sheet(out, robot)
@@ -109,4 +125,9 @@ def run_demo(out_dir: str | os.PathLike[str],
                            default_config(), progress=progress)
     first = next(r["clip_id"] for r in rows if r["error"] is None)
     written.append(draw_clip(out / "g1" / "clips" / f"{first}.npz", out / "g1_clip.png", robot))
-    return written, outcomes, rows
+    table, decisions, quarantined = filter_folder(out / "g1", out / "quality", progress=progress)
+    grid = load_grid(EXAMPLE_GRID, table.config)
+    ablation = apply_grid(table, grid)
+    written += list(write_reports(ablation, out / "quality" / "ablation", table, grid,
+                                  str(out / "quality" / "statistics.parquet")).values())
+    return DemoResult(written, outcomes, rows, decisions, quarantined, ablation)

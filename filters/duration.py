@@ -10,6 +10,7 @@ Statistics: ``motion_frames``, ``audio_frames`` (``A fps``, fractional) and ``fr
 from __future__ import annotations
 
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig
 from filters.rules import Rule
 
 RULES = (
@@ -18,7 +19,7 @@ RULES = (
 )
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip duration statistics (module docstring); ``config`` has no parameters for it."""
     audio_frames = clip.audio_seconds * clip.fps
     return {

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig
 from filters.rules import Rule
 
 RULES = (
@@ -42,7 +43,7 @@ def runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip foot-contact statistics (module docstring) under ``config.foot_contact``."""
     section = config.foot_contact
     fps = clip.fps

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig
 from filters.rules import Rule
 
 RULES = (
@@ -31,7 +32,7 @@ RULES = (
 )
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip spectral statistics (module docstring) under ``config.high_frequency``."""
     section = config.high_frequency
     fps, q = clip.fps, clip.motion.q

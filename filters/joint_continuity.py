@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig
 from filters.rules import Rule
 
 RULES = (
@@ -32,7 +33,7 @@ RULES = (
 )
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip continuity statistics (module docstring); ``config`` has no parameters for it."""
     motion, names = clip.motion, clip.robot.joint_names
     q = motion.q

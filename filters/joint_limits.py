@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig
 from filters.rules import Rule
 
 RULES = (
@@ -26,7 +27,7 @@ RULES = (
 )
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip joint-limit statistics (module docstring) under ``config.joint_limits``."""
     margin = config.joint_limits.margin_rad
     robot, q = clip.robot, clip.motion.q

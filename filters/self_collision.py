@@ -5,30 +5,42 @@ Geometry
 Every mesh geom of the MJCF (the visual STL meshes, 35 on 30 bodies: the torso carries torso, logo
 and head meshes, each wrist_yaw link its rubber hand) is loaded with trimesh and placed in its
 body frame with the geom pose **as authored in the MJCF** (``mujoco.MjSpec``: ``geom.pos``,
-``geom.quat``, ``mesh.scale``).  MuJoCo's compiled ``model.geom_pos/geom_quat`` are *not* used: the
-compiler re-centres mesh vertices on their inertial frame and moves the geom pose to compensate, so
-raw STL vertices placed with the compiled pose would be wrong by centimetres.  (Tested: the placed
-vertices coincide with ``model.mesh_vert`` placed by ``data.geom_xpos/geom_xmat`` to 1e-8 m.)
+``geom.quat``, ``mesh.scale``).  MuJoCo's compiled ``model.geom_pos/geom_quat`` are *not* used for
+the STL vertices: the compiler re-centres mesh vertices on their inertial frame and moves the geom
+pose to compensate, so raw STL vertices placed with the compiled pose would be wrong by centimetres.
+(Tested: the placed vertices coincide with ``model.mesh_vert`` placed by ``data.geom_xpos/geom_xmat``
+to 1e-8 m.)
 
-Each link mesh is replaced by its convex hull (``geometry = "convex_hull"``), collided with
-python-fcl's GJK/EPA (libccd), so a collision comes with a penetration depth: the length of the
-smallest translation that separates the two hulls, in metres.  The triangle-mesh alternative
-(``geometry = "mesh"``, fcl BVH models) only reports *whether* surfaces intersect: its "depth" is
-that of one triangle pair, not a separation distance, and a link fully inside another (no surface
-crossing) is not seen.  Measured on 6,000 frames of gesture-like motion plus 600 frames with
-constructed hand-through-torso poses (``perf/filters.py``; figures are in its output and the filter
-report): every frame in which the meshes intersect is a hull collision too (hull ⊇ mesh); hulls
-additionally flag frames where links are close but the meshes do not touch, the hull filling the
-meshes' concavities (torso flanks under the arms, hip and pelvis shells), with hull depths of a few
-millimetres on those frames.  The depth threshold of the rule sits above that over-approximation.
-Hulls are also 2-4x cheaper than BVH meshes per narrow-phase call.
+Each link mesh is replaced by its convex hull (``geometry = "convex_hull"``, the default), because a
+hull pair has a penetration depth: the length of the smallest translation that separates the two
+hulls, in metres.  The triangle-mesh alternative (``geometry = "mesh"``, fcl BVH models) only says
+*whether* surfaces intersect (fcl's BVH "depth" is that of one triangle pair, and a link fully inside
+another is not seen); in that mode the verdict comes from the meshes and the depth of an
+intersecting pair is still measured on its hulls.  Measured by ``perf/filters.py`` on 9,000 frames
+(20 gesture-like clips, 5 with the arms kept close to the body, 5 blending into a hand-through-torso
+pose): every frame in which meshes intersect is a hull collision too (hull contains mesh, 0 mesh-only
+frames); hulls flag 4 % more frames (34 of 881) where links are close but the meshes do not touch, the
+hull filling the meshes' concavities (torso flanks under the arms, hip shells), with hull depths of
+0.8 mm median and 12.5 mm at most on those frames.  The rule's depth threshold sits above that.
+
+Narrow phase and depth
+----------------------
+python-fcl's GJK (libccd) decides whether two hulls intersect.  Its EPA penetration depth is *not*
+used: measured by ``perf/filters.py`` against MuJoCo's native GJK/EPA on the same hulls, fcl's EPA is
+right for most pairs (median error 1 um) but over-estimates deep penetrations of these
+1,000-3,000-vertex hulls by up to 55 mm (p99 19 mm over 1,476 colliding mesh pairs; ``GST_INDEP`` is
+worse), and python-fcl exposes no EPA tolerance or iteration limit.  The depth of each colliding pair
+is therefore computed by ``mujoco.mj_geomDistance`` on the same convex hulls (a private copy of the
+robot model whose mesh geoms are collidable, so MuJoCo builds the hull graphs: about 6 us per call),
+in the world frame.  An independent direction search (the minimum over 20,000 directions of the
+hulls' overlap, pure numpy; an upper bound of the depth) exceeds it by 0 to 0.42 mm.
 
 Pairs
 -----
 Link pairs are all pairs of the 30 bodies except parent-child pairs (their meshes overlap at the
 joint) and, with the default policy, link pairs whose hulls already touch in the standing pose
 (measured: left/right knee-ankle_roll and waist_yaw-torso), because a touching structural overlap
-is not a defect: 435 - 29 - 3 = 403 link pairs, 546 mesh pairs.
+is not a defect: 435 - 29 - 3 = 403 link pairs, 544 mesh pairs.
 
 Acceleration (verdicts identical to the brute-force all-pairs check)
 --------------------------------------------------------------------
@@ -36,15 +48,17 @@ Per chunk of frames, vectorised over frames and mesh pairs:
 
 1. bounding spheres of the hulls (centre = centre of the hull's bounding box in its body frame):
    a pair with ``|c_a - c_b| > r_a + r_b + margin`` cannot touch;
-2. oriented bounding boxes of the hulls (trimesh's minimum-volume OBB), in the frame of link ``a``:
-   the separating-axis test on the 15 box axes; separated boxes cannot contain touching hulls;
+2. oriented bounding boxes of the hulls (principal axes of the hull vertices), in the frame of link
+   ``a``: the separating-axis test on the 15 box axes; separated boxes cannot contain touching hulls;
 3. only the remaining (frame, pair) candidates go to fcl, with hull ``a`` fixed at the identity and
-   hull ``b`` at the relative pose ``R_a^T R_b``, ``R_a^T (p_b - p_a)`` (one transform per call).
+   hull ``b`` at the relative pose ``R_a^T R_b``, ``R_a^T (p_b - p_a)`` (one transform per call);
+4. colliding pairs get their depth from MuJoCo (above).
 
 Both culls are conservative (the containers contain the hulls, and the margin of 0.1 mm exceeds
 GJK's tolerance), so skipped pairs are exactly pairs fcl would call separated.  The brute-force
 reference (:meth:`SelfCollisionChecker.check_brute_force`) sets every hull's world pose and calls fcl
-on all 546 pairs of every frame.
+on all 544 pairs of every frame.  On the 9,000 frames above the two agree on every frame (0 verdict
+mismatches); the culls leave about 9 fcl calls per frame out of 544.
 
 Statistics per clip: ``max_depth_m`` (deepest penetration over frames and pairs, 0 without
 collision), ``collision_frames`` (frames where any pair collides, any depth), ``collision_fraction``,
@@ -67,6 +81,7 @@ import trimesh
 from beat2g1.robot import G1, BodyPoses, RobotAssetError, fk
 from beat2g1.rotations import quat_wxyz_to_matrix
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig, SelfCollisionConfig
 from filters.rules import Rule
 
 GEOMETRIES = ("convex_hull", "mesh")
@@ -91,6 +106,7 @@ class LinkMesh:
     Attributes:
         name: the MJCF mesh name (e.g. ``"left_rubber_hand"``).
         body: index of the carrying body in :attr:`G1.body_names`.
+        geom: index of the geom in the compiled MuJoCo model.
         path: the STL file.
         vertices, faces: ``(V, 3)`` metres in the body frame, ``(F, 3)`` vertex indices.
         hull_vertices, hull_faces: the convex hull of ``vertices``.
@@ -98,6 +114,7 @@ class LinkMesh:
 
     name: str
     body: int
+    geom: int
     path: Path
     vertices: np.ndarray
     faces: np.ndarray
@@ -118,11 +135,16 @@ def link_meshes(robot: G1) -> tuple[LinkMesh, ...]:
     meshdir = Path(spec.meshdir or "")
     meshdir = meshdir if meshdir.is_absolute() else path.parent / meshdir
     meshes = {mesh.name: mesh for mesh in spec.meshes}
+    model = robot.model
+    compiled = iter(g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
     loaded = []
     for geom in spec.geoms:
         if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
             continue
         mesh = meshes[geom.meshname]
+        geom_id = next(compiled, -1)
+        if geom_id < 0 or model.mesh(model.geom_dataid[geom_id]).name != mesh.name:
+            raise RobotAssetError(f"{path}: mesh geoms of the MJCF and of the compiled model differ at {mesh.name!r}")
         where = f"{path}: mesh {mesh.name!r}"
         if np.any(np.asarray(mesh.refpos) != 0.0) or np.any(np.asarray(mesh.refquat) != [1.0, 0.0, 0.0, 0.0]):
             raise RobotAssetError(f"{where}: refpos/refquat are not supported by the self-collision loader")
@@ -143,7 +165,7 @@ def link_meshes(robot: G1) -> tuple[LinkMesh, ...]:
         arrays = (vertices, faces, np.asarray(hull.vertices, dtype=np.float64), np.asarray(hull.faces, np.int64))
         for array in arrays:
             array.setflags(write=False)
-        loaded.append(LinkMesh(mesh.name, body, stl, *arrays))
+        loaded.append(LinkMesh(mesh.name, body, geom_id, stl, *arrays))
     if not loaded:
         raise RobotAssetError(f"{path}: no mesh geoms; the self-collision filter needs the link meshes")
     return tuple(loaded)
@@ -161,6 +183,8 @@ class CollisionFrames:
         pair_depth_m: ``(L,)`` deepest penetration of each link pair over the clip, -1 if it never touches.
         counts: (frame, mesh pair) tests done at each stage: ``"pairs"`` (all), ``"sphere"``
             (passed the sphere cull), ``"box"`` (passed the box cull), ``"narrow"`` (fcl calls).
+        hit_frames, hit_mesh_pairs, hit_depth_m: ``(n,)`` every colliding (frame, mesh pair): the
+            frame, the row of :attr:`SelfCollisionChecker.mesh_pairs`, and the depth.
     """
 
     colliding: np.ndarray
@@ -168,16 +192,22 @@ class CollisionFrames:
     worst_pair: np.ndarray
     pair_depth_m: np.ndarray
     counts: dict[str, int]
+    hit_frames: np.ndarray
+    hit_mesh_pairs: np.ndarray
+    hit_depth_m: np.ndarray
 
 
 class SelfCollisionChecker:
-    """Collision model of one robot: link meshes, checked pairs, culling volumes, fcl objects.
+    """Collision model of one robot: link meshes, checked pairs, culling volumes, fcl and MuJoCo objects.
 
     Args:
         robot: the embodiment.
-        geometry: ``"convex_hull"`` (GJK/EPA penetration depth) or ``"mesh"`` (BVH triangle meshes;
-            verdict only, see the module docstring).
+        geometry: ``"convex_hull"`` or ``"mesh"`` (verdicts from BVH triangle meshes; see the module
+            docstring).
         pairs: one of :data:`PAIR_POLICIES`.
+
+    A checker holds mutable fcl objects and a MuJoCo ``MjData``: use one per thread (processes each
+    build their own through :meth:`for_robot`).
     """
 
     def __init__(self, robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]):
@@ -192,15 +222,19 @@ class SelfCollisionChecker:
         # must not be shared between two fcl objects (each takes ownership of its pointer).
         self._anchor = [fcl.CollisionObject(self._shape(mesh)) for mesh in self.meshes]
         self._moving = [fcl.CollisionObject(self._shape(mesh)) for mesh in self.meshes]
-        self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
+        self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+        self._depth_model = _depth_model(robot)
+        self._depth_data = mujoco.MjData(self._depth_model)
+        geoms = np.array([mesh.geom for mesh in self.meshes])
+        self._geom_offset = self._depth_model.geom_pos[geoms].copy()
+        self._geom_rotation = quat_wxyz_to_matrix(self._depth_model.geom_quat[geoms])
         self._culling_volumes()
         self._choose_pairs()
 
     @staticmethod
-    @functools.cache
     def for_robot(robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]) -> SelfCollisionChecker:
         """The (cached) checker for ``robot``; building one loads the meshes (about 1 s)."""
-        return SelfCollisionChecker(robot, geometry, pairs)
+        return _cached_checker(robot, geometry, pairs)
 
     def _shape(self, mesh: LinkMesh):
         if self.geometry == "convex_hull":
@@ -269,31 +303,64 @@ class SelfCollisionChecker:
 
     # ----------------------------------------------------------------------------------------------
     def check(self, poses: BodyPoses) -> CollisionFrames:
-        """Self-collision of every frame, with the two culls of the module docstring and fcl."""
+        """Self-collision of every frame: the two culls of the module docstring, fcl, MuJoCo depths."""
         self._check_poses(poses)
         frames = poses.positions.shape[0]
         # Frame-last storage behind the BodyPoses views: (B, 3, T) and (B, 3, 3, T).
         position = poses.positions.transpose(1, 2, 0)
         rotation = poses.rotations.transpose(1, 2, 3, 0)
-        hits_t, hits_pair, hits_depth = [], [], []
+        hits_t, hits_pair = [], []
         counts = {"pairs": frames * len(self.mesh_pairs), "sphere": 0, "box": 0, "narrow": 0}
         for start in range(0, frames, CHUNK_FRAMES):
             stop = min(start + CHUNK_FRAMES, frames)
             t, pair, rel_rotation, rel_translation = self._candidates(
                 position[..., start:stop], rotation[..., start:stop], counts)
-            depth = self._narrow_phase(pair, rel_rotation, rel_translation)
-            hit = depth >= 0.0
+            hit = self._narrow_phase(pair, rel_rotation, rel_translation)
             hits_t.append(t[hit] + start)
             hits_pair.append(pair[hit])
-            hits_depth.append(depth[hit])
         counts["narrow"] = counts["box"]
-        return self._summarise(frames, np.concatenate(hits_t), np.concatenate(hits_pair),
-                               np.concatenate(hits_depth), counts)
+        t, pair = np.concatenate(hits_t), np.concatenate(hits_pair)
+        return self._summarise(frames, t, pair, self.depths(poses, t, self.mesh_pairs[pair]), counts)
 
     def check_brute_force(self, poses: BodyPoses) -> CollisionFrames:
         """Reference check: every hull placed in the world frame, fcl on every mesh pair of every frame."""
         self._check_poses(poses)
         return self._brute_force(poses, self.mesh_pairs, self.mesh_pair_link, self.num_link_pairs)
+
+    def depths(self, poses: BodyPoses, frames: np.ndarray, mesh_pairs: np.ndarray) -> np.ndarray:
+        """Penetration depth (m, >= 0) of mesh pairs ``(n, 2)`` at ``frames`` ``(n,)``, by MuJoCo on the hulls.
+
+        ``mujoco.mj_geomDistance`` on the hull geoms placed at body pose x compiled geom offset; a pair
+        that only touches (distance >= 0) has depth 0.
+        """
+        model, data = self._depth_model, self._depth_data
+        out = np.zeros(len(frames))
+        if not len(frames):
+            return out
+        body = self._mesh_body[mesh_pairs]                                   # (n, 2)
+        rot = poses.rotations[frames[:, None], body]                        # (n, 2, 3, 3)
+        pos = poses.positions[frames[:, None], body]
+        geom_pos = pos + np.einsum("nkij,nkj->nki", rot, self._geom_offset[mesh_pairs])
+        geom_mat = np.matmul(rot, self._geom_rotation[mesh_pairs]).reshape(len(frames), 2, 9)
+        geoms = np.array([mesh.geom for mesh in self.meshes])[mesh_pairs]
+        for k, (g1, g2) in enumerate(geoms.tolist()):
+            data.geom_xpos[g1], data.geom_xmat[g1] = geom_pos[k, 0], geom_mat[k, 0]
+            data.geom_xpos[g2], data.geom_xmat[g2] = geom_pos[k, 1], geom_mat[k, 1]
+            out[k] = max(0.0, -mujoco.mj_geomDistance(model, data, g1, g2, 0.0, None))
+        return out
+
+    def fcl_epa_depths(self, poses: BodyPoses, frames: np.ndarray, mesh_pairs: np.ndarray) -> np.ndarray:
+        """python-fcl's own EPA depth (m; -1 where fcl finds no collision): for comparison only (docstring)."""
+        request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=True)
+        out = np.full(len(frames), -1.0)
+        for k, (t, (a, b)) in enumerate(zip(frames.tolist(), mesh_pairs.tolist(), strict=True)):
+            for obj, mesh in ((self._moving[a], a), (self._moving[b], b)):
+                obj.setRotation(poses.rotations[t, self._mesh_body[mesh]])
+                obj.setTranslation(poses.positions[t, self._mesh_body[mesh]])
+            result = fcl.CollisionResult()
+            if fcl.collide(self._moving[a], self._moving[b], request, result):
+                out[k] = result.contacts[0].penetration_depth
+        return out
 
     def _check_poses(self, poses: BodyPoses) -> None:
         if poses.asset_sha256 != self.robot.asset.sha256 or poses.positions.shape[1] != self.robot.num_bodies:
@@ -305,29 +372,27 @@ class SelfCollisionChecker:
     def _brute_force(self, poses: BodyPoses, mesh_pairs, pair_link, num_links) -> CollisionFrames:
         frames = poses.positions.shape[0]
         world = self._moving
-        hits_t, hits_pair, hits_depth = [], [], []
+        hits_t, hits_pair = [], []
         for t in range(frames):
             for obj, body in zip(world, self._mesh_body, strict=True):
                 obj.setRotation(poses.rotations[t, body])
                 obj.setTranslation(poses.positions[t, body])
-            for k, (a, b) in enumerate(mesh_pairs):
-                result = fcl.CollisionResult()
-                if fcl.collide(world[a], world[b], self._request, result):
+            for k, (a, b) in enumerate(mesh_pairs.tolist()):
+                if fcl.collide(world[a], world[b], self._request, fcl.CollisionResult()):
                     hits_t.append(t)
                     hits_pair.append(k)
-                    hits_depth.append(max(0.0, result.contacts[0].penetration_depth))
         total = frames * len(mesh_pairs)
         counts = {"pairs": total, "sphere": total, "box": total, "narrow": total}
-        return self._summarise(frames, np.array(hits_t, dtype=np.int64), np.array(hits_pair, dtype=np.int64),
-                               np.array(hits_depth, dtype=np.float64), counts, pair_link, num_links)
+        t, pair = np.array(hits_t, dtype=np.int64), np.array(hits_pair, dtype=np.int64)
+        depth = self.depths(poses, t, mesh_pairs[pair])
+        return self._summarise(frames, t, pair, depth, counts, pair_link, num_links)
 
     def _candidates(self, position, rotation, counts):
         """(frame, mesh pair) candidates surviving both culls, with ``b``'s pose in ``a``'s frame."""
         a, b = self.mesh_pairs[:, 0], self.mesh_pairs[:, 1]
         body = self._mesh_body
         # 1. Bounding spheres: world centres (G, 3, n) = p_body + R_body c.
-        rot_g = rotation[body]
-        centre = position[body] + np.einsum("gijt,gj->git", rot_g, self._sphere_centre)
+        centre = position[body] + np.einsum("gijt,gj->git", rotation[body], self._sphere_centre)
         gap = centre[a] - centre[b]
         distance2 = np.einsum("pit,pit->pt", gap, gap)
         reach = self._sphere_radius[a] + self._sphere_radius[b] + CULL_MARGIN_M
@@ -336,8 +401,7 @@ class SelfCollisionChecker:
         # Relative pose of b in a's body frame: R = R_a^T R_b, p = R_a^T (p_b - p_a).
         ba, bb = body[a[pair]], body[b[pair]]
         rot_a = rotation[ba, :, :, t]                                       # (n, 3, 3)
-        rot_b = rotation[bb, :, :, t]
-        rel_rotation = np.matmul(rot_a.transpose(0, 2, 1), rot_b)
+        rel_rotation = np.matmul(rot_a.transpose(0, 2, 1), rotation[bb, :, :, t])
         rel_translation = np.einsum("nji,nj->ni", rot_a, position[bb, :, t] - position[ba, :, t])
         # 2. Oriented boxes, separating-axis test in a's frame (15 axes).
         ga, gb = a[pair], b[pair]
@@ -361,8 +425,8 @@ class SelfCollisionChecker:
         return t[keep], pair[keep], rel_rotation[keep], rel_translation[keep]
 
     def _narrow_phase(self, pair: np.ndarray, rel_rotation: np.ndarray, rel_translation: np.ndarray) -> np.ndarray:
-        """fcl on each candidate: depth in metres, -1 where separated."""
-        depth = np.full(pair.size, -1.0)
+        """fcl GJK on each candidate (hull ``a`` at the identity): True where the hulls intersect."""
+        hit = np.zeros(pair.size, dtype=bool)
         anchor, moving, request = self._anchor, self._moving, self._request
         a_list = self.mesh_pairs[pair, 0].tolist()
         b_list = self.mesh_pairs[pair, 1].tolist()
@@ -370,10 +434,9 @@ class SelfCollisionChecker:
             obj = moving[b]
             obj.setRotation(rel_rotation[k])
             obj.setTranslation(rel_translation[k])
-            result = fcl.CollisionResult()
-            if fcl.collide(anchor[a], obj, request, result):
-                depth[k] = max(0.0, result.contacts[0].penetration_depth)
-        return depth
+            if fcl.collide(anchor[a], obj, request, fcl.CollisionResult()):
+                hit[k] = True
+        return hit
 
     def _summarise(self, frames, t, pair, depth, counts, pair_link=None, num_links=None) -> CollisionFrames:
         pair_link = self.mesh_pair_link if pair_link is None else pair_link
@@ -392,10 +455,29 @@ class SelfCollisionChecker:
         pair_depth = np.full(num_links, -1.0)
         np.maximum.at(pair_depth, link, depth)
         return CollisionFrames(colliding=colliding, depth_m=frame_depth, worst_pair=worst,
-                               pair_depth_m=pair_depth, counts=counts)
+                               pair_depth_m=pair_depth, counts=counts, hit_frames=t, hit_mesh_pairs=pair,
+                               hit_depth_m=depth)
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+@functools.cache
+def _depth_model(robot: G1) -> mujoco.MjModel:
+    """A copy of the robot model whose mesh geoms are collidable, so that MuJoCo builds their hull graphs."""
+    spec = mujoco.MjSpec.from_file(str(robot.asset.mjcf_path))
+    for geom in spec.geoms:
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+            geom.contype, geom.conaffinity = 1, 1
+    model = spec.compile()
+    if model.ngeom != robot.model.ngeom:
+        raise RobotAssetError(f"{robot.asset.mjcf_path}: recompiling with collidable meshes changed the geoms")
+    return model
+
+
+@functools.cache
+def _cached_checker(robot: G1, geometry: str, pairs: str) -> SelfCollisionChecker:
+    return SelfCollisionChecker(robot, geometry, pairs)
+
+
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip self-collision statistics (module docstring) under ``config.self_collision``."""
     section = config.self_collision
     checker = SelfCollisionChecker.for_robot(clip.robot, section.geometry, section.pairs)
@@ -403,7 +485,8 @@ def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
     return summary(frames, checker, section)
 
 
-def summary(frames: CollisionFrames, checker: SelfCollisionChecker, section) -> dict[str, float | int | str]:
+def summary(frames: CollisionFrames, checker: SelfCollisionChecker,
+            section: SelfCollisionConfig) -> dict[str, float | int | str]:
     """The statistics row of a :class:`CollisionFrames` (also used for the brute-force reference)."""
     worst_frame = int(np.argmax(frames.depth_m)) if frames.colliding.any() else -1
     if worst_frame >= 0 and not frames.colliding[worst_frame]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from filters.clip import ClipKinematics
+from filters.config import FilterConfig
 from filters.rules import Rule
 
 PERCENTILE = 99.0
@@ -28,7 +29,7 @@ RULES = (
 )
 
 
-def statistics(clip: ClipKinematics, config) -> dict[str, float | int | str]:
+def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
     """Per-clip jerk statistics (module docstring); ``config`` has no parameters for it."""
     frames = clip.num_frames
     if frames < 4:

@@ -72,7 +72,8 @@ class StatisticsTable:
     """Statistics of many clips, column-wise, with the configuration and robot they were computed with.
 
     Args:
-        columns: ``name -> (N,)`` array; must include :data:`METADATA_COLUMNS` and every rule's column.
+        columns: ``name -> (N,)`` array; must include :data:`METADATA_COLUMNS` (the rules' statistic
+            columns are looked up when a table is decided, with an error naming a missing one).
         config: the configuration whose statistic parameters produced the columns.
         asset_sha256: sha256 of the robot MJCF.
         statistics_version: :data:`STATISTICS_VERSION` of the code that computed them.

@@ -59,21 +59,24 @@ def with_joints(motion: RobotMotion, values: dict[str, float | np.ndarray], fram
 
 
 def gesture_motion(frames: int, seed: int = 0, robot: G1 | None = None, fps: float = FPS,
-                   smoothing_s: float = 0.15) -> RobotMotion:
+                   smoothing_s: float = 0.15, style: dict[str, tuple[float, float]] | None = None) -> RobotMotion:
     """Standing pose plus smooth random joint motion of gesture-like amplitude, grounded.
 
     Each joint follows white noise low-passed by a Gaussian of ``smoothing_s`` seconds (sigma), scaled
     to the joint's gesture amplitude (arms 0.08-0.35 rad, waist <= 0.08 rad) around the standing pose
     plus a gesture-space offset, clipped to the joint limits.  Legs and base keep the standing pose
-    (feet planted, no sliding); the clip is canonicalised (lowest sole point at z = 0).
+    (feet planted, no sliding); the clip is canonicalised (lowest sole point at z = 0).  ``style``
+    replaces ``(amplitude, offset)`` of joint-name fragments, e.g. ``{"shoulder_roll": (0.12, 0.0)}``
+    keeps the arms close to the body.
     """
+    table = _GESTURE | (style or {})
     robot = robot or load_g1()
     rng = np.random.default_rng(seed)
     amplitude, offset = np.zeros(robot.joint_lower.size), np.zeros(robot.joint_lower.size)
     for j, name in enumerate(robot.joint_names):
-        part = next(key for key in _GESTURE if key in name)
+        part = next(key for key in table if key in name)
         sign = -1.0 if name.startswith("right_") and part in _MIRRORED else 1.0
-        amplitude[j], offset[j] = _GESTURE[part][0], sign * _GESTURE[part][1]
+        amplitude[j], offset[j] = table[part][0], sign * table[part][1]
     noise = gaussian_filter1d(rng.normal(size=(frames, amplitude.size)), smoothing_s * fps, axis=0, mode="reflect")
     noise /= noise.std(axis=0, keepdims=True)
     q = np.clip(robot.standing_joint_positions + offset + amplitude * noise, robot.joint_lower, robot.joint_upper)

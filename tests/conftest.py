@@ -20,3 +20,12 @@ def random_motion(robot: G1, frames: int, seed: int = 0) -> tuple[np.ndarray, np
     root_pos = robot.standing_root_position + np.cumsum(rng.normal(0.0, 0.05, (frames, 3)), axis=0)
     quat = rng.normal(size=(frames, 4))
     return root_pos, quat / np.linalg.norm(quat, axis=1, keepdims=True), q
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory):
+    """The whole demo (sample -> segment -> retarget -> filter -> ablate), run once per test session."""
+    from beat2g1.demo import run_demo
+
+    out = tmp_path_factory.mktemp("demo")
+    return out, run_demo(out, progress=False)

@@ -2,9 +2,9 @@
 
 Per clip ``<clip_id>.npz`` holds ``qpos (T, 36)`` (root xyz, root quaternion wxyz, 29 joints in the
 official order; canonical: Z-up, initial heading removed, lowest sole point on z = 0) and ``fps``;
-``<clip_id>.json`` holds the clip record, the retarget report, the configuration and the hashes of the
-robot asset and body model.  A clip that fails is quarantined in ``retarget_report.json`` with its
-error; the run goes on.
+``<clip_id>.json`` holds the clip record (with the clip's ``audio_seconds``), the retarget report, the
+configuration and the hashes of the robot asset and body model.  A clip that fails is quarantined in
+``retarget_report.json`` with its error; the run goes on.
 """
 
 from __future__ import annotations
@@ -54,12 +54,12 @@ def retarget_folder(clips: str | os.PathLike[str], out: str | os.PathLike[str], 
     paths = list_clips(clips)
     for path in track(paths, description=f"retargeting ({config.name})") if progress else paths:
         try:
-            record, motion, _ = read_clip(path)
+            record, motion, audio = read_clip(path)
             result = retargeter(motion)
         except (ValueError, OSError) as error:
             rows.append({"clip_id": path.stem, "error": f"{type(error).__name__}: {error}"})
             continue
-        write_result(out / "clips", record.to_dict(), result, meta)
+        write_result(out / "clips", record.to_dict() | {"audio_seconds": audio.duration}, result, meta)
         report = result.report
         rows.append({"clip_id": record.clip_id, "speaker": record.speaker, "frames": report.frames,
                      "mean_error": report.mean_position_error, "iterations": report.iterations_mean,

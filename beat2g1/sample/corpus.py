@@ -37,13 +37,14 @@ SPEAKERS = (
     (5, "eun", True, 218.0, (1, 2, 95)),
     (6, "farid", False, 104.0, (1, 2, 87)),
 )
-#: Takes whose motion is deliberately bad, and what must reject them later.
+#: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, why).
 MOTION_DEFECTS = {
-    "3_cleo_0_73_73": ("arms_through_torso", "self-collision filter: hands pass through the torso"),
-    "4_dario_0_2_2": ("beyond_reach", "retargeting error / joint limits: arms thrown up, a tall subject"),
-    "5_eun_0_2_2": ("jitter", "high-frequency and smoothness filters: 9-13 Hz arm tremor"),
-    "6_farid_0_87_87": ("feet_sliding", "foot-contact filter: the body glides while the legs stay still"),
-    "2_bram_0_2_2": ("length_mismatch", "duration filter: the motion stops 6 s before the speech does"),
+    "3_cleo_0_73_73": ("arms_through_torso", "self_collision", "the forearms fold into the chest"),
+    "4_dario_0_2_2": ("beyond_reach", "joint_continuity",
+                      "a tall subject throws the arms straight up, beyond the robot's reach: the arms jump"),
+    "5_eun_0_2_2": ("jitter", "high_frequency", "a 9-13 Hz tremor of both arms"),
+    "6_farid_0_87_87": ("feet_sliding", "foot_contact", "the body glides while the legs stay still"),
+    "2_bram_0_2_2": ("length_mismatch", "duration", "the motion stops 6 s before the speech does"),
 }
 #: Extra takes whose files are broken, and the typed error the reader must raise.
 BROKEN_FILES = {
@@ -137,7 +138,8 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
                 _break_files(root, take_id, broken[0])
                 record["broken"] = {"file": broken[0], "what": broken[1], "expected_error": broken[2]}
             if defect:
-                record["defect"] = {"kind": defect, "expected": MOTION_DEFECTS[take_id][1]}
+                _, expected, why = MOTION_DEFECTS[take_id]
+                record["defect"] = {"kind": defect, "expected_filter": expected, "what": why}
             takes.append(record)
             split_rows.append((take_id, "test" if take == 1 else "val" if take == numbers[2] else "train"))
     with open(root / "train_test_split.csv", "w", newline="") as handle:

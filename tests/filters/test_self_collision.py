@@ -63,6 +63,16 @@ def hull_overlap(a: np.ndarray, b: np.ndarray, directions: np.ndarray) -> np.nda
     return (a @ directions.T).max(axis=0) - (b @ directions.T).min(axis=0)
 
 
+def sphere_directions(n: int = 20000) -> np.ndarray:
+    k = np.arange(n) + 0.5
+    polar, azimuth = np.arccos(1 - 2 * k / n), np.pi * (1 + 5**0.5) * k
+    return np.column_stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)])
+
+
+def world_hull(mesh, poses, t):
+    return poses.positions[t, mesh.body] + mesh.hull_vertices @ poses.rotations[t, mesh.body].T
+
+
 def test_hand_through_torso_has_the_right_pair_and_depth(robot, checker, config):
     motion = with_joints(standing_motion(5, robot), HAND_IN_TORSO, robot=robot)
     clip = clip_of(motion, robot)
@@ -77,13 +87,8 @@ def test_hand_through_torso_has_the_right_pair_and_depth(robot, checker, config)
     assert abs(-distance - depth) < 1e-3
     # Independent 2: the penetration depth is the minimum over directions of the hulls' overlap.
     meshes = {m.name: m for m in link_meshes(robot)}
-    torso, hand = meshes["torso_link"], meshes["left_rubber_hand"]
-    a = clip.poses.positions[0, torso.body] + torso.hull_vertices @ clip.poses.rotations[0, torso.body].T
-    b = clip.poses.positions[0, hand.body] + hand.hull_vertices @ clip.poses.rotations[0, hand.body].T
-    k = np.arange(20000) + 0.5
-    polar, azimuth = np.arccos(1 - 2 * k / k.size), np.pi * (1 + 5**0.5) * k
-    sphere = np.column_stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)])
-    overlap = hull_overlap(a, b, sphere)
+    a, b = world_hull(meshes["torso_link"], clip.poses, 0), world_hull(meshes["left_rubber_hand"], clip.poses, 0)
+    overlap = hull_overlap(a, b, sphere_directions())
     assert overlap.min() >= depth - 1e-6                              # EPA found the minimum...
     assert overlap.min() - depth < 1e-3                                # ...and no direction does much better
     assert decide(clip_statistics(clip, config), config).failed_filters == ("self_collision",)
@@ -114,3 +119,31 @@ def test_poses_of_another_robot_are_rejected(robot, checker):
     from dataclasses import replace
     with pytest.raises(ValueError, match="robot asset"):
         checker.check(replace(poses, asset_sha256="0" * 64))
+
+
+def test_deep_depths_match_an_independent_direction_search(robot, checker):
+    # Arms close to the body: hands go deep into the hip shells, where fcl's own EPA is off by centimetres.
+    motion = gesture_motion(300, seed=1003, robot=robot, style={"shoulder_roll": (0.12, 0.0),
+                                                               "shoulder_pitch": (0.4, -0.2)})
+    poses = fk(motion.root_pos, motion.root_quat_wxyz, motion.q, robot)
+    frames = checker.check(poses)
+    deepest = np.argsort(frames.depth_m)[-3:]
+    assert frames.depth_m[deepest].min() > 0.05
+    sphere = sphere_directions()
+    for t in deepest:
+        a, b = checker.link_pairs[frames.worst_pair[t]]
+        searched = max(hull_overlap(world_hull(m, poses, t), world_hull(n, poses, t), sphere).min()
+                       for m in checker.meshes if m.body == a for n in checker.meshes if n.body == b)
+        assert -1e-6 <= searched - frames.depth_m[t] < 1e-3, t
+
+
+def test_triangle_mesh_geometry_sees_the_hand_in_the_torso(robot):
+    from filters import SelfCollisionChecker
+    meshes = SelfCollisionChecker.for_robot(robot, "mesh")
+    assert "waist_yaw_link|torso_link" not in meshes.excluded_link_pairs   # the meshes do not touch there
+    motion = with_joints(standing_motion(2, robot), HAND_IN_TORSO, robot=robot)
+    frames = meshes.check(fk(motion.root_pos, motion.root_quat_wxyz, motion.q, robot))
+    assert frames.colliding.all()
+    assert {meshes.link_pair_names[k] for k in frames.worst_pair} == {"torso_link|left_wrist_yaw_link"}
+    standing = standing_motion(2, robot)
+    assert not meshes.check(fk(standing.root_pos, standing.root_quat_wxyz, standing.q, robot)).colliding.any()

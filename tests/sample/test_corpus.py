@@ -48,7 +48,7 @@ def test_layout_speakers_and_split(sample):
     assert {f.split for f in corpus.takes} == {"train", "val", "test"}
     meta = json.loads((out / "beat2g1_sample.json").read_text())
     assert {t["id"] for t in meta["takes"]} == {str(f.take_id) for f in corpus.takes}
-    assert {t["defect"]["kind"] for t in meta["takes"] if "defect" in t} == {d for d, _ in MOTION_DEFECTS.values()}
+    assert {t["defect"]["kind"] for t in meta["takes"] if "defect" in t} == {d for d, _, _ in MOTION_DEFECTS.values()}
     emotions = {f.take_id.emotion for f in corpus.takes}
     assert "neutral" in emotions and len(emotions) >= 4
 
@@ -111,7 +111,7 @@ def test_clean_motion_stands_on_the_floor_with_hands_outside_the_torso(sample, l
 
 
 def test_defects_are_present(sample, loaded):
-    by_kind = {kind: loaded[take_id] for take_id, (kind, _) in MOTION_DEFECTS.items()}
+    by_kind = {kind: loaded[take_id] for take_id, (kind, _, _) in MOTION_DEFECTS.items()}
     chest = joints(sample, by_kind["arms_through_torso"])
     assert min(np.linalg.norm(chest.positions[:, J[w]] - chest.positions[:, J["spine3"]], axis=1).min()
                for w in ("left_wrist", "right_wrist")) < 0.1
