@@ -184,8 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser("demo", help="run the end-to-end demo on the embedded sample corpus",
                                description="Load the G1 and write stick-figure previews of a few poses (with the "
-                                           "robot asset's sha256), generate the sample corpus in BEAT2 format, and "
-                                           "segment it into utterance clips, all under OUT.")
+                                           "robot asset's sha256), generate the sample corpus in BEAT2 format, "
+                                           "segment it into utterance clips, retarget them to the G1, quality-filter "
+                                           "them and run a threshold ablation, all under OUT.")
     demo.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
     demo.set_defaults(run=_cmd_demo)
 

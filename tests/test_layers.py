@@ -7,7 +7,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ["beat2g1/robot", "beat2g1/motion", "beat2g1/smplx", "beat2g1/beat2", "beat2g1/segment.py", "beat2g1/retarget",
-        "beat2g1/clip_files.py", "beat2g1/rotations.py", "beat2g1/arrays.py", "beat2g1/atomic.py"]
+        "beat2g1/clip_files.py", "beat2g1/rotations.py", "beat2g1/arrays.py", "beat2g1/atomic.py",
+        "beat2g1/hashing.py"]
 FORBIDDEN = {
     "core": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo"}, CORE),
     "filters": ({"benchmark", "leaderboard", "beat2g1.cli"}, ["filters"]),

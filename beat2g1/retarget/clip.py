@@ -72,8 +72,9 @@ class Retargeter:
         poses = fk(root_pos, quat, q, robot)
         report = build_report(robot, config, targets, solution, poses, q, fps, human)
         if config.targets == "gmr":  # GMR's HEIGHT_ADJUST: lowest body origin over the clip to z = 0
-            root_pos = root_pos - [0.0, 0.0, poses.positions[..., 2].min()]
-            canonical, applied = RobotMotion(root_pos, quat, q, fps), Canonicalization(0.0, np.zeros(3), 0.0)
+            offset = -float(poses.positions[..., 2].min())
+            canonical = RobotMotion(root_pos + [0.0, 0.0, offset], quat, q, fps)
+            applied = Canonicalization(0.0, np.zeros(3), offset)
         else:
             canonical, applied = canonicalize(root_pos, quat, q, fps, robot)
         return RetargetResult(canonical, report, applied)

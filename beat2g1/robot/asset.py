@@ -8,11 +8,12 @@ environment variable ``BEAT2G1_G1_MJCF`` points at another copy of the same mode
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
 from dataclasses import dataclass
 from pathlib import Path
+
+from beat2g1.hashing import file_sha256
 
 MJCF_ENV_VAR = "BEAT2G1_G1_MJCF"
 MJLAB_REQUIREMENT = "mjlab==1.6.0"
@@ -38,15 +39,6 @@ class RobotAsset:
     mjcf_path: Path
     sha256: str
     source: str
-
-
-def file_sha256(path: Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _mjlab_mjcf() -> Path:

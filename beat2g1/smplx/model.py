@@ -27,7 +27,6 @@ Supported files:
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
 import pickle
 import zipfile
@@ -38,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
+from beat2g1.hashing import file_sha256
 from beat2g1.smplx.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS
 
 #: Keys read from the model file.
@@ -111,15 +111,6 @@ class BodyModel:
 def _readonly(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
-
-
-def file_sha256(path: Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 # --------------------------------------------------------------------------------------------- pickles
