@@ -99,6 +99,28 @@ def throughput(robot, config, groups, repeats: int) -> dict[str, float]:
     return out
 
 
+def sample_motions() -> dict[str, list[RobotMotion]]:
+    """Every clip of the sample corpus, segmented and retargeted with the default preset (not timed)."""
+    import tempfile
+    from pathlib import Path
+
+    from beat2g1.retarget import default_config
+    from beat2g1.retarget.run import retarget_folder
+    from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+    from beat2g1.segment import segment_corpus
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = write_sample_corpus(Path(tmp) / "sample")
+        segment_corpus(root, Path(tmp) / "seg", progress=False)
+        retarget_folder(Path(tmp) / "seg" / "clips", Path(tmp) / "g1", Path(tmp) / "sample" / BODY_MODEL_FILE,
+                        default_config(), progress=False)
+        clips = []
+        for path in sorted((Path(tmp) / "g1" / "clips").glob("*.npz")):
+            with np.load(path) as data:
+                clips.append(RobotMotion.from_qpos(data["qpos"], float(data["fps"])))
+    return {"sample corpus": clips}
+
+
 def agreement(robot, groups) -> dict[str, object]:
     hull, mesh = SelfCollisionChecker.for_robot(robot), SelfCollisionChecker(robot, "mesh")
     out: dict[str, object] = {}
@@ -194,11 +216,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--ablation-clips", type=int, default=20000)
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    parser.add_argument("--sample", action="store_true",
+                        help="use every retargeted clip of the sample corpus instead of synthetic motion")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     robot, config = load_g1(), load_config()
-    groups = motions(robot, args.clips, args.frames)
+    groups = sample_motions() if args.sample else motions(robot, args.clips, args.frames)
     speed = throughput(robot, config, groups, args.repeats)
     checks = agreement(robot, groups)
     abl = ablation(args.ablation_clips, args.repeats)
