@@ -101,9 +101,6 @@ def throughput(robot, config, groups, repeats: int) -> dict[str, float]:
 
 def sample_motions() -> dict[str, list[RobotMotion]]:
     """Every clip of the sample corpus, segmented and retargeted with the default preset (not timed)."""
-    import tempfile
-    from pathlib import Path
-
     from beat2g1.retarget import default_config
     from beat2g1.retarget.run import retarget_folder
     from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
