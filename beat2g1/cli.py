@@ -174,6 +174,16 @@ def _print_filter_summary(decisions, quarantined: list[dict], stats: str) -> Non
     console.print(f"statistics of all clips in {stats}; each decision beside its clip (*.decision.json)")
 
 
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from beat2g1.dataset import verify
+
+    problems = verify(args.dataset)
+    for problem in problems:
+        print(f"{args.dataset}: {problem}", file=sys.stderr)
+    print(f"{args.dataset}: {'OK, every shard matches the manifest' if not problems else f'{len(problems)} problems'}")
+    return 1 if problems else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="beat2g1",
@@ -243,6 +253,12 @@ def build_parser() -> argparse.ArgumentParser:
     from filters.ablate import configure_parser
 
     configure_parser(commands.add_parser("ablate", help="apply a threshold grid to stored filter statistics"))
+
+    check = commands.add_parser("verify", help="check a dataset's shards against its manifest",
+                                description="Recompute every shard's sha256 and row count and compare them with "
+                                            "manifest.json; exit 1 and list every problem if anything differs.")
+    check.add_argument("dataset", help="dataset folder (manifest.json + shard-*.parquet)")
+    check.set_defaults(run=_cmd_verify)
     return parser
 
 

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from beat2g1.robot import INSTALL_COMMAND, MJCF_ENV_VAR, RobotAssetError, load_g1, resolve_g1_asset
 from beat2g1.hashing import file_sha256
+from beat2g1.robot import INSTALL_COMMAND, MJCF_ENV_VAR, RobotAssetError, load_g1, resolve_g1_asset
 
 
 def _copy_model(tmp_path: Path, robot, edit=lambda text: text) -> Path:
