@@ -40,21 +40,13 @@ import numpy as np  # noqa: E402
 
 from beat2g1.motion import RobotMotion  # noqa: E402
 from beat2g1.robot import fk, load_g1  # noqa: E402
+from beat2g1.timing import best_of, pin_to_one_core  # noqa: E402
 from filters import ClipKinematics, SelfCollisionChecker, load_config, load_grid  # noqa: E402
 from filters.ablate import apply_grid, write_reports  # noqa: E402
 from filters.statistics import STATISTICS  # noqa: E402
 from filters.synthetic import HAND_IN_TORSO, gesture_motion, synthetic_statistics_table  # noqa: E402
 
 CLOSE_ARMS = {"shoulder_roll": (0.12, 0.0), "shoulder_pitch": (0.4, -0.2)}
-
-
-def best_of(repeats: int, run) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def hand_in_torso(robot, frames: int, seed: int) -> RobotMotion:
@@ -216,8 +208,7 @@ def main() -> None:
     parser.add_argument("--sample", action="store_true",
                         help="use every retargeted clip of the sample corpus instead of synthetic motion")
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    pin_to_one_core()
     robot, config = load_g1(), load_config()
     groups = sample_motions() if args.sample else motions(robot, args.clips, args.frames)
     speed = throughput(robot, config, groups, args.repeats)

@@ -17,12 +17,12 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # one core: small matmuls must not fan out to BLAS threads
 
 import argparse  # noqa: E402
-import time  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from beat2g1.robot import fk, load_g1  # noqa: E402
+from beat2g1.timing import best_of, pin_to_one_core  # noqa: E402
 
 
 def random_motion(robot, frames: int, seed: int = 0):
@@ -31,15 +31,6 @@ def random_motion(robot, frames: int, seed: int = 0):
     root_pos = np.cumsum(rng.normal(0, 0.01, (frames, 3)), axis=0) + robot.standing_root_position
     quat = rng.normal(size=(frames, 4))
     return root_pos, quat / np.linalg.norm(quat, axis=1, keepdims=True), q
-
-
-def best_of(repeats: int, run) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def mujoco_loop(robot, root_pos, root_quat, q):
@@ -60,8 +51,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=65536)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    pin_to_one_core()
     robot = load_g1()
     motion = random_motion(robot, args.frames)
     fk(*motion, robot)  # warm-up

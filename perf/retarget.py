@@ -29,6 +29,7 @@ from beat2g1.retarget import Retargeter, preset  # noqa: E402
 from beat2g1.sample import BODY_MODEL_FILE, MOTION_DEFECTS, write_sample_corpus  # noqa: E402
 from beat2g1.segment import segment_corpus  # noqa: E402
 from beat2g1.smplx import load_body_model  # noqa: E402
+from beat2g1.timing import pin_to_one_core  # noqa: E402
 
 
 def measure(retargeter: Retargeter, motions: list) -> dict:
@@ -52,8 +53,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clips", type=int, default=40, help="clean clips to use (default 40)")
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    pin_to_one_core()
     with tempfile.TemporaryDirectory() as tmp:
         root = write_sample_corpus(Path(tmp) / "sample")
         segment_corpus(root, Path(tmp) / "seg", progress=False)

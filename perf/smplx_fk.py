@@ -22,7 +22,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import tempfile  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -38,6 +37,7 @@ from beat2g1.smplx import (  # noqa: E402
     standing_trans,
     write_standin_body_model,
 )
+from beat2g1.timing import best_of, pin_to_one_core  # noqa: E402
 
 
 def random_motion(frames: int, seed: int = 0):
@@ -45,15 +45,6 @@ def random_motion(frames: int, seed: int = 0):
     poses = rng.normal(0.0, 0.5, (frames, 165))
     trans = standing_trans() + np.cumsum(rng.normal(0.0, 0.005, (frames, 3)), axis=0)
     return poses, trans
-
-
-def best_of(repeats: int, run) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def naive_loop(rest, poses, trans):
@@ -92,8 +83,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--loop-frames", type=int, default=400)
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    pin_to_one_core()
     with tempfile.TemporaryDirectory() as folder:
         model = load_body_model(write_standin_body_model(Path(folder) / "standin.npz"))
     betas = np.random.default_rng(1).normal(size=300)
