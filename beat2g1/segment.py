@@ -5,8 +5,9 @@ Rules (all lengths from :class:`SegmentConfig`, recorded with every dataset buil
 1. Speech words (silence tokens removed) are grouped into *utterances*: a gap of at least
    ``min_pause`` seconds between two consecutive words ends an utterance.
 2. A clip spans its words plus ``padding`` seconds of context on each side, never more than half the
-   gap to the neighbouring word (so clips never overlap) and never outside the motion.
-   Frame bounds are ``floor(start * fps)`` and ``ceil(end * fps)`` (end exclusive), so no word is cut.
+   gap to the neighbouring word and never outside the motion.  Frame bounds are ``floor(start * fps)``
+   and ``ceil(end * fps)`` (end exclusive), so no word is cut; where half the gap limits the padding,
+   both neighbours use the gap midpoint's nearest frame, so clips never share a frame.
 3. A clip longer than ``max_clip_frames`` is split at its longest internal pause between two words,
    recursively; a split never falls inside a word.  A single word that alone exceeds the limit cannot
    be split: it is dropped with that reason.
@@ -116,9 +117,13 @@ def plan_segments(words: Sequence[Word], motion_frames: int, config: SegmentConf
     dropped: list[DroppedSegment] = []
 
     def bounds(group: list[Word], before: float, after: float) -> tuple[int, int]:
+        # Where half the gap to a neighbour limits the padding, both clips meet at the gap's midpoint: the
+        # same rounded frame ends one and starts the other, so they never share a frame.
         start = max(0.0, group[0].start - min(config.padding, before / 2))
         end = group[-1].end + min(config.padding, after / 2)
-        return math.floor(start * config.fps + 1e-9), math.ceil(end * config.fps - 1e-9)
+        first = round(start * config.fps) if before / 2 <= config.padding else math.floor(start * config.fps + 1e-9)
+        last = round(end * config.fps) if after / 2 <= config.padding else math.ceil(end * config.fps - 1e-9)
+        return first, last
 
     def place(group: list[Word], before: float, after: float) -> None:
         start_frame, utterance_end = bounds(group, before, after)

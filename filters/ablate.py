@@ -126,6 +126,8 @@ def parse_grid(data: Mapping, config: FilterConfig, source: str = "<grid>") -> G
         raise ConfigError(f"{source}: unknown table or key {unknown[0]!r}; a grid has version, [base], [sweep], "
                           "[[setting]]")
     known, parameters = config.thresholds(), config.statistic_parameters()
+    if not isinstance(data.get("base", {}), Mapping):
+        raise ConfigError(f"{source}: 'base' must be a table of \"<filter>.<key>\" = value")
     base = _overrides(data.get("base", {}), known, parameters, f"{source}: [base]")
     settings = [Setting("baseline")]
     sweep = data.get("sweep", {})
@@ -144,6 +146,8 @@ def parse_grid(data: Mapping, config: FilterConfig, source: str = "<grid>") -> G
         raise ConfigError(f"{source}: 'setting' must be an array of tables ([[setting]])")
     for i, entry in enumerate(explicit):
         where = f"{source}: [[setting]] #{i + 1}"
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{where}: each [[setting]] must be a table with a name and threshold overrides")
         name = entry.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{where}: key 'name': expected a non-empty string, got {name!r}")

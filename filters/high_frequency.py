@@ -12,10 +12,10 @@ Velocity is the default because it weights the spectrum by f^2: a 3-5 degree tre
 more velocity energy than a 30 degree gesture at 1 Hz, while its share of *angle* energy is about 1 %.
 The Hann window keeps the spectral leakage of slow motion (the clip's start and end do not match)
 out of the high band.  Pooling over joints weights each joint by its energy, so numerical noise on
-a still joint does not count.  Statistics: ``energy_share`` (0 for a still or < 4-frame clip),
-``worst_joint`` (the joint with the most energy above the cutoff, ``""`` if none) and
-``worst_joint_share`` (that joint's own share).  ``cutoff_hz`` must be below the Nyquist frequency
-``fps / 2``.
+a still joint does not count.  Statistics: ``energy_share`` (0 for a still clip, or one with fewer
+than 4 samples of the analysed signal: < 5 frames for velocities), ``worst_joint`` (the joint with
+the most energy above the cutoff, ``""`` if none) and ``worst_joint_share`` (that joint's own share).
+``cutoff_hz`` must be below the Nyquist frequency ``fps / 2``.
 """
 
 from __future__ import annotations

@@ -6,7 +6,8 @@ Every rule has the same form, so that one clip (:func:`filters.decide.decide`) a
     the clip fails the rule  <=>  not (statistic <= threshold)
 
 i.e. the statistic is an upper-bounded quantity (a depth, a speed, an energy share, a frame count);
-a NaN statistic fails.  A threshold of ``inf`` disables the rule.  Each filter module lists its rules
+a NaN statistic fails, even under a threshold of ``inf`` (which otherwise disables the rule): a
+statistic that could not be computed is never taken as passing.  Each filter module lists its rules
 in ``RULES``; the threshold's key in the configuration section is :attr:`Rule.key`.
 """
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from beat2g1.motion.jerk import jerk_magnitudes
 from filters.clip import ClipKinematics
 from filters.config import FilterConfig
 from filters.rules import Rule
@@ -34,10 +35,7 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
     frames = clip.num_frames
     if frames < 4:
         return {"smoothness.jerk_mean_m_s3": 0.0, "smoothness.jerk_p99_m_s3": 0.0, "smoothness.jerk_max_m_s3": 0.0}
-    # Frame-last storage behind the BodyPoses view: (B, 3, T), contiguous along frames.
-    p = clip.poses.positions.transpose(1, 2, 0)
-    third = (p[..., 3:] - p[..., :-3]) + 3.0 * (p[..., 1:-2] - p[..., 2:-1])
-    jerk = np.sqrt(np.einsum("bit,bit->bt", third, third)).ravel() * clip.fps**3
+    jerk = jerk_magnitudes(clip.poses.positions, clip.fps).ravel()
     return {
         "smoothness.jerk_mean_m_s3": float(jerk.mean()),
         "smoothness.jerk_p99_m_s3": float(np.percentile(jerk, PERCENTILE)),

@@ -51,6 +51,15 @@ def test_long_utterance_split_at_longest_internal_pause():
     assert_no_word_cut(plan, words)
 
 
+def test_split_clips_do_not_share_a_frame():
+    """Both halves of a split utterance meet at the same frame, whatever the fractional time."""
+    words = [Word(f"w{k}", 0.01 + k * 0.4, 0.01 + k * 0.4 + 0.3) for k in range(40)]
+    words += [Word(f"v{k}", words[-1].end + 0.2 + k * 0.4, words[-1].end + 0.2 + k * 0.4 + 0.3) for k in range(40)]
+    plan = plan_segments(words, motion_frames=40 * FPS)
+    assert len(plan.segments) == 2 and plan.segments[0].end_frame == plan.segments[1].start_frame
+    assert_no_word_cut(plan, words)
+
+
 def test_no_clip_over_600_frames_on_random_takes():
     rng = np.random.default_rng(0)
     for _ in range(20):
@@ -62,6 +71,7 @@ def test_no_clip_over_600_frames_on_random_takes():
         words = words_at(*spans)
         plan = plan_segments(words, motion_frames=int(clock * FPS) + 30)
         assert all(0 < s.num_frames <= 600 for s in plan.segments)
+        assert all(a.end_frame <= b.start_frame for a, b in zip(plan.segments, plan.segments[1:], strict=False))
         assert_no_word_cut(plan, words)
 
 

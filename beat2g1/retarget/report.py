@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from beat2g1.motion.jerk import jerk_magnitudes
 from beat2g1.retarget.config import CollisionSpec, RetargetConfig
 from beat2g1.retarget.geometry import capsule_clearance
 from beat2g1.retarget.model import GMR_TOE_OFFSET
@@ -65,11 +66,6 @@ def tracked_points(robot: G1, poses: BodyPoses, config: RetargetConfig) -> np.nd
     return np.stack(columns, axis=1)
 
 
-def jerk(positions: np.ndarray, fps: float) -> np.ndarray:
-    """``(T - 3, B)`` jerk magnitudes (m/s^3): third-order finite differences times fps^3."""
-    return np.linalg.norm(np.diff(positions, n=3, axis=0), axis=-1) * fps**3
-
-
 #: (robot body from, robot body to, SMPL-X joint from, SMPL-X joint to) per limb segment, both sides.
 LIMBS = tuple((f"{s}_{a}", f"{s}_{b}", f"{s}_{c}", f"{s}_{d}") for s in ("left", "right") for a, b, c, d in (
     ("hip_roll_link", "knee_link", "hip", "knee"), ("knee_link", "ankle_roll_link", "knee", "ankle"),
@@ -101,7 +97,7 @@ def build_report(robot: G1, config: RetargetConfig, targets: Targets, solution: 
     at_limit = {name: float(share) for name, share in zip(robot.joint_names, near.mean(axis=0), strict=True) if share}
     spec = config.collision or CollisionSpec()
     clearance = capsule_clearance(robot, poses, spec.moving, spec.obstacles)
-    jerks = jerk(poses.positions, fps)
+    jerks = jerk_magnitudes(poses.positions, fps)
     return RetargetReport(
         preset=config.name, frames=int(q.shape[0]), position_error=position_error,
         iterations_mean=float(solution.iterations.mean()), iterations_max=int(solution.iterations.max()),

@@ -120,7 +120,7 @@ class IKSolver:
     def _position_error(self, data: mujoco.MjData, targets: np.ndarray) -> float:
         """Largest distance (m) between a position-tracked frame and its target ``(K, 3)``."""
         points = np.concatenate([data.xpos[self.tracked_bodies], data.site_xpos[self.tracked_sites]])
-        return float(np.abs(points - targets).max()) if points.size else 0.0
+        return float(np.linalg.norm(points - targets, axis=1).max()) if points.size else 0.0
 
     def _stage_error(self, configuration: mink.Configuration, indices: list[int]) -> float:
         return float(np.linalg.norm(np.concatenate([self.tasks[k].compute_error(configuration) for k in indices])))

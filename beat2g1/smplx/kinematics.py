@@ -220,15 +220,17 @@ class _Scratch:
     """
 
     def __init__(self, n: int):
-        self._aa = np.empty((3, NUM_JOINTS, n))
-        self._local = np.empty((4, NUM_JOINTS, n))
-        self._world = np.empty((4, NUM_JOINTS, n))
-        self._tmp = np.empty((_WIDEST_GROUP, 3, n))
+        self._aa, self._local = np.empty(3 * NUM_JOINTS * n), np.empty(4 * NUM_JOINTS * n)
+        self._world, self._tmp = np.empty(4 * NUM_JOINTS * n), np.empty(_WIDEST_GROUP * 3 * n)
         self.view(n)
 
     def view(self, n: int) -> _Scratch:
-        self.aa, self.local, self.world = self._aa[..., :n], self._local[..., :n], self._world[..., :n]
-        self.tmp = self._tmp[..., :n]
+        """C-contiguous ``n``-frame views (prefixes of flat buffers): the chunk code reshapes them, and a
+        reshape of a non-contiguous slice would silently write into a copy."""
+        self.aa = self._aa[:3 * NUM_JOINTS * n].reshape(3, NUM_JOINTS, n)
+        self.local = self._local[:4 * NUM_JOINTS * n].reshape(4, NUM_JOINTS, n)
+        self.world = self._world[:4 * NUM_JOINTS * n].reshape(4, NUM_JOINTS, n)
+        self.tmp = self._tmp[:_WIDEST_GROUP * 3 * n].reshape(_WIDEST_GROUP, 3, n)
         return self
 
 

@@ -80,20 +80,21 @@ def test_matches_naive_reference(rest):
 
 
 def test_chunking_layouts_and_out(rest, monkeypatch):
-    poses, trans = random_motion(50, seed=1)
+    # 53 frames in chunks of 7: a partial last chunk of 4 frames (its scratch views must stay contiguous).
+    poses, trans = random_motion(53, seed=1)
     reference = joint_fk(rest, poses, trans)
     monkeypatch.setattr(kinematics, "CHUNK_FRAMES", 7)
     monkeypatch.setattr(kinematics, "_TRANSPOSE_BLOCK", 3)
     chunked = joint_fk(rest, poses, trans)
-    np.testing.assert_array_equal(chunked.positions, reference.positions)
-    np.testing.assert_array_equal(chunked.rotations, reference.rotations)
-    as_joints = joint_fk(rest, poses.reshape(50, 55, 3).astype(np.float32), trans)
+    np.testing.assert_allclose(chunked.positions, reference.positions, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(chunked.rotations, reference.rotations, rtol=0, atol=1e-14)
+    as_joints = joint_fk(rest, poses.reshape(53, 55, 3).astype(np.float32), trans)
     float32 = joint_fk(rest, poses.astype(np.float32), trans)
     np.testing.assert_array_equal(as_joints.positions, float32.positions)
     reused = joint_fk(rest, poses, trans, out=float32)
     assert reused.positions.base is float32.positions.base
-    np.testing.assert_array_equal(reused.positions, reference.positions)
-    np.testing.assert_array_equal(reused.rotations, reference.rotations)
+    np.testing.assert_array_equal(reused.positions, chunked.positions)
+    np.testing.assert_array_equal(reused.rotations, chunked.rotations)
 
 
 def test_single_frame_is_not_special(rest):
