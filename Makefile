@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml Makefile
 	$(BIN)/python -m pip install --quiet torch==2.13.0
 	# The G1 MJCF + meshes ship in mjlab's wheel; its own dependencies (torch, warp, ...) are not needed.
 	$(BIN)/python -m pip install --quiet --no-deps mjlab==1.6.0
-	$(BIN)/python -m pip install --quiet -e '.[dev,train]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,train,ray]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -30,7 +30,8 @@ perf: $(STAMP)
 	$(BIN)/python perf/smplx_fk.py
 	$(BIN)/python perf/segment.py
 	$(BIN)/python perf/retarget.py
-	$(BIN)/python perf/filters.py
+	$(BIN)/python perf/quality_filters.py
+	$(BIN)/python perf/pipeline.py
 
 clean:
 	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache

@@ -19,13 +19,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     for path in result.written:
         print(f"wrote {path}")
     print(f"sample corpus in {args.out}/sample")
-    _print_segment_summary(result.segmentation, f"{args.out}/segments")
+    _print_build_summary(result.build)
     print("(the quarantined takes are the sample corpus's deliberately broken files)")
-    _print_retarget_summary(result.retargeting, "default", f"{args.out}/g1")
-    _print_filter_summary(result.decisions, result.quarantined, f"{args.out}/quality/statistics.parquet")
+    print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
     print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
-          f"reports in {args.out}/quality/ablation")
-    return 0
+          f"reports in {args.out}/dataset/ablation")
+    return 0 if not result.problems else 1
 
 
 def _cmd_robot(args: argparse.Namespace) -> int:
@@ -174,6 +173,50 @@ def _print_filter_summary(decisions, quarantined: list[dict], stats: str) -> Non
     console.print(f"statistics of all clips in {stats}; each decision beside its clip (*.decision.json)")
 
 
+def _cmd_build(args: argparse.Namespace) -> int:
+    from beat2g1.pipeline import BuildConfig, SplitConfig, build, dry_run
+
+    split = SplitConfig(method=args.split, held_out=tuple(args.val_speakers.split(",")) if args.val_speakers else ())
+    config = BuildConfig(retarget_preset=args.preset, filters_config=args.filters, split=split)
+    if args.dry_run:
+        for line in dry_run(args.beat2, args.out, args.body_model, config):
+            print(line)
+        return 0
+    report = build(args.beat2, args.out, args.body_model, config, workers=args.workers, executor=args.executor,
+                   address=args.address, progress=not args.quiet)
+    _print_build_summary(report)
+    return 0
+
+
+def _print_build_summary(report) -> None:
+    import json
+    from collections import Counter
+
+    from rich.console import Console
+    from rich.table import Table
+
+    stages = Table("stage", "ran", "cached", title=f"build: {report.kept} of {report.clips} clips kept "
+                                                   f"from {report.takes} takes")
+    for stage in report.cached:
+        stages.add_row(stage, str(report.ran.get(stage, 0)), str(report.cached[stage]))
+    manifest = json.loads((report.out / "manifest.json").read_text())
+    totals = manifest["totals"]
+    speakers = Table("speaker", "split", "kept clips", "hours", title="dataset")
+    split_of = {s: "val" for s in report.split.get("val_speakers", [])}
+    for speaker, row in sorted(totals["per_speaker"].items()):
+        speakers.add_row(speaker, split_of.get(speaker, "train"), str(row["clips"]), f"{row['hours']:.3f}")
+    speakers.add_row("all", "", str(totals["clips"]), f"{totals['hours']:.3f}", style="bold")
+    console = Console()
+    console.print(stages)
+    console.print(speakers)
+    dropped = Counter(f for failed in report.dropped.values() for f in failed)
+    console.print("dropped by quality filters (clips): " + (", ".join(f"{k} {v}" for k, v in sorted(dropped.items()))
+                                                           or "none"))
+    for q in report.quarantined:
+        console.print(f"[red]quarantined[/red] at {q['stage']}: {q['item']}: {q['error_type']}")
+    console.print(f"dataset in {report.out} (manifest.json, shard-*.parquet, statistics.parquet, run_report.json)")
+
+
 def _cmd_verify(args: argparse.Namespace) -> int:
     from beat2g1.dataset import verify
 
@@ -253,6 +296,26 @@ def build_parser() -> argparse.ArgumentParser:
     from filters.ablate import configure_parser
 
     configure_parser(commands.add_parser("ablate", help="apply a threshold grid to stored filter statistics"))
+
+    make = commands.add_parser("build", help="build the sharded robot-space dataset from BEAT2 (the main job)",
+                               description="Segment, retarget, encode and quality-filter every take of a BEAT2 "
+                                           "tree with cached, resumable stages; write Parquet shards, manifest.json, "
+                                           "statistics.parquet (all clips) and run_report.json to OUT.")
+    make.add_argument("--beat2", required=True, help="BEAT2 folder (beat_english_v2.0.0 or its parent)")
+    make.add_argument("--out", required=True, help="dataset folder (the stage cache lives in OUT/cache)")
+    make.add_argument("--body-model", required=True, metavar="PATH", help="SMPL-X model file (or the stand-in)")
+    make.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    make.add_argument("--executor", choices=["local", "ray"], default="local", help="default: %(default)s")
+    make.add_argument("--address", default=None, help="Ray cluster address (default: start a local instance)")
+    make.add_argument("--preset", default="default", choices=["default", "gmr"], help="retargeter configuration")
+    make.add_argument("--filters", default=None, metavar="TOML", help="filter configuration")
+    make.add_argument("--split", choices=["speakers", "csv"], default="speakers",
+                      help="speaker-held-out (default) or BEAT2's train_test_split.csv")
+    make.add_argument("--val-speakers", default=None, metavar="A,B,C",
+                      help="held-out speakers, e.g. 2_scott,... (default: the 3 with the highest ids)")
+    make.add_argument("--dry-run", action="store_true", help="print what would run and why, run nothing")
+    make.add_argument("--quiet", action="store_true", help="no progress bars")
+    make.set_defaults(run=_cmd_build)
 
     check = commands.add_parser("verify", help="check a dataset's shards against its manifest",
                                 description="Recompute every shard's sha256 and row count and compare them with "

@@ -1,12 +1,12 @@
-"""The end-to-end demo on what the toolkit has so far, on the embedded sample corpus.
+"""The end-to-end demo on the embedded sample corpus: the main job, ``beat2g1 build``.
 
 1. Load the G1 and draw it in a few poses (``g1_poses.png``, ``g1_poses.json``).
 2. Generate the sample corpus in BEAT2's formats (``sample/``) with the stand-in body model.
-3. Segment it into utterance clips at speech pauses (``segments/clips``, ``segments/segment_report.json``).
-4. Retarget every clip to the G1 (``g1/clips``, ``g1/retarget_report.json``) and draw six frames of the
-   first clip (``g1_clip.png``).
-5. Quality-filter the retargeted clips (``quality/statistics.parquet``, ``g1/clips/*.decision.json``) and
-   run the example threshold ablation on the stored statistics (``quality/ablation/``).
+3. Build the dataset from it (``dataset/``: segment -> retarget -> 39-D -> filter statistics, cached per
+   stage in ``dataset/cache``; decisions, speaker-held-out split, Parquet shards, ``manifest.json``,
+   ``statistics.parquet`` of every clip, ``run_report.json``), then verify the shards.
+4. Draw six frames of the first kept clip (``g1_clip.png``) and run the example threshold ablation on the
+   stored statistics (``dataset/ablation/``).
 """
 
 from __future__ import annotations
@@ -21,15 +21,13 @@ import numpy as np
 
 import filters
 from beat2g1 import __version__
+from beat2g1.dataset import open_dataset, verify
 from beat2g1.motion import canonicalize
+from beat2g1.pipeline import BuildReport, build
 from beat2g1.preview import contact_sheet, draw_pose
-from beat2g1.quality import filter_folder
-from beat2g1.retarget import default_config
-from beat2g1.retarget.run import retarget_folder
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
-from beat2g1.segment import TakeOutcome, segment_corpus
-from filters import AblationResult, Decision, apply_grid, load_grid, write_reports
+from filters import AblationResult, StatisticsTable, apply_grid, load_grid, write_reports
 
 EXAMPLE_GRID = Path(filters.__file__).parent / "example_grid.toml"
 
@@ -91,14 +89,12 @@ def write_pose_sheet(out_dir: str | os.PathLike[str], robot: G1 | None = None) -
     return [png, meta]
 
 
-def draw_clip(qpos_file: Path, png: Path, robot: G1, frames: int = 6) -> Path:
-    """Front and side views of ``frames`` evenly spaced frames of a retargeted clip (``qpos`` npz)."""
-    with np.load(qpos_file) as data:
-        qpos = data["qpos"]
+def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, frames: int = 6) -> Path:
+    """Front and side views of ``frames`` evenly spaced frames of a clip's ``qpos (T, 36)``."""
     picks = np.linspace(0, len(qpos) - 1, frames).round().astype(int)
     poses = fk(qpos[picks, :3], qpos[picks, 3:7], qpos[picks, 7:], robot)
     tiles = [draw_pose(robot, poses, k, f"t = {t / 30:.1f} s") for k, t in enumerate(picks)]
-    footer = f"clip {qpos_file.stem} retargeted to the G1 | g1.xml sha256 {robot.asset.sha256}"
+    footer = f"clip {clip_id} retargeted to the G1 | g1.xml sha256 {robot.asset.sha256}"
     if not cv2.imwrite(str(png), contact_sheet(tiles, columns=3, footer=footer)):
         raise OSError(f"could not write {png}")
     return png
@@ -107,27 +103,24 @@ def draw_clip(qpos_file: Path, png: Path, robot: G1, frames: int = 6) -> Path:
 @dataclass(frozen=True)
 class DemoResult:
     written: list[Path]
-    segmentation: list[TakeOutcome]
-    retargeting: list[dict]
-    decisions: list[Decision]
-    quarantined: list[dict]
+    build: BuildReport
+    problems: list[str]  # from verify(); empty when the shards match the manifest
     ablation: AblationResult
 
 
-def run_demo(out_dir: str | os.PathLike[str], progress: bool = True) -> DemoResult:
-    """Steps 1-5 of the module docstring."""
+def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: int | None = None) -> DemoResult:
+    """Steps 1-4 of the module docstring."""
     out = Path(out_dir)
     robot = load_g1()
     written = write_pose_sheet(out, robot)
     root = write_sample_corpus(out / "sample")
-    outcomes = segment_corpus(root, out / "segments", progress=progress)
-    rows = retarget_folder(out / "segments" / "clips", out / "g1", out / "sample" / BODY_MODEL_FILE,
-                           default_config(), progress=progress)
-    first = next(r["clip_id"] for r in rows if r["error"] is None)
-    written.append(draw_clip(out / "g1" / "clips" / f"{first}.npz", out / "g1_clip.png", robot))
-    table, decisions, quarantined = filter_folder(out / "g1", out / "quality", progress=progress)
+    dataset = out / "dataset"
+    report = build(root, dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers, progress=progress)
+    first = next(iter(open_dataset(dataset)))
+    written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot))
+    table = StatisticsTable.read_parquet(dataset / "statistics.parquet")
     grid = load_grid(EXAMPLE_GRID, table.config)
     ablation = apply_grid(table, grid)
-    written += list(write_reports(ablation, out / "quality" / "ablation", table, grid,
-                                  str(out / "quality" / "statistics.parquet")).values())
-    return DemoResult(written, outcomes, rows, decisions, quarantined, ablation)
+    written += list(write_reports(ablation, dataset / "ablation", table, grid,
+                                  str(dataset / "statistics.parquet")).values())
+    return DemoResult(written, report, verify(dataset), ablation)

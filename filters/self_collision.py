@@ -16,7 +16,7 @@ hull pair has a penetration depth: the length of the smallest translation that s
 hulls, in metres.  The triangle-mesh alternative (``geometry = "mesh"``, fcl BVH models) only says
 *whether* surfaces intersect (fcl's BVH "depth" is that of one triangle pair, and a link fully inside
 another is not seen); in that mode the verdict comes from the meshes and the depth of an
-intersecting pair is still measured on its hulls.  Measured by ``perf/filters.py`` on 9,000 frames
+intersecting pair is still measured on its hulls.  Measured by ``perf/quality_filters.py`` on 9,000 frames
 (20 gesture-like clips, 5 with the arms kept close to the body, 5 blending into a hand-through-torso
 pose): every frame in which meshes intersect is a hull collision too (hull contains mesh, 0 mesh-only
 frames); hulls flag 4 % more frames (34 of 881) where links are close but the meshes do not touch, the
@@ -26,7 +26,7 @@ hull filling the meshes' concavities (torso flanks under the arms, hip shells), 
 Narrow phase and depth
 ----------------------
 python-fcl's GJK (libccd) decides whether two hulls intersect.  Its EPA penetration depth is *not*
-used: measured by ``perf/filters.py`` against MuJoCo's native GJK/EPA on the same hulls, fcl's EPA is
+used: measured by ``perf/quality_filters.py`` against MuJoCo's native GJK/EPA on the same hulls, fcl's EPA is
 right for most pairs (median error 1 um) but over-estimates deep penetrations of these
 1,000-3,000-vertex hulls by up to 55 mm (p99 19 mm over 1,476 colliding mesh pairs; ``GST_INDEP`` is
 worse), and python-fcl exposes no EPA tolerance or iteration limit.  The depth of each colliding pair

@@ -1,4 +1,4 @@
-"""Constructed G1 motions with known properties, for the filter tests and ``perf/filters.py``.
+"""Constructed G1 motions with known properties, for the filter tests and ``perf/quality_filters.py``.
 
 They are synthetic inputs, not data: :func:`gesture_motion` is the standing pose plus smooth random
 joint motion of co-speech amplitude (mostly arms, 1-2 Hz content, gestures in front of the body),

@@ -8,13 +8,12 @@ from beat2g1.cli import build_parser, main
 
 def test_demo_outputs(demo_run, robot):
     tmp_path, result = demo_run
+    dataset = tmp_path / "dataset"
     assert (tmp_path / "sample" / "beat_english_v2.0.0" / "train_test_split.csv").is_file()
-    assert len(list((tmp_path / "segments" / "clips").glob("*.wav"))) > 50
-    assert len(list((tmp_path / "g1" / "clips").glob("*.npz"))) > 50
-    assert len(list((tmp_path / "g1" / "clips").glob("*.decision.json"))) == len(result.decisions) > 50
-    assert (tmp_path / "quality" / "statistics.parquet").is_file()
-    assert {p.name for p in (tmp_path / "quality" / "ablation").iterdir()} >= {"ablation.csv", "ablation.md",
-                                                                                 "ablation.png"}
+    assert result.problems == [] and result.build.kept > 50
+    assert {"manifest.json", "statistics.parquet", "run_report.json"} <= {p.name for p in dataset.iterdir()}
+    assert list(dataset.glob("shard-*.parquet"))
+    assert {p.name for p in (dataset / "ablation").iterdir()} >= {"ablation.csv", "ablation.md", "ablation.png"}
     assert cv2.imread(str(tmp_path / "g1_clip.png")) is not None
     image = cv2.imread(str(tmp_path / "g1_poses.png"))
     assert image is not None and image.shape[0] > 400 and image.shape[1] > 1000
@@ -22,20 +21,6 @@ def test_demo_outputs(demo_run, robot):
     meta = json.loads((tmp_path / "g1_poses.json").read_text())
     assert meta["robot_asset"]["sha256"] == robot.asset.sha256
     assert "standing (default)" in meta["poses"] and len(meta["joint_names"]) == 29
-
-
-def test_filter_and_ablate_commands(demo_run, tmp_path, capsys):
-    demo, _ = demo_run
-    assert main(["filter", "--g1", str(demo / "g1"), "--out", str(tmp_path), "--quiet"]) == 0
-    assert "quality filters" in capsys.readouterr().out
-    grid = tmp_path / "grid.toml"
-    grid.write_text('version = 1\n[sweep]\n"duration.frame_difference" = [1.0, 300.0]\n')
-    assert main(["ablate", "--stats", str(tmp_path / "statistics.parquet"), "--grid", str(grid),
-                 "--out", str(tmp_path / "abl")]) == 0
-    assert (tmp_path / "abl" / "ablation.csv").is_file()
-    grid.write_text('version = 1\n[sweep]\n"duration.no_such_key" = [1.0]\n')
-    assert main(["ablate", "--stats", str(tmp_path / "statistics.parquet"), "--grid", str(grid)]) == 2
-    assert "no_such_key" in capsys.readouterr().err
 
 
 def test_robot_prints_hash_and_joints(robot, capsys):
@@ -84,6 +69,18 @@ def test_retarget_a_few_clips(tmp_path, capsys):
     clip = json.loads((tmp_path / "g1" / "clips" / f"{done[0]['clip_id']}.json").read_text())
     assert clip["robot_asset_sha256"] and clip["retarget_report"]["frames"] == done[0]["frames"]
 
+    assert main(["filter", "--g1", str(tmp_path / "g1"), "--out", str(tmp_path / "q"), "--quiet"]) == 0
+    assert "quality filters" in capsys.readouterr().out
+    assert len(list((tmp_path / "g1" / "clips").glob("*.decision.json"))) == 2
+    grid = tmp_path / "grid.toml"
+    grid.write_text('version = 1\n[sweep]\n"duration.frame_difference" = [1.0, 300.0]\n')
+    stats = str(tmp_path / "q" / "statistics.parquet")
+    assert main(["ablate", "--stats", stats, "--grid", str(grid), "--out", str(tmp_path / "abl")]) == 0
+    assert (tmp_path / "abl" / "ablation.csv").is_file()
+    grid.write_text('version = 1\n[sweep]\n"duration.no_such_key" = [1.0]\n')
+    assert main(["ablate", "--stats", stats, "--grid", str(grid)]) == 2
+    assert "no_such_key" in capsys.readouterr().err
+
 
 def test_sample_body_model_only(tmp_path, capsys):
     assert main(["sample", "--body-model", str(tmp_path / "m.npz")]) == 0
@@ -91,7 +88,7 @@ def test_sample_body_model_only(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"], ["retarget"], ["filter"],
-                                     ["ablate"], ["verify"]])
+                                     ["ablate"], ["verify"], ["build"]])
 def test_help_on_every_subcommand(command, capsys):
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args([*command, "--help"])

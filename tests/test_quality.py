@@ -2,15 +2,19 @@
 
 from collections import defaultdict
 
+from beat2g1.dataset import open_dataset
 from beat2g1.sample import MOTION_DEFECTS
+from filters import StatisticsTable, decide
 
 
 def test_bad_takes_dropped_for_the_right_reason_and_clean_takes_kept(demo_run):
-    _, result = demo_run
+    out, result = demo_run
+    table = StatisticsTable.read_parquet(out / "dataset" / "statistics.parquet")
     by_take = defaultdict(list)
-    for decision in result.decisions:
+    for i in range(len(table)):
+        decision = decide(table.row(i), table.config)
         by_take[decision.clip_id.split("-")[0]].append(decision)
-    assert not result.quarantined
+    assert set(result.build.dropped) == {d.clip_id for ds in by_take.values() for d in ds if not d.keep}
     for take, decisions in by_take.items():
         if take not in MOTION_DEFECTS:
             assert all(d.keep for d in decisions), (take, [d.failed_filters for d in decisions if not d.keep])
@@ -21,10 +25,13 @@ def test_bad_takes_dropped_for_the_right_reason_and_clean_takes_kept(demo_run):
             assert len(dropped) == 1 and dropped[0].failed_filters == ("duration",)
         else:
             assert all(not d.keep and expected in d.failed_filters for d in decisions), (take, kind)
+    kept = {clip.clip_id for clip in open_dataset(out / "dataset")}
+    assert kept == {d.clip_id for ds in by_take.values() for d in ds if d.keep}
 
 
 def test_every_failure_names_statistic_and_threshold(demo_run):
-    _, result = demo_run
-    failures = [f for d in result.decisions for f in d.failures]
+    out, _ = demo_run
+    table = StatisticsTable.read_parquet(out / "dataset" / "statistics.parquet")
+    failures = [f for i in range(len(table)) for f in decide(table.row(i), table.config).failures]
     assert failures and all(f.value > f.threshold for f in failures)
     assert {f.filter for f in failures} >= {"self_collision", "foot_contact", "high_frequency", "duration"}

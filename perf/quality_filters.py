@@ -1,6 +1,6 @@
 """Throughput of the filter statistics (frames/s, one core), self-collision agreement, ablation time.
 
-Usage: python perf/filters.py [--clips 20] [--frames 300] [--repeats 3] [--ablation-clips 20000] [--json OUT]
+Usage: python perf/quality_filters.py [--clips 20] [--frames 300] [--repeats 3] [--ablation-clips 20000] [--json OUT]
 
 Input motion (``filters.synthetic``): ``--clips`` gesture-like clips of ``--frames`` frames (standing
 pose plus smooth random arm/waist motion, feet planted), ``--clips // 4`` clips with the arms kept
@@ -21,11 +21,6 @@ that blend in and out of a hand-through-torso pose (constructed self-collisions)
 from __future__ import annotations
 
 import os
-import sys
-
-# This script is perf/filters.py: its folder must not shadow the `filters` package on sys.path.
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirname(os.path.abspath(__file__))]
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # one core: small matmuls must not fan out to BLAS threads
