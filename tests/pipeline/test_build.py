@@ -117,3 +117,19 @@ def test_ray_executor_gives_the_same_shards(corpus, reference, tmp_path):
     finally:
         ray.shutdown()
     assert digests(tmp_path) == digests(reference[0])
+
+
+def test_split_rules(tmp_path):
+    from beat2g1.beat2 import discover
+
+    corpus = discover(write_sample_corpus(tmp_path))
+    splits, info = SplitConfig().assign(corpus)
+    assert info["val_speakers"] == ["4_dario", "5_eun", "6_farid"]  # the three highest speaker ids
+    assert {splits[str(t.take_id)] for t in corpus.takes if t.take_id.speaker == "1_ada"} == {"train"}
+    csv, info = SplitConfig(method="csv").assign(corpus)
+    assert info == {"method": "csv"} and {csv[str(t.take_id)] for t in corpus.takes} == {"train", "val", "test"}
+    assert all(csv[str(t.take_id)] == t.split for t in corpus.takes)
+    with pytest.raises(ValueError, match="not in the corpus"):
+        SplitConfig(held_out=("9_nobody",)).assign(corpus)
+    with pytest.raises(ValueError, match="split.method"):
+        SplitConfig(method="random").assign(corpus)
