@@ -133,3 +133,11 @@ def test_split_rules(tmp_path):
         SplitConfig(held_out=("9_nobody",)).assign(corpus)
     with pytest.raises(ValueError, match="split.method"):
         SplitConfig(method="random").assign(corpus)
+
+
+def test_shards_are_plain_parquet_for_duckdb(reference):
+    duckdb = pytest.importorskip("duckdb")
+    out, report = reference
+    query = f"select split, count(*) from '{out}/shard-*.parquet' group by split order by split"
+    assert duckdb.sql(query).fetchall() == [("train", sum(1 for c in open_dataset(out) if c.split == "train")),
+                                            ("val", sum(1 for c in open_dataset(out) if c.split == "val"))]
