@@ -156,36 +156,40 @@ def build(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_model
 def _assemble(out: Path, corpus: Beat2Corpus, job: Job, filters: FilterConfig, config: BuildConfig,
               splits: dict[str, str], split_info: dict, results: list[TakeResult]) -> BuildReport:
     cache, robot = StageCache(job.cache_root), load_g1()
-    rows, kept, dropped = [], [], {}
-    for result in results:
-        for entry in result.clips:
-            segment_dir = cache.path("segment", entry.segment_key)
-            record = ClipRecord.from_dict(json.loads((segment_dir / f"{entry.clip_id}.json").read_text()),
-                                          entry.clip_id)
-            stats = json.loads((cache.path("statistics", entry.statistics_key) / "row.json").read_text())
+    rows, keep, dropped = [], [], {}
+    entries = sorted((e for r in results for e in r.clips), key=lambda e: e.clip_id)
+    for entry in entries:  # decisions from the small statistics rows first ...
+        record = ClipRecord.from_dict(json.loads(
+            (cache.path("segment", entry.segment_key) / f"{entry.clip_id}.json").read_text()), entry.clip_id)
+        stats = json.loads((cache.path("statistics", entry.statistics_key) / "row.json").read_text())
+        row = {"clip_id": record.clip_id, "speaker": record.speaker, "split": splits[record.take],
+               "motion_seconds": (record.end_frame - record.start_frame) / job.segment.fps,
+               "audio_seconds": stats.pop("audio_seconds")} | stats
+        rows.append(row)
+        decision = decide(row, filters)
+        if decision.keep:
+            keep.append((entry, record, stats))
+        else:
+            dropped[record.clip_id] = decision.failed_filters
+
+    def kept_clips():  # ... then the kept clips' audio and motion, streamed into the shards in clip-id order
+        for entry, record, stats in keep:
             motion, frames = load_retargeted(cache, entry.retarget_key)
-            split = splits[record.take]
-            row = {"clip_id": record.clip_id, "speaker": record.speaker, "split": split,
-                   "motion_seconds": motion.duration, "audio_seconds": stats.pop("audio_seconds")} | stats
-            rows.append(row)
-            decision = decide(row, filters)
-            if not decision.keep:
-                dropped[record.clip_id] = decision.failed_filters
-                continue
-            kept.append(DatasetClip(
+            yield DatasetClip(
                 clip_id=record.clip_id, speaker=record.speaker, take=record.take, emotion=record.emotion,
-                split=split, start_frame=record.start_frame, end_frame=record.end_frame,
+                split=splits[record.take], start_frame=record.start_frame, end_frame=record.end_frame,
                 transcript=record.transcript, words=record.words,
-                audio=load_audio(segment_dir / f"{entry.clip_id}.wav"),
+                audio=load_audio(cache.path("segment", entry.segment_key) / f"{entry.clip_id}.wav"),
                 frames39=frames, qpos=motion.qpos, filter_stats=stats,
                 provenance={"segment_key": entry.segment_key, "retarget_key": entry.retarget_key,
                             "statistics_key": entry.statistics_key, "code_version": __version__},
-                fps=motion.fps))
+                fps=motion.fps)
+
     quarantined = [asdict(q) for r in results for q in r.quarantined]
     quarantined += [{"stage": "discover", "item": str(p.path), "error_type": type(p).__name__, "message": str(p)}
                     for p in corpus.problems]
     out.mkdir(parents=True, exist_ok=True)
-    shards = write_shards(kept, out, target_bytes=config.shard_bytes)
+    shards = write_shards(kept_clips(), out, target_bytes=config.shard_bytes, presorted=True)
     stage_configs = {"build": asdict(config), "segment": asdict(job.segment), "retarget": asdict(job.retarget),
                      "filters": filters.to_dict()}
     manifest = build_manifest(out, shards, dataset_version=config.dataset_version, code_version=__version__,
@@ -199,7 +203,7 @@ def _assemble(out: Path, corpus: Beat2Corpus, job: Job, filters: FilterConfig, c
         ran.update(result.ran)
     segmented = sum(not any(q.stage == "segment" for q in r.quarantined) for r in results)
     total = {"segment": segmented, "retarget": len(rows), "statistics": len(rows)}
-    report = BuildReport(out=out, takes=len(corpus.takes), clips=len(rows), kept=len(kept), ran=dict(ran),
+    report = BuildReport(out=out, takes=len(corpus.takes), clips=len(rows), kept=len(keep), ran=dict(ran),
                          cached={s: max(0, total[s] - ran.get(s, 0)) for s in STAGES},
                          quarantined=tuple(quarantined), split=split_info, dropped=dropped)
     with atomic_path(out / "run_report.json") as tmp:
