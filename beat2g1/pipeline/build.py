@@ -136,7 +136,7 @@ def build(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_model
     corpus = discover(beat2)
     job, filters = _job(config, out / "cache", body_model)
     splits, split_info = config.split.assign(corpus)
-    workers = workers or os.cpu_count() or 1
+    workers = workers or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()) or 1
     results: list[TakeResult] = []
     run = EXECUTORS[executor]
     stream = run(corpus.takes, job, workers) if executor == "local" else run(corpus.takes, job, address)
