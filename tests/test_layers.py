@@ -12,8 +12,10 @@ CORE = ["beat2g1/robot", "beat2g1/motion", "beat2g1/smplx", "beat2g1/beat2", "be
 FORBIDDEN = {
     "core": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo"}, CORE),
     "filters": ({"benchmark", "leaderboard", "beat2g1.cli"}, ["filters"]),
-    "pipeline": ({"benchmark", "leaderboard", "beat2g1.cli"}, ["beat2g1/dataset", "beat2g1/quality.py"]),
-    "benchmark": ({"leaderboard", "beat2g1.cli"}, ["benchmark"]),
+    "pipeline": ({"benchmark", "leaderboard", "beat2g1.cli"}, ["beat2g1/dataset", "beat2g1/quality.py",
+                                                               "beat2g1/pipeline"]),
+    "benchmark": ({"leaderboard", "beat2g1.cli", "filters", "beat2g1.pipeline", "beat2g1.quality", "beat2g1.demo"},
+                  ["benchmark"]),
     "leaderboard": ({"beat2g1", "filters", "benchmark"}, ["leaderboard"]),
 }
 
