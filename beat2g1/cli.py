@@ -217,6 +217,14 @@ def _print_build_summary(report) -> None:
     console.print(f"dataset in {report.out} (manifest.json, shard-*.parquet, statistics.parquet, run_report.json)")
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from benchmark.submission import validate
+
+    report = validate(args.submission, args.dataset, split=args.split)
+    print(report.to_text())
+    return report.exit_code
+
+
 def _cmd_verify(args: argparse.Namespace) -> int:
     from beat2g1.dataset import verify
 
@@ -316,6 +324,16 @@ def build_parser() -> argparse.ArgumentParser:
     make.add_argument("--dry-run", action="store_true", help="print what would run and why, run nothing")
     make.add_argument("--quiet", action="store_true", help="no progress bars")
     make.set_defaults(run=_cmd_build)
+
+    check_submission = commands.add_parser(
+        "validate", help="check a benchmark submission folder and list every problem",
+        description="Check SUBMISSION (submission.json + motions/<clip_id>/<k>.npy) against the dataset's split: "
+                    "fields, clip ids, names, shapes, dtypes, NaN/inf, quaternions, joint limits, samples per input. "
+                    "Prints every error and warning at once; exit 1 on any error. Never unpickles anything.")
+    check_submission.add_argument("submission", help="submission folder")
+    check_submission.add_argument("--dataset", required=True, help="dataset folder (from `beat2g1 build`)")
+    check_submission.add_argument("--split", default="val", help="split the submission answers (default: val)")
+    check_submission.set_defaults(run=_cmd_validate)
 
     check = commands.add_parser("verify", help="check a dataset's shards against its manifest",
                                 description="Recompute every shard's sha256 and row count and compare them with "
