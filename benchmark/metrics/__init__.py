@@ -1,13 +1,19 @@
 """The paper's metrics (``benchmark.metrics``): body positions, per-clip statistics, the Fréchet distance.
 
-Implemented so far: fixed-base / world positions, Div, MM, mean jerk, foot-ground error and the Fréchet
-distance.  Still to come with the scorer: the FGD encoder, beat alignment, contact sliding and the
+Implemented so far: fixed-base / world positions, Div, MM, mean jerk, foot-ground error, contact sliding
+and the Fréchet distance.  Still to come with the scorer: the FGD encoder, beat alignment and the
 confidence intervals.
 """
 
 from benchmark.metrics.frechet import EPSILON, frechet_distance, gaussian
-from benchmark.metrics.motion_statistics import diversity, foot_ground_error, mean_jerk, multimodality
+from benchmark.metrics.motion_statistics import (
+    contact_sliding,
+    diversity,
+    foot_ground_error,
+    mean_jerk,
+    multimodality,
+)
 from benchmark.metrics.positions import fixed_base_positions, world_poses
 
-__all__ = ["EPSILON", "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance", "gaussian",
-           "mean_jerk", "multimodality", "world_poses"]
+__all__ = ["EPSILON", "contact_sliding", "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance",
+           "gaussian", "mean_jerk", "multimodality", "world_poses"]

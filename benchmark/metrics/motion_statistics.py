@@ -12,6 +12,7 @@ import itertools
 
 import numpy as np
 
+from beat2g1.motion.contact import ContactDetector, sliding_peaks
 from beat2g1.motion.jerk import jerk_magnitudes
 
 
@@ -53,3 +54,11 @@ def foot_ground_error(sole_points: np.ndarray, ground: float = 0.0) -> float:
     """
     lowest = np.asarray(sole_points)[..., 2].reshape(len(sole_points), -1).min(axis=1)
     return float(np.abs(lowest - ground).mean())
+
+
+def contact_sliding(sole_points: np.ndarray, fps: float, detector: ContactDetector | None = None) -> float:
+    """C-Slide of one clip (m/s): the largest horizontal sole-point speed of each detected contact interval
+    of either foot, averaged over the intervals (:mod:`beat2g1.motion.contact`, the same detector as the
+    dataset's foot-contact filter).  NaN when the clip has no contact interval."""
+    peaks = sliding_peaks(sole_points, fps, detector or ContactDetector())
+    return float(peaks.mean()) if peaks.size else float("nan")

@@ -5,6 +5,7 @@ import pytest
 
 from beat2g1.motion import RobotMotion
 from benchmark.metrics import (
+    contact_sliding,
     diversity,
     fixed_base_positions,
     foot_ground_error,
@@ -83,3 +84,15 @@ def test_frechet_distance_of_gaussians_closed_form():
     assert frechet_distance(mu, sigma, *shifted) == pytest.approx(1.0 - 2 * 4 * 1e-6, rel=1e-6)  # eps on 4 dims
     with pytest.raises(ValueError, match="expected shape"):
         gaussian(features[:1])
+
+
+def test_contact_sliding_of_a_planted_foot_moving_at_known_speed():
+    fps, frames = 30.0, 60
+    soles = np.zeros((frames, 2, 4, 3))
+    soles[:, 1, :, 2] = 0.3  # right foot in the air: never in contact
+    soles[:, 0, :, 0] = 0.15 * np.arange(frames)[:, None] / fps  # left foot on the ground, sliding at 0.15 m/s
+    assert contact_sliding(soles, fps) == pytest.approx(0.15)
+    soles[30:, 0, :, 2] = 0.3  # lifted half-way: still one interval, same speed
+    assert contact_sliding(soles, fps) == pytest.approx(0.15)
+    soles[:, 0, :, 2] = 0.3
+    assert np.isnan(contact_sliding(soles, fps))  # no contact at all
