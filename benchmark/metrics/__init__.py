@@ -1,10 +1,11 @@
 """The paper's metrics (``benchmark.metrics``): body positions, per-clip statistics, the Fréchet distance.
 
-Implemented so far: fixed-base / world positions, Div, MM, mean jerk, foot-ground error, contact sliding
-and the Fréchet distance.  Still to come with the scorer: the FGD encoder, beat alignment and the
-confidence intervals.
+Implemented so far: fixed-base / world positions, Div, MM, beat alignment (EMAGE's BC constants), mean
+jerk, foot-ground error, contact sliding and the Fréchet distance.  Still to come with the scorer: the
+FGD encoder, the reference statistics for the gaps and the confidence intervals.
 """
 
+from benchmark.metrics.beat_alignment import BeatAlignmentConfig, alignment_score, audio_onsets, beat_alignment
 from benchmark.metrics.frechet import EPSILON, frechet_distance, gaussian
 from benchmark.metrics.motion_statistics import (
     contact_sliding,
@@ -15,5 +16,8 @@ from benchmark.metrics.motion_statistics import (
 )
 from benchmark.metrics.positions import fixed_base_positions, world_poses
 
-__all__ = ["EPSILON", "contact_sliding", "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance",
-           "gaussian", "mean_jerk", "multimodality", "world_poses"]
+__all__ = [
+    "EPSILON", "BeatAlignmentConfig", "alignment_score", "audio_onsets", "beat_alignment", "contact_sliding",
+    "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance", "gaussian", "mean_jerk",
+    "multimodality", "world_poses",
+]

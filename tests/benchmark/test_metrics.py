@@ -96,3 +96,41 @@ def test_contact_sliding_of_a_planted_foot_moving_at_known_speed():
     assert contact_sliding(soles, fps) == pytest.approx(0.15)
     soles[:, 0, :, 2] = 0.3
     assert np.isnan(contact_sliding(soles, fps))  # no contact at all
+
+
+def test_alignment_score_closed_form():
+    from benchmark.metrics.beat_alignment import alignment_score
+
+    onsets = np.array([1.0, 2.0, 3.0])
+    assert alignment_score(onsets, [onsets.copy()], 0.3) == pytest.approx(1.0)
+    shifted = alignment_score(onsets, [onsets + 0.3], 0.3)
+    assert shifted == pytest.approx(np.exp(-0.5))  # every onset one sigma from its beat
+    assert alignment_score(onsets, [onsets, np.array([])], 0.3) == pytest.approx(0.5)  # a body without beats
+    assert np.isnan(alignment_score(np.array([]), [onsets], 0.3))
+
+
+def test_motion_beats_on_audio_onsets_score_near_the_maximum():
+    """Clicks in the audio at known times; an arm that pauses (speed minimum) exactly at each click."""
+    from benchmark.metrics.beat_alignment import audio_onsets, beat_alignment
+
+    rate, fps, seconds = 16000, 30.0, 12.0
+    clicks = np.arange(2.5, 9.6, 0.8)
+    audio = np.zeros(int(seconds * rate), np.float32)
+    rng = np.random.default_rng(0)
+    for c in clicks:
+        start = int(c * rate)
+        audio[start:start + 800] = rng.normal(0, 0.5, 800) * np.hanning(800)
+    onsets = audio_onsets(audio, rate)
+    assert np.abs(onsets[:, None] - clicks[None, :]).min(axis=0).max() < 0.05  # librosa finds every click
+    t = np.arange(int(seconds * fps)) / fps
+    phase = 2 * np.pi * (t - clicks[0]) / 0.8
+    # Speed 0.2 * (1.5 - cos(phase)) (its exact integral below): minima exactly at the clicks, which fall
+    # on frames, and above the 0.1 threshold after normalising.
+    x = 0.2 * (1.5 * t - 0.8 / (2 * np.pi) * np.sin(phase))
+    positions = np.zeros((t.size, 1, 3))
+    positions[:, 0, 0] = x
+    mean_speed = np.array([0.3])
+    aligned = beat_alignment(onsets, positions, fps, mean_speed)
+    assert aligned > 0.97
+    off = beat_alignment(onsets + 0.4, positions, fps, mean_speed)  # half a period late
+    assert off < 0.6 * aligned  # onsets ~0.37 s (1.2 sigma) from the nearest beat: exp(-0.76) ~ 0.47

@@ -97,9 +97,12 @@ def test_killed_build_resumes_to_identical_shards(corpus, reference, tmp_path):
     command = [sys.executable, "-m", "beat2g1", "build", "--beat2", str(root), "--out", str(out), "--body-model",
                str(body), "--workers", "1", "--val-speakers", "2_bram", "--quiet"]
     process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    def published() -> list:  # complete retarget entries (in-progress ones are hidden ".<key>.tmp" folders)
+        return [p for p in (out / "cache" / "retarget").glob("*/*") if not p.name.startswith(".")]
+
     deadline = time.time() + 120
-    while time.time() < deadline and not list((out / "cache" / "retarget").glob("*/*")):
-        time.sleep(0.05)
+    while time.time() < deadline and not published():
+        time.sleep(0.02)
     os.killpg(process.pid, signal.SIGKILL)  # mid-build: some clips retargeted, the rest not
     process.wait()
     assert not (out / "manifest.json").exists()
