@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -225,6 +226,23 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return report.exit_code
 
 
+def _cmd_timed_run(args: argparse.Namespace) -> int:
+    import json
+
+    from benchmark.efficiency import timed_run
+
+    command = args.command[1:] if args.command[:1] == ["--"] else args.command
+    if not command:
+        raise SystemExit("beat2g1 timed-run: give the command to time after --, e.g. -- python predict.py ...")
+    run = timed_run(command, args.output)
+    print(f"{run.output_frames} output frames in {run.seconds:.2f} s: {run.ms_per_frame:.3f} ms/frame; "
+          f"peak RAM increase {run.peak_used_increase_mib:.0f} MiB over an idle {run.baseline_used_mib:.0f} MiB "
+          f"(process tree peak RSS {run.peak_tree_rss_mib:.0f} MiB, {run.samples} samples); exit {run.returncode}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(run.to_dict(), indent=1) + "\n")
+    return run.returncode
+
+
 def _cmd_verify(args: argparse.Namespace) -> int:
     from beat2g1.dataset import verify
 
@@ -334,6 +352,16 @@ def build_parser() -> argparse.ArgumentParser:
     check_submission.add_argument("--dataset", required=True, help="dataset folder (from `beat2g1 build`)")
     check_submission.add_argument("--split", default="val", help="split the submission answers (default: val)")
     check_submission.set_defaults(run=_cmd_validate)
+
+    timing = commands.add_parser(
+        "timed-run", help="time a method end to end: ms per output frame and peak RAM increase",
+        description="Run CMD (after --) to completion, sampling memory, then count the frames it wrote to "
+                    "OUTPUT (a submission folder): end-to-end ms per output frame and the peak increase of the "
+                    "system's used memory over its idle baseline before the launch, as the paper defines them.")
+    timing.add_argument("--output", required=True, help="the submission folder CMD writes")
+    timing.add_argument("--json", default=None, help="also write the measurement to this JSON file")
+    timing.add_argument("command", nargs=argparse.REMAINDER, help="-- CMD ARGS...")
+    timing.set_defaults(run=_cmd_timed_run)
 
     check = commands.add_parser("verify", help="check a dataset's shards against its manifest",
                                 description="Recompute every shard's sha256 and row count and compare them with "

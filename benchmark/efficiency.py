@@ -1,0 +1,106 @@
+"""Efficiency as the paper defines it: end-to-end time per output frame and peak RAM increase.
+
+``timed_run`` launches the method's own command (reading the input audio and transcripts, encoding,
+generating, any motion mapping, writing the robot-motion references), samples memory while it runs and
+counts the frames it wrote:
+
+* **ms/frame** = wall time from launch to exit / total output frames (every sample of every clip);
+* **peak RAM delta** = max over the run of the system's used memory minus its idle value just before
+  the launch (the paper's "pre-load idle baseline"); the process tree's own peak RSS is recorded too, as
+  a measure that other programs on the machine cannot disturb.
+
+Sampling every ``sample_interval_s`` can miss a peak shorter than the interval; the interval is
+recorded with the result.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import psutil
+
+MIB = 2**20
+
+
+@dataclass(frozen=True)
+class EfficiencyConfig:
+    version: int = 1
+    sample_interval_s: float = 0.01
+    idle_s: float = 0.5  # idle sampling before the launch, for the baseline
+
+
+@dataclass(frozen=True)
+class TimedRun:
+    """One timed command (seconds, frames, MiB)."""
+
+    command: tuple[str, ...]
+    returncode: int
+    seconds: float
+    output_frames: int
+    ms_per_frame: float
+    baseline_used_mib: float
+    peak_used_increase_mib: float
+    peak_tree_rss_mib: float
+    samples: int
+    config: EfficiencyConfig
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def count_output_frames(folder: str | Path) -> int:
+    """Total frames of every ``motions/<clip>/<k>.npy`` (or ``.npz`` ``poses``) under a submission folder;
+    only array headers are read (memory-mapped), never pickles."""
+    total = 0
+    for path in sorted(Path(folder).glob("motions/*/*.npy")):
+        total += int(np.load(path, mmap_mode="r", allow_pickle=False).shape[0])
+    for path in sorted(Path(folder).glob("motions/*/*.npz")):
+        with np.load(path, allow_pickle=False) as data:
+            total += int(data["poses"].shape[0])
+    return total
+
+
+def _tree_rss(process: psutil.Process) -> int:
+    rss = 0
+    for member in [process, *process.children(recursive=True)]:
+        try:
+            rss += member.memory_info().rss
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            continue
+    return rss
+
+
+def timed_run(command: Sequence[str], output: str | Path, config: EfficiencyConfig = EfficiencyConfig()) -> TimedRun:
+    """Run ``command`` to completion and measure it (module docstring); ``output`` is the submission
+    folder it writes, whose frames are counted afterwards."""
+    idle = []
+    end = time.perf_counter() + config.idle_s
+    while time.perf_counter() < end:
+        idle.append(psutil.virtual_memory().used)
+        time.sleep(config.sample_interval_s)
+    baseline = float(np.median(idle))
+    start = time.perf_counter()
+    child = subprocess.Popen(list(command))
+    process = psutil.Process(child.pid)
+    peak_used, peak_rss, samples = baseline, 0, 0
+    while child.poll() is None:
+        peak_used = max(peak_used, psutil.virtual_memory().used)
+        try:
+            peak_rss = max(peak_rss, _tree_rss(process))
+        except psutil.NoSuchProcess:
+            pass
+        samples += 1
+        time.sleep(config.sample_interval_s)
+    seconds = time.perf_counter() - start
+    frames = count_output_frames(output)
+    return TimedRun(
+        command=tuple(command), returncode=child.returncode, seconds=seconds, output_frames=frames,
+        ms_per_frame=1e3 * seconds / frames if frames else float("nan"),
+        baseline_used_mib=baseline / MIB, peak_used_increase_mib=max(0.0, peak_used - baseline) / MIB,
+        peak_tree_rss_mib=peak_rss / MIB, samples=samples, config=config,
+    )
