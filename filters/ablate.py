@@ -54,14 +54,13 @@ import math
 import os
 import sys
 import time
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from filters.config import FILTERS, ConfigError, FilterConfig
+from filters.config import FILTERS, ConfigError, FilterConfig, read_toml
 from filters.decide import ALL_RULES, RULES
 from filters.statistics import StatisticsTable
 
@@ -157,14 +156,7 @@ def parse_grid(data: Mapping, config: FilterConfig, source: str = "<grid>") -> G
 
 def load_grid(path: str | os.PathLike[str], config: FilterConfig) -> Grid:
     """Read and validate a grid TOML file (see :func:`parse_grid`)."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: grid file not found; see filters/example_grid.toml") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    data = read_toml(path, "grid file not found; see filters/example_grid.toml")
     return parse_grid(data, config, str(path))
 
 

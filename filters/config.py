@@ -263,11 +263,17 @@ def load_config(path: str | os.PathLike[str] | None = None) -> FilterConfig:
         ConfigError: the file is missing, is not valid TOML, or fails :func:`config_from_dict`.
     """
     path = Path(path) if path is not None else DEFAULT_CONFIG_PATH
+    data = read_toml(path, f"filter configuration file not found; start from {DEFAULT_CONFIG_PATH}")
+    return config_from_dict(data, source=str(path))
+
+
+def read_toml(path: str | os.PathLike[str], missing: str) -> dict:
+    """Parse a TOML file; ``ConfigError`` naming the file if it is missing (with ``missing`` as the fix) or
+    not valid TOML."""
     try:
         with open(path, "rb") as handle:
-            data = tomllib.load(handle)
+            return tomllib.load(handle)
     except FileNotFoundError:
-        raise ConfigError(f"{path}: filter configuration file not found; start from {DEFAULT_CONFIG_PATH}") from None
+        raise ConfigError(f"{path}: {missing}") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
-    return config_from_dict(data, source=str(path))
