@@ -26,6 +26,7 @@ from benchmark.submission.format import (
     open_submission,
     read_npy,
     retarget_record,
+    write_submission,
 )
 from benchmark.submission.validate import (
     JOINT_LIMIT_TOLERANCE,
@@ -40,4 +41,5 @@ __all__ = [
     "REPRESENTATIONS", "SCHEMA_PATH", "SUBMISSION_FILE", "Issue", "Runtime", "Submission", "SubmissionFormatError",
     "SubmissionInfo", "ValidationReport", "check_entry_name", "check_info_fields", "info_from_dict",
     "load_sample_file", "load_submission_info", "open_submission", "read_npy", "retarget_record", "validate",
+    "write_submission",
 ]

@@ -27,13 +27,14 @@ import hashlib
 import json
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import load_motion
 from beat2g1.motion import FPS, NUM_FEATURES, RobotMotion, decode
 from beat2g1.robot import JOINT_NAMES, NUM_JOINTS, ROBOT_NAME
@@ -457,3 +458,42 @@ def open_submission(folder: str | os.PathLike[str]) -> Submission:
     folder = Path(folder)
     info = load_submission_info(folder)
     return Submission(folder, info, scan_samples(folder, info.suffix))
+
+
+def write_submission(folder: str | os.PathLike[str], info: SubmissionInfo,
+                     samples: Mapping[str, Sequence[np.ndarray]]) -> Path:
+    """Write a submission folder: ``submission.json`` and ``motions/<clip_id>/<k>.npy`` (float32).
+
+    ``samples`` maps each clip id to its ``info.samples_per_input`` arrays in ``info.representation``
+    (``frames39`` ``(T, 39)`` or ``qpos`` ``(T, 36)``).  Files are written atomically; an existing
+    ``submission.json`` is replaced, existing sample files of other clips are left alone.
+
+    Raises:
+        ValueError: smplx representation (write BEAT2 npz files instead), a bad clip id, a wrong sample count
+            or array width.
+    """
+    if info.representation not in WIDTHS:
+        raise ValueError(f"write_submission: representation {info.representation!r} is not an .npy representation")
+    check = check_info_fields(info.to_dict())
+    if check:
+        raise SubmissionFormatError(check)
+    folder = Path(folder)
+    width = WIDTHS[info.representation]
+    for clip_id, arrays in samples.items():
+        if not CLIP_DIR_PATTERN.fullmatch(clip_id):
+            raise ValueError(f"write_submission: clip id {clip_id!r} is not a valid folder name")
+        if len(arrays) != info.samples_per_input:
+            raise ValueError(f"write_submission: clip {clip_id}: {len(arrays)} samples, info says "
+                             f"{info.samples_per_input}")
+        directory = folder / MOTIONS_DIR / clip_id
+        directory.mkdir(parents=True, exist_ok=True)
+        for k, array in enumerate(arrays):
+            array = np.asarray(array, dtype=np.float32)
+            if array.ndim != 2 or array.shape[1] != width or not np.all(np.isfinite(array)):
+                raise ValueError(f"write_submission: clip {clip_id} sample {k}: expected finite (T, {width}), "
+                                 f"got {array.shape}")
+            with atomic_path(directory / f"{k}.npy") as tmp, open(tmp, "wb") as handle:
+                np.save(handle, array, allow_pickle=False)
+    with atomic_path(folder / SUBMISSION_FILE) as tmp:
+        Path(tmp).write_text(json.dumps(info.to_dict(), indent=1) + "\n", encoding="utf-8")
+    return folder
