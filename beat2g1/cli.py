@@ -363,6 +363,23 @@ def build_parser() -> argparse.ArgumentParser:
     timing.add_argument("command", nargs=argparse.REMAINDER, help="-- CMD ARGS...")
     timing.set_defaults(run=_cmd_timed_run)
 
+    from benchmark.scoring.cli import configure_baselines_parser, configure_score_parser, run_baselines, run_score
+
+    score = commands.add_parser(
+        "score", help="score a submission: every metric of the paper with 95% intervals, written as a result file",
+        description="Validate SUBMISSION against the dataset's split, score it (FGD, ΔDiv, MM, ΔBA, ΔJerk, foot error, "
+                    "contact sliding, efficiency) with 95%% intervals, print the table and write RESULT.json with "
+                    "per-clip values in RESULT.clips.parquet and preview animations in RESULT.previews/.")
+    configure_score_parser(score)
+    score.set_defaults(run=run_score)
+
+    baselines = commands.add_parser(
+        "baselines", help="write (and score) the reference rows: ground truth, mean pose, random clip, audio energy",
+        description="Write the ground truth and the simple baselines of benchmark.baselines.simple as submissions "
+                    "under OUT/<id>/, and with --results score each into RESULTS/<id>.json.")
+    configure_baselines_parser(baselines)
+    baselines.set_defaults(run=run_baselines)
+
     check = commands.add_parser("verify", help="check a dataset's shards against its manifest",
                                 description="Recompute every shard's sha256 and row count and compare them with "
                                             "manifest.json; exit 1 and list every problem if anything differs.")
@@ -376,11 +393,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from beat2g1.beat2 import Beat2Error
     from beat2g1.robot import RobotAssetError
     from beat2g1.smplx import BodyModelError
+    from benchmark.scoring import ScoreError
+    from benchmark.submission import SubmissionFormatError
     from filters import ConfigError
 
     try:
         return args.run(args)
-    except (RobotAssetError, Beat2Error, BodyModelError, ConfigError) as error:
+    except (RobotAssetError, Beat2Error, BodyModelError, ConfigError, ScoreError, SubmissionFormatError) as error:
         print(f"beat2g1 {args.command}: {error}", file=sys.stderr)
         return 2
 

@@ -17,8 +17,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from beat2g1.dataset.manifest import Manifest, load_manifest, verify
+from beat2g1.dataset.manifest import MANIFEST_NAME, Manifest, load_manifest, verify
 from beat2g1.dataset.schema import DatasetClip, clips_from_batch
+from beat2g1.hashing import file_sha256
 from beat2g1.motion import NormStats
 
 
@@ -76,6 +77,11 @@ class Dataset:
     @property
     def manifest(self) -> Manifest:
         return self._manifest
+
+    @property
+    def manifest_sha256(self) -> str:
+        """sha256 of ``manifest.json`` (hex): names this exact dataset in encoder files, checkpoints and results."""
+        return file_sha256(self._root / MANIFEST_NAME)
 
     @property
     def norm_stats(self) -> NormStats | None:

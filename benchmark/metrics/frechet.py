@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-#: Added to both covariances before the matrix square root, always (EMAGE's current evaluation code).
+#: Added to both covariances, always (as EMAGE's current evaluation code does before the matrix square root).
 EPSILON = 1e-6
 
 
@@ -19,7 +19,11 @@ def gaussian(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def frechet_distance(mu1: np.ndarray, sigma1: np.ndarray, mu2: np.ndarray, sigma2: np.ndarray,
                      epsilon: float = EPSILON) -> float:
-    """``|mu1 - mu2|^2 + tr S1 + tr S2 - 2 tr sqrt((S1 + eps I)(S2 + eps I))``, in squared feature units.
+    """Fréchet distance of ``N(mu1, S1 + eps I)`` and ``N(mu2, S2 + eps I)``, in squared feature units:
+    ``|mu1 - mu2|^2 + tr(S1 + eps I) + tr(S2 + eps I) - 2 tr sqrt((S1 + eps I)(S2 + eps I))``.
+
+    The regulariser keeps the square root defined for rank-deficient covariances.  EMAGE adds it inside the
+    root only, which gives ``d(X, X) = -2 eps D``; here it is in the traces as well, so identical sets give 0.
 
     The tiny imaginary part ``sqrtm`` can return from round-off is dropped; a large one means the
     covariances are not positive semi-definite and raises ``ValueError``.
@@ -36,4 +40,4 @@ def frechet_distance(mu1: np.ndarray, sigma1: np.ndarray, mu2: np.ndarray, sigma
             raise ValueError("frechet_distance: covariances are not positive semi-definite (complex square root)")
         root = root.real
     diff = mu1 - mu2
-    return float(diff @ diff + np.trace(sigma1) + np.trace(sigma2) - 2.0 * np.trace(root))
+    return float(diff @ diff + np.trace(sigma1 + offset) + np.trace(sigma2 + offset) - 2.0 * np.trace(root))

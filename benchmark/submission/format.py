@@ -462,7 +462,9 @@ def open_submission(folder: str | os.PathLike[str]) -> Submission:
 
 def write_submission(folder: str | os.PathLike[str], info: SubmissionInfo,
                      samples: Mapping[str, Sequence[np.ndarray]]) -> Path:
-    """Write a submission folder: ``submission.json`` and ``motions/<clip_id>/<k>.npy`` (float32).
+    """Write a submission folder: ``submission.json`` and ``motions/<clip_id>/<k>.npy``.
+
+    float32 and float64 arrays are stored as they are, anything else as float32.
 
     ``samples`` maps each clip id to its ``info.samples_per_input`` arrays in ``info.representation``
     (``frames39`` ``(T, 39)`` or ``qpos`` ``(T, 36)``).  Files are written atomically; an existing
@@ -488,7 +490,8 @@ def write_submission(folder: str | os.PathLike[str], info: SubmissionInfo,
         directory = folder / MOTIONS_DIR / clip_id
         directory.mkdir(parents=True, exist_ok=True)
         for k, array in enumerate(arrays):
-            array = np.asarray(array, dtype=np.float32)
+            array = np.asarray(array)
+            array = array if array.dtype in (np.float32, np.float64) else array.astype(np.float32)
             if array.ndim != 2 or array.shape[1] != width or not np.all(np.isfinite(array)):
                 raise ValueError(f"write_submission: clip {clip_id} sample {k}: expected finite (T, {width}), "
                                  f"got {array.shape}")

@@ -75,13 +75,13 @@ def test_frechet_distance_of_gaussians_closed_form():
     s1, s2 = np.diag([4.0, 1.0]), np.diag([1.0, 9.0])
     expected = 9 + 4 + (2 - 1) ** 2 + (1 - 3) ** 2
     assert frechet_distance(mu1, s1, mu2, s2, epsilon=0.0) == pytest.approx(expected)
-    assert frechet_distance(mu1, s1, mu1, s1) == pytest.approx(0.0, abs=1e-5)
+    assert frechet_distance(mu1, s1, mu1, s1) == pytest.approx(0.0, abs=1e-9)
     rng = np.random.default_rng(1)
     features = rng.normal(size=(5000, 4))
     mu, sigma = gaussian(features)
     shifted = gaussian(features + [1.0, 0, 0, 0])  # same covariance, means 1 apart
     assert frechet_distance(mu, sigma, *shifted, epsilon=0.0) == pytest.approx(1.0, rel=1e-6)
-    assert frechet_distance(mu, sigma, *shifted) == pytest.approx(1.0 - 2 * 4 * 1e-6, rel=1e-6)  # eps on 4 dims
+    assert frechet_distance(mu, sigma, *shifted) == pytest.approx(1.0, rel=1e-6)  # eps cancels for equal covariances
     with pytest.raises(ValueError, match="expected shape"):
         gaussian(features[:1])
 

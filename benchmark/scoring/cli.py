@@ -1,0 +1,116 @@
+"""``beat2g1 score`` and ``beat2g1 baselines``: argument parsers and their commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from benchmark.scoring.previews import PreviewConfig
+from benchmark.scoring.result import read_result, results_table
+from benchmark.scoring.run import score_to_file
+from benchmark.scoring.score import ScoreConfig, ScoreError, prepare_reference
+
+DEFAULT_ENCODER = "fgd_encoder.safetensors"
+
+
+def _encoder(args: argparse.Namespace):
+    from benchmark.fgd import load_encoder
+
+    path = Path(args.encoder) if args.encoder else Path(args.dataset) / DEFAULT_ENCODER
+    if not path.is_file():
+        raise ScoreError(f"{path}: no FGD encoder; train one with `beat2g1 fgd-train --dataset {args.dataset}` or pass "
+                         "--encoder PATH (scores with different encoders are never comparable)")
+    return load_encoder(path)
+
+
+def _print(records: list[dict]) -> None:
+    from rich.console import Console
+
+    Console(width=max(120, Console().width)).print(results_table(records))
+
+
+def configure_score_parser(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``beat2g1 score``."""
+    parser.add_argument("submission", help="submission folder (submission.json + motions/)")
+    parser.add_argument("--dataset", required=True, help="dataset folder (from `beat2g1 build`)")
+    parser.add_argument("--out", required=True, help="result file to write, NAME.json (NAME.clips.parquet beside it)")
+    parser.add_argument("--encoder", default=None,
+                        help=f"FGD encoder (default: DATASET/{DEFAULT_ENCODER}, from `beat2g1 fgd-train`)")
+    parser.add_argument("--split", default="val", help="evaluated split (default: val)")
+    parser.add_argument("--efficiency", default=None, metavar="JSON",
+                        help="`beat2g1 timed-run --json` record of the method's run (ms/frame, peak RAM)")
+    parser.add_argument("--previews", type=int, default=3, help="clips to render as preview animations (default 3)")
+    parser.add_argument("--id", default=None, help="leaderboard entry id (default: from the method name)")
+    parser.add_argument("--kind", choices=("submission", "baseline", "reference"), default="submission")
+    parser.add_argument("--body-model", default=None, metavar="PATH",
+                        help="SMPL-X body model (.npz), needed for smplx submissions (retargeted to the G1)")
+    parser.add_argument("--retarget-preset", default="default", help="retarget preset for smplx submissions")
+
+
+def run_score(args: argparse.Namespace) -> int:
+    """``beat2g1 score``: validate, score, print the table, write the result; exit 1 if it does not validate."""
+    config = ScoreConfig(split=args.split)
+    retargeter = None
+    if args.body_model:
+        from beat2g1.retarget import Retargeter, preset
+        from beat2g1.smplx import load_body_model
+
+        retargeter = Retargeter(load_body_model(args.body_model), preset(args.retarget_preset))
+    efficiency = json.loads(Path(args.efficiency).read_text()) if args.efficiency else None
+    start = time.perf_counter()
+    try:
+        encoder = _encoder(args)
+        reference = prepare_reference(args.dataset, config)
+        result = score_to_file(args.submission, reference, encoder, args.out, config, previews=args.previews,
+                               entry_id=args.id, kind=args.kind, efficiency=efficiency, retargeter=retargeter)
+    except ScoreError as error:
+        print(error)
+        return 1
+    _print([result.record])
+    encoder_hash = result.record["encoder"]["sha256"][:12]
+    print(f"wrote {args.out} in {time.perf_counter() - start:.1f} s (FGD encoder {encoder_hash})")
+    return 0
+
+
+def configure_baselines_parser(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``beat2g1 baselines``."""
+    parser.add_argument("--dataset", required=True, help="dataset folder (from `beat2g1 build`)")
+    parser.add_argument("--out", required=True, help="folder for the reference-row submissions (one per row)")
+    parser.add_argument("--split", default="val", help="split to answer (default: val)")
+    parser.add_argument("--results", default=None, metavar="DIR",
+                        help="also score every row into DIR/<id>.json (needs the FGD encoder)")
+    parser.add_argument("--encoder", default=None, help=f"FGD encoder (default: DATASET/{DEFAULT_ENCODER})")
+    parser.add_argument("--previews", type=int, default=2, help="preview animations per scored row (default 2)")
+
+
+def run_baselines(args: argparse.Namespace) -> int:
+    """``beat2g1 baselines``: write (and optionally score) ground truth and the simple baselines."""
+    records = write_and_score_reference_rows(args.dataset, args.out, args.results, args.split,
+                                             _encoder(args) if args.results else None, args.previews)
+    if records:
+        _print(records)
+    return 0
+
+
+def write_and_score_reference_rows(dataset: str | Path, out: str | Path, results: str | Path | None,
+                                   split: str = "val", encoder=None, previews: int = 2) -> list[dict]:
+    """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
+    ``results``, score each into ``results/<id>.json`` and return the records."""
+    from benchmark.baselines.simple import REFERENCE_ROWS
+
+    for name, (writer, _) in REFERENCE_ROWS.items():
+        writer(dataset, Path(out) / name, split)
+        print(f"wrote {Path(out) / name}")
+    if results is None:
+        return []
+    config = ScoreConfig(split=split)
+    reference = prepare_reference(dataset, config)
+    records = []
+    for name, (_, kind) in REFERENCE_ROWS.items():
+        path = Path(results) / f"{name}.json"
+        score_to_file(Path(out) / name, reference, encoder, path, config, previews=previews,
+                      preview_config=PreviewConfig(), entry_id=name, kind=kind)
+        records.append(read_result(path))
+    return records

@@ -1,0 +1,38 @@
+"""Score one submission into a result file, previews included (what ``beat2g1 score`` runs)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+from beat2g1.robot import G1, load_g1
+from benchmark.scoring.previews import PreviewConfig, pick_preview_clips, render_preview
+from benchmark.scoring.result import result_paths, write_result
+from benchmark.scoring.score import ReferenceData, ScoreConfig, ScoreResult, load_prediction, score_submission
+from benchmark.submission import open_submission
+
+
+def score_to_file(submission: str | os.PathLike[str], reference: ReferenceData, encoder: Any,
+                  out_json: str | os.PathLike[str], config: ScoreConfig = ScoreConfig(), *, previews: int = 3,
+                  preview_config: PreviewConfig = PreviewConfig(), entry_id: str | None = None,
+                  kind: str = "submission", efficiency: Mapping[str, Any] | None = None, retargeter: Any = None,
+                  robot: G1 | None = None) -> ScoreResult:
+    """Validate and score ``submission``, render ``previews`` clips (prediction beside reference) and write
+    ``out_json`` with its per-clip Parquet (see :func:`benchmark.scoring.score_submission`)."""
+    robot = robot or load_g1()
+    result = score_submission(submission, reference, encoder, config, entry_id=entry_id, kind=kind,
+                              efficiency=efficiency, retargeter=retargeter, robot=robot)
+    out, _, preview_dir = result_paths(out_json)
+    opened = open_submission(submission)
+    scored = result.per_clip.column("clip_id").to_pylist()
+    entries = []
+    for clip_id in pick_preview_clips(scored, previews):
+        ref = reference.motions[clip_id]
+        pred = load_prediction(opened, reference, clip_id, min(config.primary_sample,
+                               opened.info.samples_per_input - 1), retargeter)
+        file = render_preview(pred, ref, preview_dir / f"{clip_id}.webp", robot, preview_config)
+        entries.append({"clip_id": clip_id, "file": file.relative_to(out.parent).as_posix(),
+                        "caption": "prediction (left) beside the reference (right), front and side views"})
+    write_result(result, out, entries)
+    return result
