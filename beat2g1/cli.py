@@ -380,6 +380,13 @@ def build_parser() -> argparse.ArgumentParser:
     configure_baselines_parser(baselines)
     baselines.set_defaults(run=run_baselines)
 
+    import leaderboard
+
+    board = commands.add_parser("leaderboard", help="build the static leaderboard site from result files",
+                                description="Build the leaderboard site (index, one page per entry, JSON and CSV "
+                                            "downloads) from the result files under RESULTS_DIR.")
+    leaderboard.configure_parser(board)
+
     check = commands.add_parser("verify", help="check a dataset's shards against its manifest",
                                 description="Recompute every shard's sha256 and row count and compare them with "
                                             "manifest.json; exit 1 and list every problem if anything differs.")

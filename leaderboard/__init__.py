@@ -1,1 +1,10 @@
-"""Static leaderboard site generated from stored result files (reads result JSON only)."""
+"""Static leaderboard site generated from stored result files (reads result JSON only).
+
+Public API: :func:`build_site` (returns a :class:`BuildReport`), and :func:`configure_parser` / :func:`run` for the
+``beat2g1 leaderboard build RESULTS_DIR --out SITE_DIR`` command. Imports nothing from beat2g1, filters or benchmark.
+"""
+
+from leaderboard.cli import configure_parser, run
+from leaderboard.site import BuildReport, build_site
+
+__all__ = ["BuildReport", "build_site", "configure_parser", "run"]

@@ -190,6 +190,9 @@ def test_result_files_are_reproducible_byte_for_byte(tmp_path, dataset, referenc
     table = pq.read_table(paths[0].parent / record["per_clip"]["file"])
     assert table.num_rows == record["coverage"]["clips_scored"]
     assert {"clip_id", "take", "div", "ref_div", "ba", "ref_ba", "jerk", "ref_jerk", "mm"} <= set(table.column_names)
+    from leaderboard.schema import validate as check_result_schema
+
+    assert check_result_schema(record) == []  # what the leaderboard accepts
     (preview,) = record["previews"]
     assert (paths[0].parent / preview["file"]).read_bytes()[8:12] == b"WEBP"
 

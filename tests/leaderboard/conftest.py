@@ -1,0 +1,120 @@
+"""Fixture result files written programmatically: result JSON + per-clip Parquet (+ optional animated WebP)."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+ENCODER_A = "a" * 64
+ENCODER_B = "b" * 64
+MANIFEST = "c" * 64
+CLIPS = "d" * 64
+
+#: (key, label, group, direction, unit)
+METRICS = (("fgd", "FGD", "co-speech", "lower", ""), ("delta_div", "ΔDiv", "co-speech", "lower", ""),
+           ("mm", "MM", "co-speech", "higher", ""), ("delta_ba", "ΔBA", "co-speech", "lower", ""),
+           ("delta_jerk", "ΔJerk", "robot", "lower", "m/s^3"), ("foot_error", "Foot Err.", "robot", "lower", "m"),
+           ("contact_sliding", "C-Slide", "robot", "lower", "m/s"),
+           ("ms_per_frame", "ms/frame", "efficiency", "lower", "ms/frame"),
+           ("peak_ram_delta_mb", "Peak RAM Δ", "efficiency", "lower", "MB"))
+DEFAULT_VALUES = {"fgd": 2.5, "delta_div": 0.3, "mm": 1.5, "delta_ba": 0.1, "delta_jerk": 9.0, "foot_error": 0.008,
+                  "contact_sliding": 0.05, "ms_per_frame": 6.0, "peak_ram_delta_mb": 1800.0}
+
+
+def metric(key: str, value: float | None) -> dict[str, Any]:
+    """A valid metric object for ``key``."""
+    _, label, group, direction, unit = next(m for m in METRICS if m[0] == key)
+    return {"label": label, "group": group, "direction": direction, "unit": unit, "value": value,
+            "interval": None if value is None else [value * 0.9, value * 1.1],
+            "interval_method": None if value is None else "cluster bootstrap over takes, 1000 resamples, seed 0",
+            "n": None if value is None else 8, "version": 1, "parameters": {"fps": 30},
+            "source": "self-reported" if group == "efficiency" else "measured",
+            "note": "not computed" if value is None else None}
+
+
+def webp(path: Path) -> Path:
+    """A tiny 3-frame animated WebP (cv2.imwriteanimation)."""
+    import cv2
+
+    animation = cv2.Animation()
+    animation.frames = [np.full((24, 32, 3), 60 * k, np.uint8) for k in range(3)]
+    animation.durations = [120, 120, 120]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    assert cv2.imwriteanimation(str(path), animation)
+    return path
+
+
+def per_clip(path: Path, clips: int = 8, seed: int = 0) -> str:
+    """Write a per-clip Parquet file; return its sha256."""
+    rng = np.random.default_rng(seed)
+    columns: dict[str, Any] = {"clip_id": [f"2_scott_0_{k}_{k}_0" for k in range(clips)],
+                               "take": [f"2_scott_0_{k}_{k}" for k in range(clips)],
+                               "speaker": ["2_scott"] * clips, "frames": np.full(clips, 200, np.int64)}
+    for name in ("div", "ref_div", "ba", "ref_ba", "jerk", "ref_jerk", "foot_error", "contact_sliding", "mm"):
+        columns[name] = rng.uniform(0.1, 1.0, clips)
+    columns["mm"][0] = np.nan
+    pq.write_table(pa.table(columns), path)
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def result_document(entry_id: str, *, kind: str = "submission", method: str | None = None,
+                    values: dict[str, float | None] | None = None, benchmark_version: int = 1,
+                    encoder: str = ENCODER_A, complete: bool = True) -> dict[str, Any]:
+    """A valid result document (format version 1) without its files."""
+    vals = {**DEFAULT_VALUES, **(values or {})}
+    return {
+        "result_format_version": 1,
+        "benchmark_version": benchmark_version,
+        "entry": {"id": entry_id, "kind": kind, "method": method or f"Method {entry_id}", "authors": ["A. Author"],
+                  "url": "https://example.org/paper", "representation": "frames39", "samples_per_input": 20,
+                  "seeds": [0, 1], "training_data": "sample train split", "hardware": "laptop CPU",
+                  "submission_sha256": "e" * 64},
+        "dataset": {"manifest_sha256": MANIFEST, "split": "val", "clip_ids_sha256": CLIPS, "clips_in_split": 8,
+                    "frames_in_split": 1600},
+        "encoder": {"sha256": encoder, "version": 1, "window_frames": 32, "hop_frames": 16, "latent_dim": 64,
+                    "trained_on": {"manifest_sha256": MANIFEST, "split": "train"}, "recipe": {"epochs": 10}},
+        "coverage": {"clips_scored": 8 if complete else 4, "clips_in_split": 8,
+                     "frames_scored": 1600 if complete else 800, "fraction": 1.0 if complete else 0.5,
+                     "complete": complete},
+        "metrics": {key: metric(key, vals[key]) for key, *_ in METRICS},
+        "statistics": {"prediction": {"div": 0.41, "ba": 0.23, "jerk": 12.0},
+                       "reference": {"div": 0.40, "ba": 0.25, "jerk": 8.0}},
+        "code": {"beat2g1_version": "0.1.0", "git_commit": None, "python": "3.11.7", "numpy": "2.1",
+                 "torch": None, "platform": "Linux-x86_64"},
+        "per_clip": {"file": f"{entry_id}.clips.parquet", "sha256": "0" * 64},
+        "previews": [],
+    }
+
+
+def write_result(folder: Path, entry_id: str, *, name: str | None = None, preview: bool = False,
+                 document: dict[str, Any] | None = None, **kwargs: Any) -> Path:
+    """Write ``NAME.json`` + ``NAME.clips.parquet`` (+ ``NAME.previews/<clip>.webp``) into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    name = name or entry_id
+    doc = copy.deepcopy(document) if document is not None else result_document(entry_id, **kwargs)
+    doc["per_clip"]["file"] = f"{name}.clips.parquet"
+    doc["per_clip"]["sha256"] = per_clip(folder / f"{name}.clips.parquet", seed=0)
+    if preview:
+        clip = "2_scott_0_1_1_0"
+        webp(folder / f"{name}.previews" / f"{clip}.webp")
+        doc["previews"] = [{"clip_id": clip, "file": f"{name}.previews/{clip}.webp",
+                            "caption": "prediction (left) beside the reference (right)"}]
+    path = folder / f"{name}.json"
+    path.write_text(json.dumps(doc, indent=1, ensure_ascii=False), encoding="utf-8")
+    return path
+
+
+@pytest.fixture
+def results_dir(tmp_path: Path) -> Path:
+    """An empty folder for result files."""
+    folder = tmp_path / "results"
+    folder.mkdir()
+    return folder

@@ -1,0 +1,158 @@
+"""Rendering: groups, ordering, marks, ties, nulls, reference rows, paper rows, downloads, entry pages, CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from leaderboard import build_site
+from leaderboard.__main__ import main
+from leaderboard.model import GroupKey
+
+from .conftest import CLIPS, ENCODER_A, ENCODER_B, MANIFEST, write_result
+from .helpers import boards, marks
+
+SLUG_A = GroupKey(1, ENCODER_A, MANIFEST, "val", CLIPS).slug
+SLUG_B = GroupKey(1, ENCODER_B, MANIFEST, "val", CLIPS).slug
+SLUG_V2 = GroupKey(2, ENCODER_A, MANIFEST, "val", CLIPS).slug
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """One leaderboard with three groups (encoder A, encoder B, benchmark v2), built once for this module."""
+    root = tmp_path_factory.mktemp("lb")
+    results = root / "results"
+    write_result(results, "ground-truth", kind="reference", method="Ground truth",
+                 values={"fgd": 0.0, "delta_div": 0.0, "mm": 9.0})
+    write_result(results, "sgdit", method="SGDiT", preview=True,
+                 values={"fgd": 2.278, "delta_div": 0.320, "mm": 1.786, "ms_per_frame": None})
+    write_result(results, "emage", kind="baseline", method="EMAGE+GMR",
+                 values={"fgd": 4.976, "delta_div": 0.749, "mm": 0.0, "ms_per_frame": 21.3})
+    write_result(results, "lsm", kind="baseline", method="GestureLSM+GMR",
+                 values={"fgd": 5.008, "delta_div": 0.320, "mm": 1.016, "ms_per_frame": 20.5})
+    write_result(results, "tie", method="Tie", values={"fgd": 2.278, "delta_div": 0.561, "mm": None})
+    write_result(results, "partial", method="Partial", complete=False, values={"fgd": 0.5})
+    write_result(results / "enc-b", "other-encoder", method="Other encoder", encoder=ENCODER_B, values={"fgd": 0.1})
+    write_result(results / "v2", "next-version", method="Next version", benchmark_version=2, values={"fgd": 0.2})
+    out = root / "site"
+    return build_site(results, out)
+
+
+def test_one_table_per_group(site):
+    tables = boards(site.index)
+    assert list(tables) == [SLUG_V2, SLUG_A, SLUG_B]
+    assert [e for e, *_ in tables[SLUG_B]] == ["other-encoder"]
+    assert [e for e, *_ in tables[SLUG_V2]] == ["next-version"]
+    html = site.index.read_text()
+    assert "FGD encoder <span class=\"hash\" title=\"" + ENCODER_B + "\">" + ENCODER_B[:12] in html
+    assert "Benchmark v2" in html and "split <b>val</b>" in html
+
+
+def test_order_reference_first_then_ranked_then_partial(site):
+    rows = boards(site.index)[SLUG_A]
+    assert [e for e, *_ in rows] == ["ground-truth", "sgdit", "tie", "emage", "lsm", "partial"]
+    assert [c for _, c, _ in rows] == ["reference", "ranked", "ranked", "ranked", "ranked", "unranked"]
+
+
+def test_marks_ties_and_nulls(site):
+    rows = boards(site.index)[SLUG_A]
+    # FGD: sgdit and tie share the best value; the reference (0.0) and the partial row (0.5) are not ranked.
+    assert marks(rows, "fgd") == {"ground-truth": None, "sgdit": "best", "tie": "best", "emage": "second",
+                                  "lsm": None, "partial": None}
+    # ΔDiv: a tie for best (0.320), then the next distinct value is second.
+    assert marks(rows, "delta_div") == {"ground-truth": None, "sgdit": "best", "tie": "second", "emage": None,
+                                        "lsm": "best", "partial": None}
+    # MM is higher-is-better; the reference's 9.0 is not ranked; tie's null is never marked.
+    assert marks(rows, "mm")["sgdit"] == "best" and marks(rows, "mm")["lsm"] == "second"
+    assert marks(rows, "mm")["tie"] is None and marks(rows, "mm")["ground-truth"] is None
+    # ms/frame: sgdit is null (never marked); lsm 20.5 best, emage 21.3 second, the 6.0 of "tie" best.
+    assert marks(rows, "ms_per_frame") == {"ground-truth": None, "sgdit": None, "tie": "best", "emage": None,
+                                           "lsm": "second", "partial": None}
+    cells = dict((e, c) for e, _, c in rows)
+    assert "null" in cells["sgdit"]["ms_per_frame"] and "null" in cells["tie"]["mm"]
+
+
+def test_intervals_and_arrows(site):
+    html = site.index.read_text()
+    assert '<span class="ci">2.050–2.506</span>' in html
+    assert "MM <span class=\"arrow\">↑</span>" in html and "FGD <span class=\"arrow\">↓</span>" in html
+    assert "cluster bootstrap over takes, 1000 resamples, seed 0; N = 8" in html
+
+
+def test_paper_rows_separate_and_marked(site):
+    html = site.index.read_text()
+    measured, paper = html.split('<section class="paper" id="paper">')
+    paper = paper.split("</section>")[0]
+    assert "Reported in the paper, not reproduced here" in paper
+    assert "ECHO-G: Embodied Co-speech Humanoid mOtion Generation" in paper
+    for method in ("EMAGE+GMR", "GestureLSM+GMR", "Human-Retargeted", "ECHO-G (SGDiT)", "Audio-only", "Text-only"):
+        assert f'<td class="method">{method}<span class="badge paper">reported in the paper</span>' in paper
+    assert "18714" in paper and "0.050" in paper and "21.3" in paper
+    assert 'class="best' not in paper and 'class="second' not in paper
+    assert "data-entry" not in paper and "18714" not in measured
+    assert paper.count('<tr class="paper">') == 6
+
+
+def test_downloads(site):
+    out = site.out_dir
+    with (out / "results.csv").open(encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [r["entry_id"] for r in rows] == ["next-version", "ground-truth", "sgdit", "tie", "emage", "lsm", "partial",
+                                            "other-encoder"]
+    by_id = {r["entry_id"]: r for r in rows}
+    assert by_id["other-encoder"]["encoder_sha256"] == ENCODER_B and by_id["next-version"]["benchmark_version"] == "2"
+    assert by_id["sgdit"]["fgd"] == "2.278" and by_id["sgdit"]["ms_per_frame"] == ""
+    assert by_id["sgdit"]["fgd_mark"] == "best" and by_id["ground-truth"]["ranked"] == "False"
+    assert by_id["emage"]["split"] == "val" and by_id["emage"]["group"] == SLUG_A
+    document = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert [r["entry_id"] for r in document["entries"]] == [r["entry_id"] for r in rows]
+    assert document["entries"][2]["fgd_low"] == pytest.approx(2.278 * 0.9)
+    paper = document["paper_reported_not_reproduced"]
+    assert [t["id"] for t in paper["tables"]] == ["I", "II"]
+    assert paper["tables"][0]["rows"][3] == {"method": "ECHO-G (SGDiT)", "fgd": 2.278, "delta_div": 0.32, "mm": 1.786,
+                                             "delta_ba": 0.063, "delta_jerk": 9.039, "foot_error": 0.008,
+                                             "contact_sliding": 0.052, "ms_per_frame": 5.96,
+                                             "peak_ram_delta_mb": 18542.0}
+    assert "ms_per_frame" not in paper["tables"][1]["rows"][0]
+
+
+def test_entry_page(site):
+    page = (site.out_dir / "entries" / "sgdit.html").read_text(encoding="utf-8")
+    assert page.count("<svg") >= 5 and "<?xml" not in page and "<!DOCTYPE svg" not in page
+    assert '<img src="sgdit/preview-0.webp"' in page
+    assert (site.out_dir / "entries" / "sgdit" / "preview-0.webp").read_bytes()[8:12] == b"WEBP"
+    for text in ("c" * 64, "d" * 64, "a" * 64, "cluster bootstrap over takes", "&#34;fps&#34;: 30", "val (8 clips"):
+        assert text in page
+    assert 'href="../index.html"' in page
+
+
+def test_relative_links_only(site):
+    for path in site.written:
+        if path.suffix == ".html":
+            html = path.read_text(encoding="utf-8")
+            assert "http://" not in html.replace("http://www.w3.org", "")
+            for prefix in ('src="/', 'href="/', 'src="http', "@import", "url(http", "url(//"):
+                assert prefix not in html, (path, prefix)
+
+
+def test_cli(results_dir, tmp_path, capsys):
+    write_result(results_dir, "one", method="One")
+    (results_dir / "junk.json").write_text("{not json", encoding="utf-8")
+    assert main(["build", str(results_dir), "--out", str(tmp_path / "site")]) == 0
+    captured = capsys.readouterr()
+    assert "1 entries in 1 comparability group(s); 1 result file(s) skipped" in captured.out
+    assert "junk.json" in captured.err and "not valid JSON" in captured.err
+    assert main(["build", str(results_dir), "--out", str(tmp_path / "site"), "--strict"]) == 1
+    assert main(["build", str(tmp_path / "missing"), "--out", str(tmp_path / "site")]) == 2
+
+
+def test_rebuild_removes_stale_entries(results_dir, tmp_path):
+    write_result(results_dir, "one")
+    write_result(results_dir, "two")
+    build_site(results_dir, tmp_path / "site")
+    (results_dir / "two.json").unlink()
+    report = build_site(results_dir, tmp_path / "site")
+    assert report.entries == ["one"] and not Path(tmp_path / "site" / "entries" / "two.html").exists()
