@@ -25,6 +25,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
     print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
           f"reports in {args.out}/dataset/ablation")
+    if result.benchmark is not None:
+        from rich.console import Console
+
+        from benchmark.scoring import results_table
+
+        Console(width=max(120, Console().width)).print(results_table(result.benchmark.records))
+        print(f"results in {args.out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
+        print(f"leaderboard: open {result.benchmark.site_index}")
     return 0 if not result.problems else 1
 
 
@@ -379,6 +387,17 @@ def build_parser() -> argparse.ArgumentParser:
                     "under OUT/<id>/, and with --results score each into RESULTS/<id>.json.")
     configure_baselines_parser(baselines)
     baselines.set_defaults(run=run_baselines)
+
+    from benchmark.baselines.sgdit import cli as sgdit_cli
+    from benchmark.fgd import cli as fgd_cli
+
+    fgd_cli.configure_parser(commands.add_parser(
+        "fgd-train", help="train the FGD encoder on a dataset's training split (safetensors + sha256)"))
+    sgdit = commands.add_parser("sgdit", help="the reference SGDiT baseline: train, predict into a submission",
+                                description="Train the paper's SGDiT with rectified flow matching on a dataset's "
+                                            "train split, and sample it into a benchmark submission.")
+    sgdit_cli.configure_parser(sgdit)
+    sgdit.set_defaults(run=sgdit_cli.run)
 
     import leaderboard
 

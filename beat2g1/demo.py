@@ -7,6 +7,11 @@
    ``statistics.parquet`` of every clip, ``run_report.json``), then verify the shards.
 4. Draw six frames of the first kept clip (``g1_clip.png``) and run the example threshold ablation on the
    stored statistics (``dataset/ablation/``).
+5. The benchmark (:func:`run_benchmark_demo`): train the FGD encoder on the training split
+   (``dataset/fgd_encoder.safetensors``), write the reference rows (ground truth and the simple baselines,
+   ``submissions/``), train a small SGDiT for a few minutes, predict the val split with 20 samples per input
+   under the efficiency harness, score everything (``results/``, one table) and build the leaderboard site
+   (``site/index.html``).
 """
 
 from __future__ import annotations
@@ -101,15 +106,62 @@ def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, frames: int 
 
 
 @dataclass(frozen=True)
+class BenchmarkDemoConfig:
+    """Sizes of the demo's benchmark step (version 1): FGD encoder epochs, SGDiT training steps (0: no SGDiT),
+    samples per input, preview animations per row."""
+
+    version: int = 1
+    fgd_epochs: int = 15
+    sgdit_steps: int = 600
+    sgdit_samples: int = 20
+    previews: int = 2
+
+
+@dataclass(frozen=True)
+class BenchmarkDemoResult:
+    records: list[dict]  # result records, in table order
+    encoder_sha256: str
+    site_index: Path
+
+
+@dataclass(frozen=True)
 class DemoResult:
     written: list[Path]
     build: BuildReport
     problems: list[str]  # from verify(); empty when the shards match the manifest
     ablation: AblationResult
+    benchmark: BenchmarkDemoResult | None = None
 
 
-def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: int | None = None) -> DemoResult:
-    """Steps 1-4 of the module docstring."""
+def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLike[str],
+                       config: BenchmarkDemoConfig = BenchmarkDemoConfig(),
+                       progress: bool = True) -> BenchmarkDemoResult:
+    """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``."""
+    import leaderboard
+    from benchmark.fgd import TrainingRecipe, load_encoder, train_encoder
+    from benchmark.scoring import ScoreConfig, prepare_reference, read_result
+    from benchmark.scoring.cli import write_and_score_reference_rows
+    from benchmark.scoring.run import score_to_file
+
+    out, dataset = Path(out_dir), Path(dataset)
+    encoder_path = dataset / "fgd_encoder.safetensors"
+    encoder = train_encoder(dataset, encoder_path, recipe=TrainingRecipe(epochs=config.fgd_epochs), progress=progress)
+    encoder = load_encoder(encoder_path)
+    records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
+                                             config.previews)
+    if config.sgdit_steps > 0:
+        submission, efficiency = _sgdit_demo(out, dataset, config, progress)
+        result = out / "results" / "sgdit-demo.json"
+        score_to_file(submission, prepare_reference(dataset, ScoreConfig()), encoder, result, previews=config.previews,
+                      entry_id="sgdit-demo", kind="baseline", efficiency=efficiency)
+        records.append(read_result(result))
+    report = leaderboard.build_site(out / "results", out / "site")
+    return BenchmarkDemoResult(records, encoder.sha256, report.index)
+
+
+def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: int | None = None,
+             benchmark: BenchmarkDemoConfig | None = BenchmarkDemoConfig()) -> DemoResult:
+    """Steps 1-4 of the module docstring, then step 5 unless ``benchmark`` is None."""
     out = Path(out_dir)
     robot = load_g1()
     written = write_pose_sheet(out, robot)
@@ -123,4 +175,26 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     ablation = apply_grid(table, grid)
     written += list(write_reports(ablation, dataset / "ablation", table, grid,
                                   str(dataset / "statistics.parquet")).values())
-    return DemoResult(written, report, verify(dataset), ablation)
+    scored = None if benchmark is None else run_benchmark_demo(out, dataset, benchmark, progress)
+    return DemoResult(written, report, verify(dataset), ablation, scored)
+
+
+def _sgdit_demo(out: Path, dataset: Path, config: BenchmarkDemoConfig, progress: bool) -> tuple[Path, dict]:
+    """Train the demo SGDiT, then predict the val split as a separate process under the efficiency harness
+    (so its ms/frame and peak RAM increase are measured end to end): ``(submission, timed-run record)``."""
+    import sys
+
+    from benchmark.baselines.sgdit.config import recipe_preset
+    from benchmark.baselines.sgdit.train import train
+    from benchmark.efficiency import timed_run
+
+    trained = train(dataset, out / "sgdit", "demo", recipe_preset("demo", steps=config.sgdit_steps),
+                    progress=progress)
+    submission = out / "submissions" / "sgdit-demo"
+    command = [sys.executable, "-m", "benchmark.baselines.sgdit.cli", "predict", "--checkpoint", str(trained.out_dir),
+               "--dataset", str(dataset), "--split", "val", "--samples", str(config.sgdit_samples),
+               "--out", str(submission), "--quiet"]
+    run = timed_run(command, submission)
+    if run.returncode != 0:
+        raise RuntimeError(f"SGDiT prediction failed (exit {run.returncode}): {' '.join(command)}")
+    return submission, run.to_dict()

@@ -24,8 +24,18 @@ def random_motion(robot: G1, frames: int, seed: int = 0) -> tuple[np.ndarray, np
 
 @pytest.fixture(scope="session")
 def demo_run(tmp_path_factory):
-    """The whole demo (sample -> segment -> retarget -> filter -> ablate), run once per test session."""
+    """The demo's dataset part (sample -> segment -> retarget -> filter -> ablate), run once per test session."""
     from beat2g1.demo import run_demo
 
     out = tmp_path_factory.mktemp("demo")
-    return out, run_demo(out, progress=False)
+    return out, run_demo(out, progress=False, benchmark=None)
+
+
+@pytest.fixture(scope="session")
+def demo_benchmark(demo_run):
+    """The demo's benchmark part at test size, on the demo dataset (into its own folder)."""
+    from beat2g1.demo import BenchmarkDemoConfig, run_benchmark_demo
+
+    out = demo_run[0] / "benchmark"
+    config = BenchmarkDemoConfig(fgd_epochs=2, sgdit_steps=20, previews=1)
+    return out, run_benchmark_demo(out, demo_run[0] / "dataset", config, progress=False)

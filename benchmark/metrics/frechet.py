@@ -40,4 +40,5 @@ def frechet_distance(mu1: np.ndarray, sigma1: np.ndarray, mu2: np.ndarray, sigma
             raise ValueError("frechet_distance: covariances are not positive semi-definite (complex square root)")
         root = root.real
     diff = mu1 - mu2
-    return float(diff @ diff + np.trace(sigma1 + offset) + np.trace(sigma2 + offset) - 2.0 * np.trace(root))
+    distance = diff @ diff + np.trace(sigma1 + offset) + np.trace(sigma2 + offset) - 2.0 * np.trace(root)
+    return max(0.0, float(distance))  # round-off can leave -1e-12 for identical sets

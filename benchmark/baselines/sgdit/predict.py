@@ -1,0 +1,193 @@
+"""Sampling SGDiT into a benchmark submission (paper Sec. "Inference and Tracking").
+
+For each clip of the split: the output length is the clip's duration at 30 fps, ``T = num_frames`` capped at the
+model's ``max_frames`` (600; the paper generates at most 600 frames, so longer clips are scored on that prefix);
+the transcript keeps at most ``max_tokens`` (256) tokens (the text encoder's limit).  Noise ``X^(0) ~ N(0, I)``
+is integrated from flow time 0 to 1 with K uniform Euler steps (default 8) of the classifier-free-guided velocity
+(scale 1.0 = the conditional velocity alone), denormalised with the training split's statistics stored in the
+checkpoint, joint angles clipped to the G1 limits, and written as ``frames39`` with
+:func:`benchmark.submission.write_submission`.
+
+Reproducibility: sample ``k`` of a clip starts from noise drawn by a generator seeded with
+``sha256("<seed + k>:<clip_id>")`` -- the same seed gives identical files, for any subset or order of clips.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from beat2g1.dataset import MANIFEST_NAME, open_dataset
+from beat2g1.hashing import file_sha256
+from beat2g1.motion import FEATURE_NAMES, FPS
+from beat2g1.robot import JOINT_NAMES, ROBOT_NAME, load_g1
+from benchmark.baselines.sgdit.checkpoint import CheckpointMeta, load_model
+from benchmark.baselines.sgdit.data import Batch, collate
+from benchmark.baselines.sgdit.flow import euler_sample, guided
+from benchmark.baselines.sgdit.model import SGDiT
+from benchmark.baselines.sgdit.train import Encoders, clip_example, condition_source, make_encoders
+from benchmark.submission import Runtime, SubmissionInfo, write_submission
+
+#: Columns of the 29 joint angles in the 39-D frame.
+JOINT_COLUMNS = slice(FEATURE_NAMES.index(JOINT_NAMES[0]), FEATURE_NAMES.index(JOINT_NAMES[-1]) + 1)
+
+
+def sample_seed(seed: int, clip_id: str) -> int:
+    """The 63-bit generator seed of one sample: ``sha256("<seed>:<clip_id>")``, first 15 hex digits."""
+    return int(hashlib.sha256(f"{seed}:{clip_id}".encode()).hexdigest()[:15], 16)
+
+
+def sample_noise(frames: int, width: int, seed: int) -> torch.Tensor:
+    """``(frames, width)`` standard Gaussian noise from a CPU generator seeded with ``seed``."""
+    return torch.randn((frames, width), generator=torch.Generator().manual_seed(seed))
+
+
+def encoders_from_meta(meta: CheckpointMeta, audio_path: str | None = None, text_path: str | None = None) -> Encoders:
+    """Rebuild the training encoders from the checkpoint (paths may be overridden) and check their names.
+
+    Raises:
+        ValueError: custom encoders (pass them to :func:`predict`), or a rebuilt encoder whose name differs.
+    """
+    audio, text = meta.audio_encoder, meta.text_encoder
+    if "custom" in (audio.kind, text.kind):
+        raise ValueError(f"the checkpoint was trained with custom encoder objects ({audio.name}, {text.name}); "
+                         "pass the same encoders to predict(encoders=...)")
+    built = make_encoders(audio.kind, audio_path or audio.path, text.kind, text_path or text.path,
+                          text.max_tokens or 256)
+    check_encoders(meta, built)
+    return built
+
+
+def check_encoders(meta: CheckpointMeta, encoders: Encoders) -> None:
+    """Raise ValueError when ``encoders`` are not the ones the checkpoint was trained with (by name)."""
+    for stored, now in ((meta.audio_encoder, encoders.audio_spec), (meta.text_encoder, encoders.text_spec)):
+        if stored.name != now.name:
+            raise ValueError(f"encoder mismatch: the checkpoint was trained with {stored.name!r}, got {now.name!r}; "
+                             "point --audio-encoder-path / --text-encoder-path at the training encoder")
+
+
+@torch.no_grad()
+def sample_batch(model: SGDiT, batch: Batch, noise: torch.Tensor, steps: int = 8, cfg_scale: float = 1.0
+                 ) -> torch.Tensor:
+    """Normalised motion ``(B, T, D)`` from ``noise`` with ``steps`` Euler steps of the guided velocity."""
+    args = (batch.audio, batch.text, batch.frame_times, batch.token_centres, batch.frame_mask, batch.token_mask)
+    size = noise.shape[0]
+    keep = torch.ones(size, dtype=torch.bool, device=noise.device)
+
+    def conditional(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        return model(x, t, *args, keep)
+
+    def unconditional(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        return model(x, t, *args, ~keep)
+
+    return euler_sample(guided(conditional, None if cfg_scale == 1.0 else unconditional, cfg_scale), noise, steps)
+
+
+def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[str], split: str = "val",
+            samples: int = 20, out: str | os.PathLike[str] = "submission", steps: int = 8, cfg_scale: float = 1.0,
+            seed: int = 0, *, encoders: Encoders | None = None, audio_encoder_path: str | None = None,
+            text_encoder_path: str | None = None, cache_dir: str | os.PathLike[str] | None = None,
+            batch_size: int = 20, clip_ids: Sequence[str] | None = None, device: str = "cpu",
+            progress: bool = True, method: str = "SGDiT (beat2g1 reference)",
+            authors: Sequence[str] = ("beat2g1 reference baseline",)) -> Path:
+    """Generate ``samples`` motions per clip of ``split`` and write a ``frames39`` submission folder ``out``.
+
+    Args:
+        checkpoint: a ``.safetensors`` checkpoint or a training output folder (its ``best`` or ``last``).
+        dataset_dir: the dataset folder.
+        split: the split to generate for (the benchmark scores ``val``).
+        samples: K samples per clip (the paper's MM uses 20).
+        out: the submission folder.
+        steps: Euler steps.
+        cfg_scale: classifier-free guidance scale (1.0: conditional only).
+        seed: base seed; sample k of a clip uses :func:`sample_seed` ``(seed + k, clip_id)``.
+        encoders: the conditioning encoders (default: rebuilt from the checkpoint's metadata).
+        audio_encoder_path, text_encoder_path: override the stored encoder model folders.
+        cache_dir: a feature cache folder (None: compute features in memory).
+        batch_size: samples of one clip generated together.
+        clip_ids: only these clips (default: the whole split).
+        device: torch device.
+        progress: show a progress bar.
+        method, authors: written to ``submission.json``.
+
+    Returns:
+        The submission folder.
+
+    Raises:
+        ValueError: bad arguments, an unknown split or clip, or encoders that differ from the training ones.
+    """
+    if samples < 1 or steps < 1 or batch_size < 1:
+        raise ValueError(f"predict: samples, steps and batch_size must be >= 1, got {samples}, {steps}, {batch_size}")
+    model, meta = load_model(checkpoint, device=device)
+    config = model.config
+    dataset = open_dataset(dataset_dir)
+    chosen = dataset.split(split)
+    ids = chosen.clip_ids if clip_ids is None else tuple(clip_ids)
+    unknown = [i for i in ids if i not in chosen]
+    if unknown:
+        raise ValueError(f"predict: clips {unknown[:5]} are not in split {split!r} of {dataset_dir}")
+    if encoders is None:
+        encoders = encoders_from_meta(meta, audio_encoder_path, text_encoder_path)
+    else:
+        check_encoders(meta, encoders)
+    source = condition_source(encoders, cache_dir)
+    robot = load_g1()
+    lower, upper = robot.joint_lower, robot.joint_upper
+    seeds = tuple(seed + k for k in range(samples))
+    results: dict[str, list[np.ndarray]] = {}
+    generation_seconds, frames_out = 0.0, 0
+
+    from tqdm.auto import tqdm
+
+    for clip_id in tqdm(ids, desc=f"SGDiT predict {split}", unit="clip", disable=not progress):
+        clip = chosen[clip_id]
+        frames = min(clip.num_frames, config.max_frames)
+        example = clip_example(clip, source(clip), None, num_frames=frames)
+        batch = collate([example], config.fps)
+        started = time.perf_counter()
+        arrays: list[np.ndarray] = []
+        for first in range(0, samples, batch_size):
+            chunk = seeds[first:first + batch_size]
+            noise = torch.stack([sample_noise(frames, config.motion_dim, sample_seed(s, clip_id)) for s in chunk])
+            noise = noise.to(device)
+            x = sample_batch(model, batch.repeat(len(chunk)).to(device), noise, steps, cfg_scale)
+            raw = meta.norm_stats.denormalize(x.cpu().double().numpy())
+            raw[..., JOINT_COLUMNS] = np.clip(raw[..., JOINT_COLUMNS], lower, upper)
+            arrays.extend(raw.astype(np.float32))
+        generation_seconds += time.perf_counter() - started
+        frames_out += frames * samples
+        results[clip_id] = arrays
+    manifest_sha = file_sha256(Path(dataset_dir) / MANIFEST_NAME)
+    trained_on = meta.dataset_manifest_sha256
+    note = "" if trained_on == manifest_sha else f" (NOTE: scored dataset manifest sha256 {manifest_sha[:12]}...)"
+    info = SubmissionInfo(
+        method=method, authors=tuple(authors), robot=ROBOT_NAME, joint_order=tuple(JOINT_NAMES), fps=int(FPS),
+        representation="frames39", samples_per_input=samples, seeds=seeds,
+        training_data=(f"beat2g1 dataset train split (manifest sha256 {trained_on}), "
+                       f"{len(meta.holdout_clip_ids)} train clips held out for checkpoint selection; step "
+                       f"{meta.step}, {meta.config.num_blocks}x{meta.config.dim}{note}"),
+        hardware=f"{platform.machine()} {platform.processor() or ''} torch {torch.__version__} {device}".strip(),
+        runtime=Runtime(ms_per_frame=1000.0 * generation_seconds / max(frames_out, 1),
+                        notes=f"motion generation only ({steps} Euler steps, cfg {cfg_scale}, batches of up to "
+                              f"{batch_size} samples); feature encoding excluded"),
+    )
+    return write_submission(out, info, results)
+
+
+def predict_summary(folder: Path) -> dict[str, Any]:
+    """A short description of a written submission (clips, samples) for the CLI."""
+    motions = folder / "motions"
+    clips = sorted(p.name for p in motions.iterdir()) if motions.is_dir() else []
+    return {"folder": str(folder), "clips": len(clips)}
+
+
+__all__ = ["JOINT_COLUMNS", "check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_noise",
+           "sample_seed"]

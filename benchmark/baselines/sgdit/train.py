@@ -1,0 +1,373 @@
+"""Training SGDiT with rectified flow matching (paper Sec. "Training Objective" and Implementation Details).
+
+Each step draws ``batch_size`` training clips (uniformly, with replacement), crops each to at most
+``max_frames`` frames at a random start, samples a flow time ``t ~ U(0, 1)`` and Gaussian noise per sequence,
+drops all conditions of a sequence (acoustic features, transcript features and the time-distance inputs) with
+probability ``cond_dropout``, and minimises ``L_flow + lambda_temp L_temp`` on the valid frames
+(:func:`~benchmark.baselines.sgdit.flow.flow_loss`).  AdamW with a cosine-decayed learning rate (no warm-up),
+global-norm gradient clipping, and an EMA of the weights.
+
+Checkpoint selection: the benchmark scores the dataset's ``val`` split, so validation here uses a held-out
+slice of the TRAIN split -- every ``holdout_every``-th training clip in clip-id order (clips 0, k, 2k, ...),
+which is not trained on.  Its loss is the EMA model's L_gen with a fixed noise/time seed (deterministic).
+``OUT/best.safetensors`` keeps the lowest EMA validation loss, ``OUT/last.safetensors`` + ``last.state.pt``
+the latest state for ``resume``; ``OUT/history.jsonl`` logs the losses.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from beat2g1.dataset import MANIFEST_NAME, Dataset, DatasetClip, open_dataset
+from beat2g1.hashing import file_sha256
+from beat2g1.motion import NormStats
+from benchmark.baselines.sgdit.checkpoint import (
+    CheckpointMeta,
+    EncoderSpec,
+    load_state,
+    read_meta,
+    read_weights,
+    save_checkpoint,
+    save_state,
+    state_path,
+)
+from benchmark.baselines.sgdit.config import SGDiTConfig, TrainRecipe, model_preset, recipe_preset
+from benchmark.baselines.sgdit.data import Example, collate, token_centres
+from benchmark.baselines.sgdit.flow import flow_loss, interpolate
+from benchmark.baselines.sgdit.model import SGDiT, count_parameters
+
+LAST = "last.safetensors"
+BEST = "best.safetensors"
+HISTORY = "history.jsonl"
+#: Added to the recipe seed for the fixed validation noise.
+VALIDATION_SEED_OFFSET = 1_000_003
+
+
+@dataclass(frozen=True)
+class Encoders:
+    """The frozen conditioning encoders and how to rebuild them (see :mod:`.conditioning`)."""
+
+    audio: Any
+    text: Any
+    audio_spec: EncoderSpec
+    text_spec: EncoderSpec
+
+
+def make_encoders(audio_kind: str = "offline", audio_path: str | None = None, text_kind: str = "minilm",
+                  text_path: str | None = None, max_tokens: int = 256) -> Encoders:
+    """Build the encoders with :func:`~.conditioning.make_audio_encoder` / :func:`~.conditioning.make_text_encoder`."""
+    from benchmark.baselines.sgdit.conditioning import make_audio_encoder, make_text_encoder
+
+    audio = make_audio_encoder(audio_kind, audio_path)
+    text = make_text_encoder(text_kind, text_path, max_tokens=max_tokens)
+    return Encoders(audio, text, EncoderSpec(audio_kind, audio.name, int(audio.dim), audio_path),
+                    EncoderSpec(text_kind, text.name, int(text.dim), text_path, int(text.max_tokens)))
+
+
+def custom_encoders(audio: Any, text: Any) -> Encoders:
+    """Wrap already built encoder objects (e.g. test fakes); predict then needs the same objects passed in."""
+    return Encoders(audio, text, EncoderSpec("custom", audio.name, int(audio.dim)),
+                    EncoderSpec("custom", text.name, int(text.dim), None, int(text.max_tokens)))
+
+
+def condition_source(encoders: Encoders, cache_dir: str | os.PathLike[str] | None) -> Callable[[DatasetClip], Any]:
+    """``clip -> (AudioFeatures, TextTokens)``: through a :class:`~.feature_cache.FeatureCache` at ``cache_dir``,
+    or computed directly when ``cache_dir`` is None."""
+    if cache_dir is not None:
+        from benchmark.baselines.sgdit.feature_cache import FeatureCache
+
+        cache = FeatureCache(cache_dir, encoders.audio, encoders.text)
+        return cache.get
+
+    def direct(clip: DatasetClip) -> Any:
+        return (encoders.audio.encode(clip.audio.samples, clip.audio.sample_rate),
+                encoders.text.encode(clip.transcript, clip.words))
+
+    return direct
+
+
+def clip_example(clip: DatasetClip, conditions: Any, norm_stats: NormStats | None, num_frames: int | None = None
+                 ) -> Example:
+    """The :class:`Example` of a clip: frame-level audio features (:func:`~.conditioning.frame_features`),
+    token embeddings and centres, and (with ``norm_stats``) the normalised motion; ``num_frames`` defaults to the
+    clip's."""
+    from benchmark.baselines.sgdit.conditioning import frame_features
+
+    audio, tokens = conditions
+    frames = clip.num_frames if num_frames is None else num_frames
+    motion = None if norm_stats is None else norm_stats.normalize(clip.frames39).astype(np.float32)
+    return Example(clip.clip_id, frame_features(audio, frames, clip.fps).astype(np.float32),
+                   np.asarray(tokens.embeddings, np.float32), token_centres(tokens.intervals), motion)
+
+
+def holdout_split(clip_ids: Sequence[str], every: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """``(training ids, held-out ids)``: every ``every``-th id (0, k, 2k, ...) is held out; ``every == 0``: none.
+
+    Raises:
+        ValueError: fewer than two clips to split.
+    """
+    ids = tuple(sorted(clip_ids))
+    if every == 0:
+        return ids, ()
+    held = ids[::every]
+    kept = tuple(i for i in ids if i not in set(held))
+    if not kept or not held:
+        raise ValueError(f"holdout_every={every} leaves no training or no held-out clip among {len(ids)} clips; "
+                         "use holdout_every=0 to train on all clips without validation")
+    return kept, held
+
+
+def cosine_factor(step: int, total: int) -> float:
+    """Learning-rate factor after ``step`` of ``total`` steps: ``(1 + cos(pi step / total)) / 2`` (no warm-up)."""
+    return 0.5 * (1.0 + math.cos(math.pi * min(step, total) / total))
+
+
+@torch.no_grad()
+def ema_update(ema: torch.nn.Module, model: torch.nn.Module, decay: float) -> None:
+    """``ema <- decay * ema + (1 - decay) * model``, parameter by parameter."""
+    for e, p in zip(ema.parameters(), model.parameters(), strict=True):
+        e.lerp_(p.detach(), 1.0 - decay)
+
+
+def batch_loss(model: SGDiT, examples: Sequence[Example], generator: torch.Generator, lambda_temp: float,
+               cond_dropout: float, device: torch.device) -> Any:
+    """L_gen of one batch of examples with freshly drawn times, noise and condition dropout."""
+    batch = collate(examples, model.config.fps).to(device)
+    assert batch.motion is not None
+    size = batch.motion.shape[0]
+    t = torch.rand(size, generator=generator).to(device)
+    noise = torch.randn(batch.motion.shape, generator=generator).to(device)
+    keep = (torch.rand(size, generator=generator) >= cond_dropout).to(device)
+    x_t, target = interpolate(batch.motion, noise, t)
+    velocity = model(x_t, t, batch.audio, batch.text, batch.frame_times, batch.token_centres, batch.frame_mask,
+                     batch.token_mask, keep)
+    return flow_loss(velocity, target, batch.frame_mask, lambda_temp)
+
+
+@torch.no_grad()
+def validation_loss(model: SGDiT, examples: Sequence[Example], recipe: TrainRecipe, device: torch.device,
+                    batch_size: int | None = None) -> float:
+    """Frame-weighted mean L_gen of ``model`` on the first ``max_frames`` frames of each example, all conditions
+    kept, over ``val_repeats`` fixed draws of noise and time (seeded: the same model gives the same number)."""
+    generator = torch.Generator().manual_seed(recipe.seed + VALIDATION_SEED_OFFSET)
+    windows = [e.window(0, recipe.max_frames) for e in examples]
+    size = batch_size or recipe.batch_size
+    total, weight = 0.0, 0.0
+    was_training = model.training
+    model.eval()
+    for _ in range(recipe.val_repeats):
+        for start in range(0, len(windows), size):
+            chunk = windows[start:start + size]
+            frames = sum(w.num_frames for w in chunk)
+            total += float(batch_loss(model, chunk, generator, recipe.lambda_temp, 0.0, device).total) * frames
+            weight += frames
+    model.train(was_training)
+    return total / weight
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What :func:`train` produced: the output folder, its checkpoints, the final step and the loss history."""
+
+    out_dir: Path
+    last: Path
+    best: Path | None
+    step: int
+    best_val_loss: float | None
+    history: tuple[dict, ...]
+    seconds: float
+
+
+def _read_history(path: Path, up_to: int) -> list[dict]:
+    if not path.is_file():
+        return []
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return [row for row in rows if row["step"] <= up_to]
+
+
+def _write_history(path: Path, rows: Sequence[dict]) -> None:
+    path.write_text("".join(json.dumps(row, sort_keys=True) + "\n" for row in rows))
+
+
+def _check_resume(meta: CheckpointMeta, config: SGDiTConfig, recipe: TrainRecipe, manifest_sha: str,
+                  encoders: Encoders, where: Path) -> None:
+    if meta.config != config:
+        raise ValueError(f"{where}: cannot resume: the checkpoint's model config {meta.config} differs from the "
+                         f"requested {config}; use the same --preset and flags, or a new --out folder")
+    if replace(meta.recipe, steps=recipe.steps) != recipe:
+        raise ValueError(f"{where}: cannot resume: the checkpoint's recipe {meta.recipe} differs from the requested "
+                         f"{recipe} (only steps may change)")
+    if meta.dataset_manifest_sha256 != manifest_sha:
+        raise ValueError(f"{where}: cannot resume: trained on a dataset with manifest sha256 "
+                         f"{meta.dataset_manifest_sha256[:12]}..., this one has {manifest_sha[:12]}...")
+    for stored, now in ((meta.audio_encoder, encoders.audio_spec), (meta.text_encoder, encoders.text_spec)):
+        if stored.name != now.name:
+            raise ValueError(f"{where}: cannot resume: trained with encoder {stored.name!r}, now {now.name!r}")
+
+
+def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
+          config: SGDiTConfig | str = "demo", recipe: TrainRecipe | str = "demo", *,
+          encoders: Encoders | None = None, cache_dir: str | os.PathLike[str] | None = None,
+          resume: bool = False, progress: bool = True, device: str = "cpu", stop_at_step: int | None = None,
+          time_limit_s: float | None = None, log: Callable[[str], None] | None = None) -> TrainResult:
+    """Train SGDiT on the ``train`` split of a beat2g1 dataset and write checkpoints to ``out_dir``.
+
+    Args:
+        dataset_dir: the dataset folder (``manifest.json`` + shards).
+        out_dir: where ``last.safetensors``, ``last.state.pt``, ``best.safetensors`` and ``history.jsonl`` go.
+        config: an :class:`SGDiTConfig` or a preset name; ``audio_dim`` / ``text_dim`` are set from the encoders.
+        recipe: a :class:`TrainRecipe` or a recipe name (``"paper"``, ``"demo"``).
+        encoders: the conditioning encoders (default: :func:`make_encoders` with the offline audio features and
+            MiniLM).
+        cache_dir: a :class:`~.feature_cache.FeatureCache` folder (the CLI uses ``OUT/feature_cache``): features
+            are computed once per clip and encoder; None computes them in memory for this run only.
+        resume: continue from ``out_dir/last.safetensors`` (weights, EMA, optimizer, scheduler, RNG, step); the
+            config and recipe must match the stored ones except ``steps``.
+        progress: show a progress bar with the losses.
+        device: torch device (``"cpu"`` or ``"cuda"``).
+        stop_at_step: end this call (validating and checkpointing) once this step is reached, without changing
+            the schedule: ``resume`` later continues exactly as an uninterrupted run would.
+        time_limit_s: likewise, end after this many seconds of training (e.g. "train the demo for 3 minutes").
+        log: receives one-line messages (default: print unless ``progress`` is False).
+
+    Raises:
+        ValueError: a dataset without a train split or norm stats, or a resume that does not match.
+        FileNotFoundError: ``resume`` without a previous checkpoint.
+    """
+    start_time = time.perf_counter()
+    say = log if log is not None else (print if progress else (lambda _msg: None))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dataset: Dataset = open_dataset(dataset_dir)
+    if dataset.norm_stats is None:
+        raise ValueError(f"{dataset_dir}: manifest has no norm_stats (no training split); cannot normalise motion")
+    manifest_sha = file_sha256(Path(dataset_dir) / MANIFEST_NAME)
+    recipe = recipe_preset(recipe) if isinstance(recipe, str) else recipe
+    encoders = encoders if encoders is not None else make_encoders()
+    config = model_preset(config) if isinstance(config, str) else config
+    config = replace(config, audio_dim=encoders.audio_spec.dim, text_dim=encoders.text_spec.dim)
+    if recipe.max_frames > config.max_frames:
+        raise ValueError(f"recipe max_frames {recipe.max_frames} exceeds the model's positional embedding "
+                         f"({config.max_frames} frames)")
+    device_ = torch.device(device)
+
+    train_split = dataset.split("train")
+    kept_ids, held_ids = holdout_split(train_split.clip_ids, recipe.holdout_every)
+    source = condition_source(encoders, cache_dir)
+    say(f"SGDiT: preparing conditions for {len(train_split)} training clips ({len(held_ids)} held out for "
+        f"validation) with {encoders.audio_spec.name} + {encoders.text_spec.name}")
+    examples: dict[str, Example] = {}
+    for clip in train_split:
+        examples[clip.clip_id] = clip_example(clip, source(clip), dataset.norm_stats)
+    train_examples = [examples[i] for i in kept_ids]
+    held_examples = [examples[i] for i in held_ids]
+
+    torch.manual_seed(recipe.seed)
+    model = SGDiT(config).to(device_)
+    ema = copy.deepcopy(model).requires_grad_(False)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=recipe.lr, betas=recipe.betas,
+                                  weight_decay=recipe.weight_decay)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: cosine_factor(s, recipe.steps))
+    rng = np.random.default_rng(recipe.seed)
+    generator = torch.Generator().manual_seed(recipe.seed)
+    step, best_val = 0, None
+    last_path, best_path = out / LAST, out / BEST
+    if resume:
+        meta = read_meta(last_path)
+        _check_resume(meta, config, recipe, manifest_sha, encoders, last_path)
+        model.load_state_dict(read_weights(last_path, "model"))
+        ema.load_state_dict(read_weights(last_path, "ema"))
+        state = load_state(state_path(last_path))
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        rng.bit_generator.state = json.loads(state["numpy_rng"])
+        generator.set_state(state["torch_rng"])
+        step, best_val = meta.step, meta.best_val_loss
+        say(f"SGDiT: resumed at step {step} from {last_path}")
+    history = _read_history(out / HISTORY, step)
+    say(f"SGDiT: {count_parameters(model):,} parameters ({config.num_blocks} blocks, d={config.dim}); "
+        f"recipe {recipe.name}: {recipe.steps} steps x batch {recipe.batch_size}, lr {recipe.lr:g}")
+
+    def checkpoint(losses: dict[str, float]) -> None:
+        nonlocal best_val
+        val = losses.get("val_loss")
+        improved = val is not None and (best_val is None or val < best_val)
+        if improved:
+            best_val = val
+        meta = CheckpointMeta(config, recipe, encoders.audio_spec, encoders.text_spec, manifest_sha,
+                              dataset.norm_stats, step, losses, best_val, held_ids)
+        if improved:
+            save_checkpoint(best_path, meta, ema.state_dict())
+        save_checkpoint(last_path, meta, ema.state_dict(), model.state_dict())
+        save_state(state_path(last_path), {
+            "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+            "numpy_rng": json.dumps(rng.bit_generator.state), "torch_rng": generator.get_state(), "step": step})
+        _write_history(out / HISTORY, history)
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=recipe.steps, initial=step, disable=not progress, desc="SGDiT train", unit="step",
+               dynamic_ncols=True)
+    sums = {"loss": 0.0, "flow": 0.0, "temp": 0.0}
+    count = 0
+    model.train()
+    loop_start = time.perf_counter()
+    while step < recipe.steps:
+        picks = rng.integers(0, len(train_examples), size=recipe.batch_size)
+        crops = [train_examples[i].random_crop(recipe.max_frames, rng) for i in picks]
+        loss = batch_loss(model, crops, generator, recipe.lambda_temp, recipe.cond_dropout, device_)
+        optimizer.zero_grad(set_to_none=True)
+        loss.total.backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), recipe.grad_clip)
+        optimizer.step()
+        scheduler.step()
+        ema_update(ema, model, recipe.ema_decay)
+        step += 1
+        count += 1
+        for name, value in (("loss", loss.total), ("flow", loss.flow), ("temp", loss.temp)):
+            sums[name] += value.item()
+        bar.update(1)
+        bar.set_postfix(loss=f"{loss.total.item():.4f}", flow=f"{loss.flow.item():.4f}",
+                        temp=f"{loss.temp.item():.4f}", val="-" if best_val is None else f"{best_val:.4f}")
+        stopping = (stop_at_step is not None and step >= stop_at_step) or (
+            time_limit_s is not None and time.perf_counter() - loop_start >= time_limit_s)
+        if step % recipe.val_every == 0 or step == recipe.steps or stopping:
+            row: dict[str, Any] = {name: value / count for name, value in sums.items()}
+            row.update(step=step, lr=optimizer.param_groups[0]["lr"], grad_norm=float(grad_norm),
+                       seconds=time.perf_counter() - start_time, train_seconds=time.perf_counter() - loop_start)
+            if held_examples:
+                row["val_loss"] = validation_loss(ema, held_examples, recipe, device_)
+            history.append(row)
+            checkpoint({k: float(v) for k, v in row.items() if k in ("loss", "flow", "temp", "val_loss")})
+            val_text = f", EMA val {row['val_loss']:.4f}" if "val_loss" in row else ""
+            message = (f"step {step}: loss {row['loss']:.4f} (flow {row['flow']:.4f}, temp {row['temp']:.4f})"
+                       f"{val_text}")
+            if progress:
+                bar.write(message)
+            else:
+                say(message)
+            sums = dict.fromkeys(sums, 0.0)
+            count = 0
+        if stopping:
+            break
+    bar.close()
+    if not last_path.is_file():  # resumed at (or past) the final step: still leave a checkpoint
+        checkpoint({})
+    return TrainResult(out, last_path, best_path if best_path.is_file() else None, step, best_val, tuple(history),
+                       time.perf_counter() - start_time)
+
+
+__all__ = ["BEST", "HISTORY", "LAST", "Encoders", "TrainResult", "clip_example", "condition_source",
+           "cosine_factor", "custom_encoders", "ema_update", "holdout_split", "make_encoders", "train",
+           "validation_loss"]

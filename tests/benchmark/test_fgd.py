@@ -1,0 +1,242 @@
+"""The FGD encoder: skeleton mask, node features, windows, determinism, file format, training, FGD sanity."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+
+import numpy as np
+import pytest
+import torch
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from beat2g1.dataset import MANIFEST_NAME, open_dataset
+from beat2g1.hashing import file_sha256
+from beat2g1.motion import RobotMotion
+from benchmark.fgd import (
+    EncoderConfig,
+    SkeletonConv,
+    TrainingRecipe,
+    load_encoder,
+    neighbourhood_mask,
+    node_features,
+    num_windows,
+    train_encoder,
+    tree_distances,
+    windows,
+)
+from benchmark.fgd.cli import configure_parser
+from benchmark.metrics import fixed_base_positions, frechet_distance, gaussian
+from tests.conftest import random_motion
+
+SMALL = EncoderConfig(channels=(4, 8, 8))  # the default feature space but fewer channels: fast to train
+TINY = TrainingRecipe(epochs=2, batch_size=32, hop_frames=16, lr=5e-3)
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(demo_run):
+    out, _ = demo_run
+    return out / "dataset"
+
+
+@pytest.fixture(scope="module")
+def trained(dataset_dir, tmp_path_factory):
+    path = tmp_path_factory.mktemp("fgd") / "encoder.safetensors"
+    return path, train_encoder(dataset_dir, path, SMALL, TINY, progress=False)
+
+
+def motions_of(dataset_dir, split):
+    return [RobotMotion.from_qpos(clip.qpos, clip.fps) for clip in open_dataset(dataset_dir).split(split)]
+
+
+def yaw_quat(angle):
+    return np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])
+
+
+# --- skeleton ------------------------------------------------------------------------------------------------
+
+
+def test_tree_distances_match_shortest_paths_of_the_parent_graph(robot):
+    parents = np.asarray(robot.body_parents)
+    children = np.flatnonzero(parents >= 0)
+    graph = csr_matrix((np.ones(children.size), (children, parents[children])), shape=(parents.size,) * 2)
+    expected = shortest_path(graph, directed=False, unweighted=True)
+    np.testing.assert_array_equal(tree_distances(parents), expected.astype(np.int64))
+    np.testing.assert_array_equal(neighbourhood_mask(parents), expected <= 2)
+    assert neighbourhood_mask(parents)[robot.body_index("left_elbow_link"), robot.body_index("left_shoulder_roll_link")]
+    assert not neighbourhood_mask(parents)[robot.body_index("left_elbow_link"), robot.body_index("torso_link")]
+
+
+@pytest.mark.parametrize("transpose", [False, True])
+def test_skeleton_conv_connects_exactly_the_masked_nodes(robot, transpose):
+    mask = neighbourhood_mask(robot.body_parents)
+    torch.manual_seed(0)
+    layer = SkeletonConv(mask, 2, 3, transpose=transpose)
+    nodes = mask.shape[0]
+    base = torch.randn(1, nodes * 2, 8)
+    with torch.no_grad():
+        reference = layer(base).reshape(nodes, 3, -1)
+        for source in range(nodes):
+            bumped = base.clone()
+            bumped[0, source * 2:(source + 1) * 2] += 1.0
+            changed = (layer(bumped).reshape(nodes, 3, -1) - reference).abs().amax(dim=(1, 2)) > 0
+            np.testing.assert_array_equal(changed.numpy(), mask[:, source])
+
+
+# --- node features and windows -------------------------------------------------------------------------------
+
+
+def test_still_pose_has_zero_velocities_and_upright_pelvis(robot):
+    motion = RobotMotion.from_qpos(np.tile(robot.standing_qpos, (20, 1)))
+    nodes = node_features(motion, robot)
+    assert nodes.shape == (20, 30, 6) and nodes.dtype == np.float32
+    np.testing.assert_array_equal(nodes[:, :, 3:], 0.0)
+    np.testing.assert_allclose(nodes[:, 0, :3], np.tile([0.0, 0.0, 1.0], (20, 1)), atol=1e-7)
+    np.testing.assert_allclose(nodes[:, 1:, :3], fixed_base_positions(motion, robot)[:, 1:], atol=1e-6)
+
+
+def test_translating_pelvis_velocity_is_in_the_heading_frame(robot):
+    frames, fps, psi, tilt = 25, 30.0, 0.7, 0.3
+    velocity = np.array([0.4, -0.2, 0.05])  # m/s, world
+    root_pos = robot.standing_root_position + np.arange(frames)[:, None] / fps * velocity
+    # yaw psi about z, then a tilt about the (new) x axis: R = Rz(psi) Rx(tilt)
+    qz, qx = yaw_quat(psi), np.array([np.cos(tilt / 2), np.sin(tilt / 2), 0.0, 0.0])
+    w1, v1, w2, v2 = qz[0], qz[1:], qx[0], qx[1:]
+    quat = np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+    motion = RobotMotion(root_pos, np.tile(quat, (frames, 1)), np.tile(robot.standing_joint_positions, (frames, 1)),
+                         fps)
+    nodes = node_features(motion, robot)
+    c, s = np.cos(psi), np.sin(psi)
+    expected = [c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1], velocity[2]]
+    np.testing.assert_allclose(nodes[:, 0, 3:], np.tile(expected, (frames, 1)), atol=1e-5)
+    np.testing.assert_allclose(nodes[:, 0, :3], np.tile([0.0, np.sin(tilt), np.cos(tilt)], (frames, 1)), atol=1e-6)
+    np.testing.assert_allclose(nodes[:, 1:, 3:], 0.0, atol=1e-5)  # fixed base: the limbs do not move
+
+
+@pytest.mark.parametrize("frames", [0, 1, 31, 32, 33, 47, 48, 49, 100])
+@pytest.mark.parametrize("window, hop", [(32, 16), (32, 4), (8, 3)])
+def test_window_count_and_content(frames, window, hop):
+    features = np.arange(frames * 30 * 6, dtype=np.float32).reshape(frames, 30, 6)
+    out = windows(features, window, hop)
+    expected = (frames - window) // hop + 1 if frames >= window else 0
+    assert num_windows(frames, window, hop) == expected
+    assert out.shape == (expected, window, 30, 6) and out.dtype == np.float32
+    for index in range(expected):
+        np.testing.assert_array_equal(out[index], features[index * hop:index * hop + window])
+
+
+# --- encoder: features, file, training -----------------------------------------------------------------------
+
+
+def test_features_are_deterministic_and_independent_of_batch_size(trained, dataset_dir, robot):
+    _, encoder = trained
+    motions = motions_of(dataset_dir, "val")[:6]
+    motions.insert(2, RobotMotion(*random_motion(robot, 20, 1)))  # shorter than a window: no features
+    counts = [num_windows(m.num_frames, 32, 16) for m in motions]
+    first = encoder.features(motions, robot)
+    assert first.dtype == np.float64
+    assert first.shape == (sum(counts), encoder.config.latent_dim)
+    np.testing.assert_array_equal(encoder.features(motions, robot), first)
+    scale = max(1.0, np.abs(first).max())
+    for batch_size in (1, 3, 1000):
+        np.testing.assert_allclose(encoder.features(motions, robot, batch_size=batch_size), first,
+                                   atol=1e-6 * scale, rtol=0)
+    nodes = [node_features(m, robot) for m in motions]
+    np.testing.assert_array_equal(encoder.features_from_nodes(nodes), first)
+    # input order: the windows of each motion in turn, the same whichever motions are extracted with it
+    start = sum(counts[:3])
+    np.testing.assert_array_equal(encoder.features(motions[3:4], robot), first[start:start + counts[3]])
+    assert encoder.features([motions[2]], robot).shape == (0, encoder.config.latent_dim)
+
+
+def test_file_roundtrip_sha256_record_and_sidecar(trained, dataset_dir, robot):
+    path, encoder = trained
+    assert encoder.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+    loaded = load_encoder(path)
+    assert loaded.sha256 == encoder.sha256 and loaded.config == SMALL and loaded.recipe == TINY
+    assert loaded.trained_on == {"manifest_sha256": file_sha256(dataset_dir / MANIFEST_NAME), "split": "train"}
+    motions = [RobotMotion(*random_motion(robot, 90, 5))]
+    np.testing.assert_array_equal(loaded.features(motions, robot), encoder.features(motions, robot))
+    record = loaded.record()
+    assert set(record) == {"sha256", "version", "window_frames", "hop_frames", "latent_dim", "trained_on", "recipe"}
+    assert json.loads(json.dumps(record)) == record
+    assert (record["window_frames"], record["hop_frames"], record["latent_dim"]) == (32, 16, 64)
+    sidecar = json.loads(path.with_suffix(".json").read_text())
+    assert sidecar["sha256"] == encoder.sha256 and sidecar["trained_on"] == record["trained_on"]
+    assert sidecar["losses"]["final"]["loss"] == encoder.losses["final"]["loss"]
+
+
+def test_training_is_byte_reproducible_and_reduces_the_loss(trained, dataset_dir, tmp_path):
+    path, encoder = trained
+    again = train_encoder(dataset_dir, tmp_path / "again.safetensors", SMALL, TINY, progress=False)
+    assert (tmp_path / "again.safetensors").read_bytes() == path.read_bytes()
+    assert again.sha256 == encoder.sha256
+    assert len(encoder.losses["epochs"]) == TINY.epochs
+    assert encoder.losses["final"]["loss"] < 0.9 * encoder.losses["initial"]["loss"]
+
+
+def test_fgd_of_val_against_itself_is_zero_and_against_noisy_motion_is_large(trained, dataset_dir, robot):
+    _, encoder = trained
+    val = motions_of(dataset_dir, "val")
+    rng = np.random.default_rng(0)
+    noisy = [RobotMotion(m.root_pos, m.root_quat_wxyz,
+                         np.clip(m.q + rng.normal(0.0, 0.05, m.q.shape), robot.joint_lower, robot.joint_upper), m.fps)
+             for m in val]
+    reference = gaussian(encoder.features(val, robot))
+    train = gaussian(encoder.features(motions_of(dataset_dir, "train"), robot))
+    itself = frechet_distance(*reference, *reference)
+    to_train = frechet_distance(*reference, *train)
+    to_noise = frechet_distance(*reference, *gaussian(encoder.features(noisy, robot)))
+    assert abs(itself) < 1e-3
+    assert to_noise > 5.0 * to_train and to_noise > 1.0
+
+
+def test_cli_trains_and_reports(dataset_dir, tmp_path, capsys, monkeypatch):
+    import benchmark.fgd.cli as cli
+
+    monkeypatch.setattr(cli, "default_recipe", lambda: TINY)  # the default recipe takes a minute
+    parser = configure_parser(argparse.ArgumentParser())
+    args = parser.parse_args(["--dataset", str(dataset_dir), "--out", str(tmp_path / "e.safetensors"),
+                              "--epochs", "1", "--quiet"])
+    assert args.run(args) == 0
+    out = capsys.readouterr().out
+    assert str(tmp_path / "e.safetensors") in out and file_sha256(tmp_path / "e.safetensors") in out
+    assert load_encoder(tmp_path / "e.safetensors").recipe.epochs == 1
+    args = parser.parse_args(["--dataset", str(tmp_path / "missing")])
+    assert args.run(args) == 2
+
+
+# --- bad files -----------------------------------------------------------------------------------------------
+
+
+def test_bad_files_raise_value_error_naming_the_file(trained, tmp_path):
+    path, _ = trained
+    data = path.read_bytes()
+    header_length = int.from_bytes(data[:8], "little")
+    header = json.loads(data[8:8 + header_length])
+    info = json.loads(header["__metadata__"]["beat2g1.fgd"])
+    info["format_version"] = 99
+    header["__metadata__"]["beat2g1.fgd"] = json.dumps(info)
+    encoded = json.dumps(header).encode()
+    encoded += b" " * ((8 - len(encoded) % 8) % 8)
+    cases = {
+        "missing.safetensors": None,
+        "garbage.safetensors": b"this is not a safetensors file at all",
+        "truncated.safetensors": data[:len(data) // 2],
+        "empty.safetensors": b"",
+        "version.safetensors": len(encoded).to_bytes(8, "little") + encoded + data[8 + header_length:],
+    }
+    from safetensors.torch import save_file
+
+    save_file({"x": torch.zeros(2)}, str(tmp_path / "plain.safetensors"))
+    for name, content in cases.items():
+        if content is not None:
+            (tmp_path / name).write_bytes(content)
+    for name in [*cases, "plain.safetensors"]:
+        with pytest.raises(ValueError, match="fgd-train --dataset") as error:
+            load_encoder(tmp_path / name)
+        assert str(tmp_path / name) in str(error.value), name
+    with pytest.raises(ValueError, match="format version 99"):
+        load_encoder(tmp_path / "version.safetensors")

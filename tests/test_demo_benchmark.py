@@ -1,0 +1,45 @@
+"""The demo's benchmark step: encoder, reference rows, scores, leaderboard site (at test size)."""
+
+from __future__ import annotations
+
+import json
+
+from beat2g1.hashing import file_sha256
+from leaderboard.schema import validate as check_result_schema
+
+
+def _by_id(records):
+    return {record["entry"]["id"]: record for record in records}
+
+
+def test_reference_rows_rank_sensibly(demo_benchmark):
+    _, result = demo_benchmark
+    rows = _by_id(result.records)
+    assert {"ground-truth", "mean-pose", "random-clip", "audio-energy-arms"} <= set(rows)
+
+    def value(entry, key):
+        return rows[entry]["metrics"][key]["value"]
+
+    others = [e for e in rows if e != "ground-truth"]
+    assert all(value("ground-truth", "fgd") < value(e, "fgd") for e in others)
+    assert all(value("mean-pose", "delta_div") >= value(e, "delta_div") for e in others)
+    assert all(value("mean-pose", "mm") <= value(e, "mm") for e in others if value(e, "mm") is not None)
+    assert value("random-clip", "mm") > value("mean-pose", "mm") == 0.0
+
+
+def test_results_carry_the_encoder_and_pass_the_leaderboard_schema(demo_benchmark, demo_run):
+    out, result = demo_benchmark
+    assert result.encoder_sha256 == file_sha256(demo_run[0] / "dataset" / "fgd_encoder.safetensors")
+    for path in sorted((out / "results").glob("*.json")):
+        record = json.loads(path.read_text())
+        assert check_result_schema(record) == [], path
+        assert record["encoder"]["sha256"] == result.encoder_sha256
+        assert record["metrics"]["fgd"]["parameters"]["encoder_sha256"] == result.encoder_sha256
+
+
+def test_site_lists_every_row(demo_benchmark):
+    out, result = demo_benchmark
+    index = result.site_index.read_text()
+    for record in result.records:
+        assert (out / "site" / "entries" / f"{record['entry']['id']}.html").is_file()
+        assert record["entry"]["method"].split(" (")[0] in index
