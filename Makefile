@@ -32,6 +32,8 @@ perf: $(STAMP)
 	$(BIN)/python perf/retarget.py
 	$(BIN)/python perf/quality_filters.py
 	$(BIN)/python perf/pipeline.py
+	$(BIN)/python perf/score.py
+	$(BIN)/python perf/sgdit.py
 
 clean:
 	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache

@@ -111,7 +111,7 @@ class BenchmarkDemoConfig:
     samples per input, preview animations per row."""
 
     version: int = 1
-    fgd_epochs: int = 15
+    fgd_epochs: int | None = None  # None: the encoder recipe's default
     sgdit_steps: int = 600
     sgdit_samples: int = 20
     previews: int = 2
@@ -138,15 +138,15 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
                        progress: bool = True) -> BenchmarkDemoResult:
     """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``."""
     import leaderboard
-    from benchmark.fgd import TrainingRecipe, load_encoder, train_encoder
+    from benchmark.fgd import TrainingRecipe, train_encoder
     from benchmark.scoring import ScoreConfig, prepare_reference, read_result
     from benchmark.scoring.cli import write_and_score_reference_rows
     from benchmark.scoring.run import score_to_file
 
     out, dataset = Path(out_dir), Path(dataset)
     encoder_path = dataset / "fgd_encoder.safetensors"
-    encoder = train_encoder(dataset, encoder_path, recipe=TrainingRecipe(epochs=config.fgd_epochs), progress=progress)
-    encoder = load_encoder(encoder_path)
+    recipe = TrainingRecipe() if config.fgd_epochs is None else TrainingRecipe(epochs=config.fgd_epochs)
+    encoder = train_encoder(dataset, encoder_path, recipe=recipe, progress=progress)
     records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
                                              config.previews)
     if config.sgdit_steps > 0:

@@ -43,3 +43,29 @@ def test_site_lists_every_row(demo_benchmark):
     for record in result.records:
         assert (out / "site" / "entries" / f"{record['entry']['id']}.html").is_file()
         assert record["entry"]["method"].split(" (")[0] in index
+
+
+def test_score_command_writes_a_result_and_refuses_an_invalid_submission(demo_benchmark, demo_run, tmp_path, capsys):
+    import numpy as np
+
+    from beat2g1.cli import main
+
+    out, _ = demo_benchmark
+    dataset = demo_run[0] / "dataset"
+    result = tmp_path / "mean-pose.json"
+    assert main(["score", str(out / "submissions" / "mean-pose"), "--dataset", str(dataset), "--out", str(result),
+                 "--previews", "0", "--kind", "baseline"]) == 0
+    assert "Mean pose" in capsys.readouterr().out
+    assert json.loads(result.read_text())["metrics"] == json.loads(
+        (out / "results" / "mean-pose.json").read_text())["metrics"]  # the same numbers as the demo's
+    broken = tmp_path / "broken"
+    import shutil
+
+    shutil.copytree(out / "submissions" / "mean-pose", broken)
+    first = sorted((broken / "motions").iterdir())[0]
+    np.save(first / "3.npy", np.zeros((5, 12)))
+    assert main(["score", str(broken), "--dataset", str(dataset), "--out", str(tmp_path / "b.json")]) == 1
+    assert "E_SHAPE" in capsys.readouterr().out and not (tmp_path / "b.json").exists()
+    assert main(["score", str(broken), "--dataset", str(dataset), "--out", str(tmp_path / "c.json"),
+                 "--encoder", str(tmp_path / "missing.safetensors")]) == 2
+    assert "fgd-train" in capsys.readouterr().err

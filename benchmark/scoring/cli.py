@@ -22,7 +22,10 @@ def _encoder(args: argparse.Namespace):
     if not path.is_file():
         raise ScoreError(f"{path}: no FGD encoder; train one with `beat2g1 fgd-train --dataset {args.dataset}` or pass "
                          "--encoder PATH (scores with different encoders are never comparable)")
-    return load_encoder(path)
+    try:
+        return load_encoder(path)
+    except ValueError as error:
+        raise ScoreError(str(error)) from error
 
 
 def _print(records: list[dict]) -> None:
@@ -60,9 +63,9 @@ def run_score(args: argparse.Namespace) -> int:
         retargeter = Retargeter(load_body_model(args.body_model), preset(args.retarget_preset))
     efficiency = json.loads(Path(args.efficiency).read_text()) if args.efficiency else None
     start = time.perf_counter()
+    encoder = _encoder(args)  # a missing encoder is a usage error (exit 2), not an invalid submission
+    reference = prepare_reference(args.dataset, config)
     try:
-        encoder = _encoder(args)
-        reference = prepare_reference(args.dataset, config)
         result = score_to_file(args.submission, reference, encoder, args.out, config, previews=args.previews,
                                entry_id=args.id, kind=args.kind, efficiency=efficiency, retargeter=retargeter)
     except ScoreError as error:

@@ -216,3 +216,36 @@ def test_speech_energy_follows_loudness(dataset):
     energy = speech_energy(clip)
     assert energy.shape == (clip.num_frames,) and energy.min() >= 0.0 and energy.max() <= 1.0
     assert energy.max() == 1.0 and energy.std() > 0.05
+
+
+def test_smplx_submission_is_retargeted_and_scored_with_its_config_recorded(tmp_path, demo_run, dataset, reference):
+    """Human-motion predictions in BEAT2's npz layout enter through the toolkit's own retargeter."""
+    from beat2g1.beat2 import Beat2Motion, save_motion
+    from beat2g1.retarget import Retargeter, preset
+    from beat2g1.sample import BODY_MODEL_FILE
+    from beat2g1.smplx import load_body_model
+
+    info = SubmissionInfo(method="EMAGE-like + beat2g1 retargeting", authors=("t",), robot=ROBOT_NAME,
+                          joint_order=JOINT_NAMES, fps=30, representation="smplx", samples_per_input=1, seeds=(0,),
+                          training_data="test")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "submission.json").write_text(json.dumps(info.to_dict()))
+    clips = list(dataset.split("val"))[:2]
+    for clip in clips:
+        frames = clip.num_frames
+        poses = np.zeros((frames, 165), np.float32)
+        poses[:, 16 * 3 + 2] = -1.2 + 0.3 * np.sin(np.arange(frames) / 5.0)  # left shoulder: arm down, waving
+        poses[:, 17 * 3 + 2] = 1.2
+        motion = Beat2Motion(poses=poses, trans=np.zeros((frames, 3)), betas=np.zeros(300, np.float32),
+                             expressions=np.zeros((frames, 100)), mocap_frame_rate=30, model="smplx2020",
+                             gender="neutral")
+        save_motion(tmp_path / "sub" / "motions" / clip.clip_id / "0.npz", motion)
+    with pytest.raises(ScoreError, match="body model"):
+        score_submission(tmp_path / "sub", reference, WindowStatistics(), FAST)
+    body_model = load_body_model(demo_run[0] / "sample" / BODY_MODEL_FILE)
+    retargeter = Retargeter(body_model, preset("default"))
+    record = score_submission(tmp_path / "sub", reference, WindowStatistics(), FAST, retargeter=retargeter).record
+    assert record["coverage"]["clips_scored"] == 2
+    retarget = record["entry"]["retarget"]
+    assert retarget["preset"] == "default" and len(retarget["config_sha256"]) == 64
+    assert record["metrics"]["delta_div"]["value"] is not None and record["metrics"]["foot_error"]["value"] < 0.05
