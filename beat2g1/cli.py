@@ -273,7 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
                                description="Load the G1 and write stick-figure previews of a few poses (with the "
                                            "robot asset's sha256), generate the sample corpus in BEAT2 format, "
                                            "segment it into utterance clips, retarget them to the G1, quality-filter "
-                                           "them and run a threshold ablation, all under OUT.")
+                                           "them and run a threshold ablation; then train the FGD encoder, score the "
+                                           "reference rows and a small SGDiT trained for a few minutes, and build the "
+                                           "leaderboard site, all under OUT.")
     demo.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
     demo.set_defaults(run=_cmd_demo)
 
@@ -374,7 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
     from benchmark.scoring.cli import configure_baselines_parser, configure_score_parser, run_baselines, run_score
 
     score = commands.add_parser(
-        "score", help="score a submission: every metric of the paper with 95% intervals, written as a result file",
+        "score", help="score a submission: every metric of the paper with 95%% intervals, written as a result file",
         description="Validate SUBMISSION against the dataset's split, score it (FGD, ΔDiv, MM, ΔBA, ΔJerk, foot error, "
                     "contact sliding, efficiency) with 95%% intervals, print the table and write RESULT.json with "
                     "per-clip values in RESULT.clips.parquet and preview animations in RESULT.previews/.")

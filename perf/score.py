@@ -18,8 +18,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from beat2g1.dataset import build_manifest, load_manifest, open_dataset, write_manifest, write_shards
 from beat2g1.robot import load_g1
 from benchmark.baselines.simple import BaselineConfig, write_random_clip
@@ -67,12 +65,13 @@ def hour_dataset(source: Path, out: Path, frames: int) -> Path:
     return out
 
 
-def timed(label: str, frames: int, function, results: dict):
+def timed(label: str, frames: int | None, function, results: dict):
     start = time.perf_counter()
     value = function()
     seconds = time.perf_counter() - start
     results[label] = seconds
-    print(f"  {label:<38} {seconds:7.2f} s  {frames / seconds / 1e3:9.1f} k frames/s")
+    rate = f"  {frames / seconds / 1e3:9.1f} k frames/s" if frames else ""
+    print(f"  {label:<38} {seconds:7.2f} s{rate}")
     return value
 
 
@@ -97,7 +96,7 @@ def main() -> None:
     results: dict[str, float] = {}
 
     print(f"one-off parts ({work}):")
-    reference = timed("references + onsets (prepare_reference)", 1, lambda: prepare_reference(data, config, robot),
+    reference = timed("references + onsets (prepare_reference)", None, lambda: prepare_reference(data, config, robot),
                       results)
     frames = sum(m.num_frames for m in reference.motions.values())
     print(f"scoring dataset: {len(reference.motions)} val clips, {frames} frames ({frames / 108000:.2f} h)")
@@ -131,7 +130,6 @@ def main() -> None:
     scale = 108000 / frames
     print(f"one hour: score without MM {results['score_submission without MM'] * scale:.1f} s (target <= 20 s), "
           f"MM {results['MM (20 samples: load, FK, 190 pairs)'] * scale:.1f} s (target <= 60 s)")
-    _ = np  # numpy is the array type throughout
 
 
 if __name__ == "__main__":

@@ -88,7 +88,9 @@ def test_sample_body_model_only(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"], ["retarget"], ["filter"],
-                                     ["ablate"], ["verify"], ["build"], ["validate"], ["timed-run"]])
+                                     ["ablate"], ["verify"], ["build"], ["validate"], ["timed-run"],
+                                     ["score"], ["baselines"], ["fgd-train"], ["sgdit"], ["sgdit", "train"],
+                                     ["sgdit", "predict"], ["leaderboard"], ["leaderboard", "build"]])
 def test_help_on_every_subcommand(command, capsys):
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args([*command, "--help"])

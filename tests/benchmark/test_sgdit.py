@@ -277,7 +277,8 @@ def test_presets_and_recipes():
     recipe = recipe_preset("paper")
     assert (recipe.lr, recipe.weight_decay, recipe.grad_clip, recipe.lambda_temp, recipe.cond_dropout,
             recipe.ema_decay) == (3e-4, 1e-4, 1.0, 0.5, 0.1, 0.999)
-    assert recipe_preset("demo").lr == recipe.lr
+    demo = recipe_preset("demo")  # a named recipe: only the documented fields differ from the paper's
+    assert (demo.weight_decay, demo.grad_clip, demo.lambda_temp, demo.cond_dropout) == (1e-4, 1.0, 0.5, 0.1)
     with pytest.raises(ValueError, match="unknown SGDiT preset"):
         model_preset("huge")
     with pytest.raises(ValueError, match="divisible"):
