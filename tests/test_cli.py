@@ -96,3 +96,13 @@ def test_help_on_every_subcommand(command, capsys):
         build_parser().parse_args([*command, "--help"])
     assert exit_.value.code == 0
     assert "usage: beat2g1" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("package", ["beat2g1", "filters", "benchmark", "leaderboard"])
+def test_every_package_runs_as_a_module(package):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", package, "--help"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "usage:" in done.stdout

@@ -31,7 +31,7 @@ def _encoder(args: argparse.Namespace):
 def _print(records: list[dict]) -> None:
     from rich.console import Console
 
-    Console(width=max(120, Console().width)).print(results_table(records))
+    Console(width=max(160, Console().width)).print(results_table(records))
 
 
 def configure_score_parser(parser: argparse.ArgumentParser) -> None:
