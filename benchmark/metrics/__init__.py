@@ -1,8 +1,8 @@
 """The paper's metrics (``benchmark.metrics``): body positions, per-clip statistics, the Fréchet distance.
 
-Implemented so far: fixed-base / world positions, Div, MM, beat alignment (EMAGE's BC constants), mean
-jerk, foot-ground error, contact sliding and the Fréchet distance.  Still to come with the scorer: the
-FGD encoder, the reference statistics for the gaps and the confidence intervals.
+Fixed-base and world positions, Div, MM, beat alignment (EMAGE's BC constants), mean jerk, foot-ground error,
+contact sliding and the Fréchet distance.  The FGD encoder is :mod:`benchmark.fgd`; aggregation over clips, the
+gaps to the reference statistics and the confidence intervals are :mod:`benchmark.scoring`.
 """
 
 from benchmark.metrics.beat_alignment import BeatAlignmentConfig, alignment_score, audio_onsets, beat_alignment
