@@ -140,20 +140,20 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
     import leaderboard
     from benchmark.fgd import TrainingRecipe, train_encoder
     from benchmark.scoring import ScoreConfig, prepare_reference, read_result
-    from benchmark.scoring.cli import write_and_score_reference_rows
-    from benchmark.scoring.run import score_to_file
+    from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 
     out, dataset = Path(out_dir), Path(dataset)
     encoder_path = dataset / "fgd_encoder.safetensors"
     recipe = TrainingRecipe() if config.fgd_epochs is None else TrainingRecipe(epochs=config.fgd_epochs)
     encoder = train_encoder(dataset, encoder_path, recipe=recipe, progress=progress)
+    reference = prepare_reference(dataset, ScoreConfig())
     records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
-                                             config.previews)
+                                             config.previews, reference)
     if config.sgdit_steps > 0:
         submission, efficiency = _sgdit_demo(out, dataset, config, progress)
         result = out / "results" / "sgdit-demo.json"
-        score_to_file(submission, prepare_reference(dataset, ScoreConfig()), encoder, result, previews=config.previews,
-                      entry_id="sgdit-demo", kind="baseline", efficiency=efficiency)
+        score_to_file(submission, reference, encoder, result, previews=config.previews, entry_id="sgdit-demo",
+                      kind="baseline", efficiency=efficiency)
         records.append(read_result(result))
     report = leaderboard.build_site(out / "results", out / "site")
     return BenchmarkDemoResult(records, encoder.sha256, report.index)

@@ -17,6 +17,7 @@ from beat2g1.dataset.manifest import (
     compute_norm_stats,
     compute_totals,
     load_manifest,
+    manifest_sha256,
     verify,
     write_manifest,
     writer_versions,
@@ -41,6 +42,6 @@ __all__ = [
     "DEFAULT_TARGET_BYTES", "MANIFEST_NAME", "MANIFEST_VERSION", "ROW_GROUP_ROWS", "SCHEMA", "SCHEMA_VERSION",
     "Dataset", "DatasetClip", "GroupTotals", "Manifest", "ShardInfo", "Totals", "TorchDataset", "build_manifest",
     "clips_from_batch", "compute_norm_stats", "compute_totals", "decode_flac", "encode_flac", "load_manifest",
-    "open", "open_dataset", "quantize_audio", "to_record_batch", "verify", "write_manifest", "write_shards",
-    "writer_versions",
+    "manifest_sha256", "open", "open_dataset", "quantize_audio", "to_record_batch", "verify", "write_manifest",
+    "write_shards", "writer_versions",
 ]

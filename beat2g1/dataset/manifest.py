@@ -246,6 +246,11 @@ def write_manifest(out_dir: str | os.PathLike[str], manifest: Manifest) -> Path:
     return path
 
 
+def manifest_sha256(out_dir: str | os.PathLike[str]) -> str:
+    """sha256 (hex) of a dataset's ``manifest.json``: names that exact dataset in encoders, checkpoints, results."""
+    return file_sha256(Path(out_dir) / MANIFEST_NAME)
+
+
 def load_manifest(out_dir: str | os.PathLike[str]) -> Manifest:
     """Read ``manifest.json`` of a dataset directory.
 

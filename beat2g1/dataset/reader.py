@@ -17,9 +17,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from beat2g1.dataset.manifest import MANIFEST_NAME, Manifest, load_manifest, verify
+from beat2g1.dataset.manifest import Manifest, load_manifest, manifest_sha256, verify
 from beat2g1.dataset.schema import DatasetClip, clips_from_batch
-from beat2g1.hashing import file_sha256
 from beat2g1.motion import NormStats
 
 
@@ -81,7 +80,7 @@ class Dataset:
     @property
     def manifest_sha256(self) -> str:
         """sha256 of ``manifest.json`` (hex): names this exact dataset in encoder files, checkpoints and results."""
-        return file_sha256(self._root / MANIFEST_NAME)
+        return manifest_sha256(self._root)
 
     @property
     def norm_stats(self) -> NormStats | None:

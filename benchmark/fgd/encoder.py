@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from beat2g1.atomic import atomic_path
-from beat2g1.dataset import MANIFEST_NAME, open_dataset
+from beat2g1.dataset import manifest_sha256, open_dataset
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
 from beat2g1.robot import G1, load_g1
@@ -265,7 +265,7 @@ def train_encoder(dataset_dir: str | os.PathLike[str], out_path: str | os.PathLi
     are restored afterwards), so the file is byte-identical across runs.  Returns :func:`load_encoder` of it.
     """
     dataset_dir, out_path = Path(dataset_dir), Path(out_path)
-    manifest_sha256 = file_sha256(dataset_dir / MANIFEST_NAME)
+    trained_on_sha256 = manifest_sha256(dataset_dir)
     robot = load_g1()
     started = time.perf_counter()
     data = training_windows(dataset_dir, split, config.window_frames, recipe.hop_frames, robot)
@@ -310,7 +310,7 @@ def train_encoder(dataset_dir: str | os.PathLike[str], out_path: str | os.PathLi
         torch.use_deterministic_algorithms(deterministic)
 
     losses = {"initial": initial, "final": final, "epochs": epoch_losses, "windows": int(normalised.shape[0])}
-    trained_on = {"manifest_sha256": manifest_sha256, "split": split}
+    trained_on = {"manifest_sha256": trained_on_sha256, "split": split}
     info = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "config": asdict(config),
             "recipe": asdict(recipe), "trained_on": trained_on, "losses": losses}
     tensors = {**state, "norm.mean": torch.from_numpy(mean), "norm.std": torch.from_numpy(std),

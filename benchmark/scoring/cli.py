@@ -7,9 +7,8 @@ import json
 import time
 from pathlib import Path
 
-from benchmark.scoring.previews import PreviewConfig
-from benchmark.scoring.result import read_result, results_table
-from benchmark.scoring.run import score_to_file
+from benchmark.scoring.result import results_table
+from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 from benchmark.scoring.score import ScoreConfig, ScoreError, prepare_reference
 
 DEFAULT_ENCODER = "fgd_encoder.safetensors"
@@ -95,25 +94,3 @@ def run_baselines(args: argparse.Namespace) -> int:
     if records:
         _print(records)
     return 0
-
-
-def write_and_score_reference_rows(dataset: str | Path, out: str | Path, results: str | Path | None,
-                                   split: str = "val", encoder=None, previews: int = 2) -> list[dict]:
-    """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
-    ``results``, score each into ``results/<id>.json`` and return the records."""
-    from benchmark.baselines.simple import REFERENCE_ROWS
-
-    for name, (writer, _) in REFERENCE_ROWS.items():
-        writer(dataset, Path(out) / name, split)
-        print(f"wrote {Path(out) / name}")
-    if results is None:
-        return []
-    config = ScoreConfig(split=split)
-    reference = prepare_reference(dataset, config)
-    records = []
-    for name, (_, kind) in REFERENCE_ROWS.items():
-        path = Path(results) / f"{name}.json"
-        score_to_file(Path(out) / name, reference, encoder, path, config, previews=previews,
-                      preview_config=PreviewConfig(), entry_id=name, kind=kind)
-        records.append(read_result(path))
-    return records

@@ -24,6 +24,7 @@ from benchmark.metrics import (
     multimodality,
     world_poses,
 )
+from benchmark.metrics.beat_alignment import body_speeds
 
 
 def prefix(motion: RobotMotion, frames: int) -> RobotMotion:
@@ -35,8 +36,6 @@ def prefix(motion: RobotMotion, frames: int) -> RobotMotion:
 
 def mean_body_speeds(motions: list[RobotMotion], bodies: np.ndarray, robot: G1) -> np.ndarray:
     """``(J,)`` mean speed (m/s) of fixed-base ``bodies`` over every frame of ``motions`` (BA's normaliser)."""
-    from benchmark.metrics.beat_alignment import body_speeds
-
     total, frames = np.zeros(len(bodies)), 0
     for motion in motions:
         speeds = body_speeds(fixed_base_positions(motion, robot)[:, bodies], motion.fps)

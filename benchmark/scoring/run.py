@@ -4,12 +4,21 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from beat2g1.robot import G1, load_g1
+from benchmark.baselines.simple import REFERENCE_ROWS
 from benchmark.scoring.previews import PreviewConfig, pick_preview_clips, render_preview
-from benchmark.scoring.result import result_paths, write_result
-from benchmark.scoring.score import ReferenceData, ScoreConfig, ScoreResult, load_prediction, score_submission
+from benchmark.scoring.result import read_result, result_paths, write_result
+from benchmark.scoring.score import (
+    ReferenceData,
+    ScoreConfig,
+    ScoreResult,
+    load_prediction,
+    prepare_reference,
+    score_submission,
+)
 from benchmark.submission import open_submission
 
 
@@ -36,3 +45,26 @@ def score_to_file(submission: str | os.PathLike[str], reference: ReferenceData, 
                         "caption": "prediction (left) beside the reference (right), front and side views"})
     write_result(result, out, entries)
     return result
+
+
+def write_and_score_reference_rows(dataset: str | os.PathLike[str], out: str | os.PathLike[str],
+                                   results: str | os.PathLike[str] | None, split: str = "val", encoder: Any = None,
+                                   previews: int = 2, reference: ReferenceData | None = None) -> list[dict]:
+    """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
+    ``results``, score each into ``results/<id>.json`` (against ``reference``, prepared here if not given) and
+    return the records."""
+    for name, (writer, _) in REFERENCE_ROWS.items():
+        writer(dataset, Path(out) / name, split)
+        print(f"wrote {Path(out) / name}")
+    if results is None:
+        return []
+    config = ScoreConfig(split=split)
+    if reference is None:
+        reference = prepare_reference(dataset, config)
+    records = []
+    for name, (_, kind) in REFERENCE_ROWS.items():
+        path = Path(results) / f"{name}.json"
+        score_to_file(Path(out) / name, reference, encoder, path, config, previews=previews, entry_id=name,
+                      kind=kind)
+        records.append(read_result(path))
+    return records

@@ -25,8 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from beat2g1.dataset import MANIFEST_NAME, open_dataset
-from beat2g1.hashing import file_sha256
+from beat2g1.dataset import open_dataset
 from beat2g1.motion import FEATURE_NAMES, FPS
 from beat2g1.robot import JOINT_NAMES, ROBOT_NAME, load_g1
 from benchmark.baselines.sgdit.checkpoint import CheckpointMeta, load_model
@@ -165,7 +164,7 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
         generation_seconds += time.perf_counter() - started
         frames_out += frames * samples
         results[clip_id] = arrays
-    manifest_sha = file_sha256(Path(dataset_dir) / MANIFEST_NAME)
+    manifest_sha = dataset.manifest_sha256
     trained_on = meta.dataset_manifest_sha256
     note = "" if trained_on == manifest_sha else f" (NOTE: scored dataset manifest sha256 {manifest_sha[:12]}...)"
     info = SubmissionInfo(

@@ -29,8 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from beat2g1.dataset import MANIFEST_NAME, Dataset, DatasetClip, open_dataset
-from beat2g1.hashing import file_sha256
+from beat2g1.dataset import Dataset, DatasetClip, open_dataset
 from beat2g1.motion import NormStats
 from benchmark.baselines.sgdit.checkpoint import (
     CheckpointMeta,
@@ -252,7 +251,7 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
     dataset: Dataset = open_dataset(dataset_dir)
     if dataset.norm_stats is None:
         raise ValueError(f"{dataset_dir}: manifest has no norm_stats (no training split); cannot normalise motion")
-    manifest_sha = file_sha256(Path(dataset_dir) / MANIFEST_NAME)
+    manifest_sha = dataset.manifest_sha256
     recipe = recipe_preset(recipe) if isinstance(recipe, str) else recipe
     encoders = encoders if encoders is not None else make_encoders()
     config = model_preset(config) if isinstance(config, str) else config
