@@ -10,8 +10,8 @@
 5. The benchmark (:func:`run_benchmark_demo`): train the FGD encoder on the training split
    (``dataset/fgd_encoder.safetensors``), write the reference rows (ground truth and the simple baselines,
    ``submissions/``), train a small SGDiT for a few minutes, predict the val split with 20 samples per input
-   under the efficiency harness, score everything (``results/``, one table) and build the leaderboard site
-   (``site/index.html``).
+   under the efficiency harness (once as sampled, once low-passed: a step the paper does not have), score
+   everything (``results/``, one table) and build the leaderboard site (``site/index.html``).
 """
 
 from __future__ import annotations
@@ -107,13 +107,15 @@ def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, frames: int 
 
 @dataclass(frozen=True)
 class BenchmarkDemoConfig:
-    """Sizes of the demo's benchmark step (version 1): FGD encoder epochs, SGDiT training steps (0: no SGDiT),
-    samples per input, preview animations per row."""
+    """Sizes of the demo's benchmark step (version 2): FGD encoder epochs, SGDiT training steps (0: no SGDiT),
+    samples per input, the standard deviation (frames) of the low-pass for a second, smoothed SGDiT row (0: no such
+    row; the smoothing is not part of the paper's method), preview animations per row."""
 
-    version: int = 1
+    version: int = 2
     fgd_epochs: int | None = None  # None: the encoder recipe's default
-    sgdit_steps: int = 600
+    sgdit_steps: int = 1500
     sgdit_samples: int = 20
+    sgdit_smooth_sigma: float = 1.0
     previews: int = 2
 
 
@@ -150,11 +152,16 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
     records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
                                              config.previews, reference)
     if config.sgdit_steps > 0:
-        submission, efficiency = _sgdit_demo(out, dataset, config, progress)
-        result = out / "results" / "sgdit-demo.json"
-        score_to_file(submission, reference, encoder, result, previews=config.previews, entry_id="sgdit-demo",
-                      kind="baseline", efficiency=efficiency)
-        records.append(read_result(result))
+        checkpoints = _train_sgdit_demo(out, dataset, config, progress)
+        rows = [("sgdit-demo", 0.0)] + ([("sgdit-demo-smoothed", config.sgdit_smooth_sigma)]
+                                        if config.sgdit_smooth_sigma > 0 else [])
+        for entry_id, sigma in rows:
+            submission, efficiency = _predict_sgdit_demo(out / "submissions" / entry_id, checkpoints, dataset, config,
+                                                         sigma)
+            result = out / "results" / f"{entry_id}.json"
+            score_to_file(submission, reference, encoder, result, previews=config.previews, entry_id=entry_id,
+                          kind="baseline", efficiency=efficiency)
+            records.append(read_result(result))
     report = leaderboard.build_site(out / "results", out / "site")
     return BenchmarkDemoResult(records, encoder.sha256, report.index)
 
@@ -179,21 +186,26 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     return DemoResult(written, report, verify(dataset), ablation, scored)
 
 
-def _sgdit_demo(out: Path, dataset: Path, config: BenchmarkDemoConfig, progress: bool) -> tuple[Path, dict]:
-    """Train the demo SGDiT, then predict the val split as a separate process under the efficiency harness
-    (so its ms/frame and peak RAM increase are measured end to end): ``(submission, timed-run record)``."""
-    import sys
-
+def _train_sgdit_demo(out: Path, dataset: Path, config: BenchmarkDemoConfig, progress: bool) -> Path:
+    """Train the demo SGDiT (recipe ``demo``) into ``out/sgdit``; returns that checkpoint folder."""
     from benchmark.baselines.sgdit.config import recipe_preset
     from benchmark.baselines.sgdit.train import train
+
+    return train(dataset, out / "sgdit", "demo", recipe_preset("demo", steps=config.sgdit_steps),
+                 progress=progress).out_dir
+
+
+def _predict_sgdit_demo(submission: Path, checkpoints: Path, dataset: Path, config: BenchmarkDemoConfig,
+                        smooth_sigma: float) -> tuple[Path, dict]:
+    """Predict the val split as a separate process under the efficiency harness (so its ms/frame and peak RAM
+    increase are measured end to end): ``(submission, timed-run record)``."""
+    import sys
+
     from benchmark.efficiency import timed_run
 
-    trained = train(dataset, out / "sgdit", "demo", recipe_preset("demo", steps=config.sgdit_steps),
-                    progress=progress)
-    submission = out / "submissions" / "sgdit-demo"
-    command = [sys.executable, "-m", "benchmark.baselines.sgdit.cli", "predict", "--checkpoint", str(trained.out_dir),
+    command = [sys.executable, "-m", "benchmark.baselines.sgdit.cli", "predict", "--checkpoint", str(checkpoints),
                "--dataset", str(dataset), "--split", "val", "--samples", str(config.sgdit_samples),
-               "--out", str(submission), "--quiet"]
+               "--smooth-sigma", f"{smooth_sigma:g}", "--out", str(submission), "--quiet"]
     run = timed_run(command, submission)
     if run.returncode != 0:
         raise RuntimeError(f"SGDiT prediction failed (exit {run.returncode}): {' '.join(command)}")

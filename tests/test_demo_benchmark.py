@@ -69,3 +69,12 @@ def test_score_command_writes_a_result_and_refuses_an_invalid_submission(demo_be
     assert main(["score", str(broken), "--dataset", str(dataset), "--out", str(tmp_path / "c.json"),
                  "--encoder", str(tmp_path / "missing.safetensors")]) == 2
     assert "fgd-train" in capsys.readouterr().err
+
+
+def test_the_smoothed_sgdit_row_is_named_and_smoother(demo_benchmark):
+    _, result = demo_benchmark
+    rows = _by_id(result.records)
+    sampled, smoothed = rows["sgdit-demo"], rows["sgdit-demo-smoothed"]
+    assert "smooth" not in sampled["entry"]["method"]
+    assert smoothed["entry"]["method"].endswith(", smoothed (sigma 1 frames)")
+    assert smoothed["statistics"]["prediction"]["jerk"] < sampled["statistics"]["prediction"]["jerk"]

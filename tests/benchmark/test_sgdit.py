@@ -25,7 +25,7 @@ from benchmark.baselines.sgdit.conditioning import AudioFeatures, TextTokens
 from benchmark.baselines.sgdit.config import SGDiTConfig, TrainRecipe, model_preset, recipe_preset
 from benchmark.baselines.sgdit.data import Example, collate
 from benchmark.baselines.sgdit.flow import euler_sample, flow_loss, interpolate
-from benchmark.baselines.sgdit.model import SGDiT
+from benchmark.baselines.sgdit.model import SGDiT, sinusoidal_table
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -190,6 +190,17 @@ def test_padded_frames_do_not_change_the_loss_or_valid_outputs():
         assert torch.allclose(a, b, atol=1e-6)
 
 
+def test_positions_start_as_sinusoids():
+    table = sinusoidal_table(5, 6)
+    tau, i = 3, 1                                   # column 2i = sin(tau w_i), 2i + 1 = cos(tau w_i)
+    w = 10_000.0 ** (-2 * i / 6)
+    assert table[tau, 2 * i].item() == pytest.approx(math.sin(tau * w), abs=1e-6)
+    assert table[tau, 2 * i + 1].item() == pytest.approx(math.cos(tau * w), abs=1e-6)
+    assert sinusoidal_table(4, 7).shape == (4, 7)
+    model = SGDiT(dataclasses.replace(TINY, max_frames=40))
+    torch.testing.assert_close(model.position.detach(), sinusoidal_table(40, TINY.dim))
+
+
 def test_flow_loss_terms_match_the_definition():
     predicted, target = torch.zeros(1, 4, 2), torch.zeros(1, 4, 2)
     predicted[0, 1, 0] = 2.0                       # frame 1 wrong by 2 in one feature
@@ -349,3 +360,28 @@ def test_predict_writes_a_valid_reproducible_submission(trained, tmp_path):
         assert not np.array_equal(sub_a.load_array(clip_id, 0), sub_a.load_array(clip_id, 1))
     with pytest.raises(ValueError, match="custom encoder"):
         predict(result.best, dataset, samples=1, out=tmp_path / "d", progress=False)
+    smoothed = open_submission(predict(result.best, dataset, samples=1, out=tmp_path / "e", seed=3, smooth_sigma=1.5,
+                                       encoders=fake_encoders(), progress=False))
+    assert "smoothed (sigma 1.5 frames)" in smoothed.info.method
+    assert "Gaussian smoothing of the output, sigma 1.5 frames" in smoothed.info.runtime.notes
+    assert "smooth" not in sub_a.info.method + sub_a.info.runtime.notes
+    for clip_id in sub_a.clip_ids:
+        rough, smooth = sub_a.load_array(clip_id, 0), smoothed.load_array(clip_id, 0)
+        assert np.abs(np.diff(smooth, 2, axis=0)).mean() < np.abs(np.diff(rough, 2, axis=0)).mean()
+
+
+def test_smooth_frames_is_a_unit_gaussian_along_time():
+    from benchmark.baselines.sgdit.predict import smooth_frames
+
+    impulse = np.zeros((2, 41, 3))
+    impulse[:, 20, 1] = 1.0
+    out = smooth_frames(impulse, 2.0)
+    offsets = np.arange(-8, 9)                          # truncated at 4 sigma
+    kernel = np.exp(-offsets**2 / (2 * 2.0**2))
+    np.testing.assert_allclose(out[:, 12:29, 1], np.broadcast_to(kernel / kernel.sum(), (2, 17)), atol=1e-12)
+    assert np.all(out[..., [0, 2]] == 0) and out[:, :12].sum() == 0
+    constant = np.full((30, 4), 0.7)
+    np.testing.assert_allclose(smooth_frames(constant, 3.0), constant)
+    assert smooth_frames(impulse, 0.0) is impulse
+    with pytest.raises(ValueError, match="sigma"):
+        smooth_frames(impulse, -1.0)

@@ -54,6 +54,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     predict.add_argument("--steps", type=int, default=8, help="Euler steps (default 8)")
     predict.add_argument("--cfg-scale", type=float, default=1.0, help="classifier-free guidance scale (default 1)")
     predict.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    predict.add_argument("--smooth-sigma", type=float, default=0.0, metavar="FRAMES",
+                         help="Gaussian low-pass of the output along time, standard deviation in frames (default 0: "
+                              "none, the paper's sampler output; named in the submission when used)")
     predict.add_argument("--out", required=True, type=Path, help="submission folder to write")
     predict.add_argument("--batch-size", type=int, default=20, help="samples of one clip generated together")
     predict.add_argument("--audio-encoder-path", default=None, help="override the stored wav2vec 2.0 folder")
@@ -100,7 +103,8 @@ def _predict(args: argparse.Namespace) -> int:
     from benchmark.baselines.sgdit.predict import predict
 
     folder = predict(args.checkpoint, args.dataset, split=args.split, samples=args.samples, out=args.out,
-                     steps=args.steps, cfg_scale=args.cfg_scale, seed=args.seed, batch_size=args.batch_size,
+                     steps=args.steps, cfg_scale=args.cfg_scale, seed=args.seed, smooth_sigma=args.smooth_sigma,
+                     batch_size=args.batch_size,
                      audio_encoder_path=args.audio_encoder_path, text_encoder_path=args.text_encoder_path,
                      cache_dir=args.cache, device=args.device, progress=not args.quiet)
     print(f"wrote {folder} ({args.samples} samples per clip of split {args.split}); score it with "

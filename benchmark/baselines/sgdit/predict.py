@@ -8,6 +8,11 @@ is integrated from flow time 0 to 1 with K uniform Euler steps (default 8) of th
 checkpoint, joint angles clipped to the G1 limits, and written as ``frames39`` with
 :func:`benchmark.submission.write_submission`.
 
+``smooth_sigma > 0`` adds a step the paper does not have: a Gaussian low-pass along time (standard deviation in
+frames) of every 39-D feature before the clipping, e.g. for sending references to a real tracker.  It removes the
+frame-to-frame residual noise a briefly trained model leaves (see :func:`smooth_frames`), is named in the
+submission's method and runtime notes, and is off by default.
+
 Reproducibility: sample ``k`` of a clip starts from noise drawn by a generator seeded with
 ``sha256("<seed + k>:<clip_id>")`` -- the same seed gives identical files, for any subset or order of clips.
 """
@@ -73,6 +78,22 @@ def check_encoders(meta: CheckpointMeta, encoders: Encoders) -> None:
                              "point --audio-encoder-path / --text-encoder-path at the training encoder")
 
 
+def smooth_frames(frames: np.ndarray, sigma: float) -> np.ndarray:
+    """``frames (..., T, D)`` convolved along T with a unit-sum Gaussian of standard deviation ``sigma`` frames
+    (truncated at 4 sigma, edges continued with the end values); ``sigma == 0`` returns them unchanged.
+
+    Raises:
+        ValueError: a negative ``sigma``.
+    """
+    if sigma < 0:
+        raise ValueError(f"smooth_frames: sigma must be >= 0 frames, got {sigma}")
+    if sigma == 0:
+        return frames
+    from scipy.ndimage import gaussian_filter1d
+
+    return gaussian_filter1d(frames, sigma, axis=-2, mode="nearest")
+
+
 @torch.no_grad()
 def sample_batch(model: SGDiT, batch: Batch, noise: torch.Tensor, steps: int = 8, cfg_scale: float = 1.0
                  ) -> torch.Tensor:
@@ -92,8 +113,9 @@ def sample_batch(model: SGDiT, batch: Batch, noise: torch.Tensor, steps: int = 8
 
 def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[str], split: str = "val",
             samples: int = 20, out: str | os.PathLike[str] = "submission", steps: int = 8, cfg_scale: float = 1.0,
-            seed: int = 0, *, encoders: Encoders | None = None, audio_encoder_path: str | None = None,
-            text_encoder_path: str | None = None, cache_dir: str | os.PathLike[str] | None = None,
+            seed: int = 0, *, smooth_sigma: float = 0.0, encoders: Encoders | None = None,
+            audio_encoder_path: str | None = None, text_encoder_path: str | None = None,
+            cache_dir: str | os.PathLike[str] | None = None,
             batch_size: int = 20, clip_ids: Sequence[str] | None = None, device: str = "cpu",
             progress: bool = True, method: str = "SGDiT (beat2g1 reference)",
             authors: Sequence[str] = ("beat2g1 reference baseline",)) -> Path:
@@ -108,6 +130,7 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
         steps: Euler steps.
         cfg_scale: classifier-free guidance scale (1.0: conditional only).
         seed: base seed; sample k of a clip uses :func:`sample_seed` ``(seed + k, clip_id)``.
+        smooth_sigma: Gaussian low-pass of the output along time, in frames (0: none, the paper's output).
         encoders: the conditioning encoders (default: rebuilt from the checkpoint's metadata).
         audio_encoder_path, text_encoder_path: override the stored encoder model folders.
         cache_dir: a feature cache folder (None: compute features in memory).
@@ -125,6 +148,8 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
     """
     if samples < 1 or steps < 1 or batch_size < 1:
         raise ValueError(f"predict: samples, steps and batch_size must be >= 1, got {samples}, {steps}, {batch_size}")
+    if smooth_sigma < 0:
+        raise ValueError(f"predict: smooth_sigma must be >= 0 frames, got {smooth_sigma}")
     model, meta = load_model(checkpoint, device=device)
     config = model.config
     dataset = open_dataset(dataset_dir)
@@ -158,7 +183,7 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
             noise = torch.stack([sample_noise(frames, config.motion_dim, sample_seed(s, clip_id)) for s in chunk])
             noise = noise.to(device)
             x = sample_batch(model, batch.repeat(len(chunk)).to(device), noise, steps, cfg_scale)
-            raw = meta.norm_stats.denormalize(x.cpu().double().numpy())
+            raw = smooth_frames(meta.norm_stats.denormalize(x.cpu().double().numpy()), smooth_sigma)
             raw[..., JOINT_COLUMNS] = np.clip(raw[..., JOINT_COLUMNS], lower, upper)
             arrays.extend(raw.astype(np.float32))
         generation_seconds += time.perf_counter() - started
@@ -167,8 +192,10 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
     manifest_sha = dataset.manifest_sha256
     trained_on = meta.dataset_manifest_sha256
     note = "" if trained_on == manifest_sha else f" (NOTE: scored dataset manifest sha256 {manifest_sha[:12]}...)"
+    smoothing = f"Gaussian smoothing of the output, sigma {smooth_sigma:g} frames" if smooth_sigma else ""
     info = SubmissionInfo(
-        method=method, authors=tuple(authors), robot=ROBOT_NAME, joint_order=tuple(JOINT_NAMES), fps=int(FPS),
+        method=f"{method}, smoothed (sigma {smooth_sigma:g} frames)" if smoothing else method,
+        authors=tuple(authors), robot=ROBOT_NAME, joint_order=tuple(JOINT_NAMES), fps=int(FPS),
         representation="frames39", samples_per_input=samples, seeds=seeds,
         training_data=(f"beat2g1 dataset train split (manifest sha256 {trained_on}), "
                        f"{len(meta.holdout_clip_ids)} train clips held out for checkpoint selection; step "
@@ -176,7 +203,8 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
         hardware=f"{platform.machine()} {platform.processor() or ''} torch {torch.__version__} {device}".strip(),
         runtime=Runtime(ms_per_frame=1000.0 * generation_seconds / max(frames_out, 1),
                         notes=f"motion generation only ({steps} Euler steps, cfg {cfg_scale}, batches of up to "
-                              f"{batch_size} samples); feature encoding excluded"),
+                              f"{batch_size} samples{'; ' + smoothing if smoothing else ''}); feature encoding "
+                              "excluded"),
     )
     return write_submission(out, info, results)
 
@@ -189,4 +217,4 @@ def predict_summary(folder: Path) -> dict[str, Any]:
 
 
 __all__ = ["JOINT_COLUMNS", "check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_noise",
-           "sample_seed"]
+           "sample_seed", "smooth_frames"]
