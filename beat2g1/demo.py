@@ -140,12 +140,12 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
                        progress: bool = True) -> BenchmarkDemoResult:
     """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``."""
     import leaderboard
-    from benchmark.fgd import TrainingRecipe, train_encoder
+    from benchmark.fgd import ENCODER_FILE, TrainingRecipe, train_encoder
     from benchmark.scoring import ScoreConfig, prepare_reference, read_result
     from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 
     out, dataset = Path(out_dir), Path(dataset)
-    encoder_path = dataset / "fgd_encoder.safetensors"
+    encoder_path = dataset / ENCODER_FILE
     recipe = TrainingRecipe() if config.fgd_epochs is None else TrainingRecipe(epochs=config.fgd_epochs)
     encoder = train_encoder(dataset, encoder_path, recipe=recipe, progress=progress)
     reference = prepare_reference(dataset, ScoreConfig())

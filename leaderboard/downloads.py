@@ -35,14 +35,13 @@ def table_rows(groups: list[Group], results: dict[str, Result]) -> list[dict[str
                 "authors": "; ".join(row.authors),
                 "coverage_fraction": result.raw["coverage"]["fraction"],
             }
-            for column in COLUMNS:
+            for column, cell in zip(COLUMNS, row.cells, strict=True):
                 metric = result.metrics[column.key]
                 low, high = metric.interval if metric.interval is not None else (None, None)
                 record[column.key] = metric.value
                 record[f"{column.key}_low"] = low
                 record[f"{column.key}_high"] = high
-                record[f"{column.key}_mark"] = next(c.mark.value if c.mark else None for c in row.cells
-                                                    if c.key == column.key)
+                record[f"{column.key}_mark"] = cell.mark.value if cell.mark else None
             records.append(record)
     return records
 

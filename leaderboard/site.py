@@ -17,7 +17,7 @@ from leaderboard.model import COLUMN_GROUPS, COLUMNS, Result
 from leaderboard.paper import load_paper
 from leaderboard.plots import plots_for
 from leaderboard.render import render
-from leaderboard.table import Group, build_groups
+from leaderboard.table import Group, Row, build_groups
 
 
 @dataclass
@@ -58,8 +58,7 @@ def _board_data(groups: list[Group]) -> dict[str, object]:
                                     for r in g.rows} for g in groups}}
 
 
-def _entry_page(result: Result, group: Group, out: Path) -> list[Path]:
-    row = next(r for r in group.rows if r.id == result.id)
+def _entry_page(result: Result, row: Row, group: Group, out: Path) -> list[Path]:
     if not ENTRY_ID.fullmatch(result.id):  # checked on load; checked again before it becomes a file name
         raise ValueError(f"unsafe entry id {result.id!r}")
     written, previews = [], []
@@ -107,7 +106,7 @@ def build_site(results_dir: str | Path, out_dir: str | Path) -> BuildReport:
     report.written.append(report.index)
     for group in groups:
         for row in group.rows:
-            report.written.extend(_entry_page(by_id[row.id], group, out))
+            report.written.extend(_entry_page(by_id[row.id], row, group, out))
     records = table_rows(groups, by_id)
     report.written.append(write_json(out / "results.json", records, paper))
     report.written.append(write_csv(out / "results.csv", records))

@@ -23,7 +23,7 @@ import torch
 
 from beat2g1.motion import RobotMotion
 from beat2g1.robot import load_g1
-from benchmark.fgd import TrainingRecipe, load_encoder, node_features, train_encoder
+from benchmark.fgd import ENCODER_FILE, TrainingRecipe, node_features, train_encoder
 
 
 def random_motions(robot, frames: int, clip_frames: int = 600, seed: int = 0) -> list[RobotMotion]:
@@ -51,14 +51,13 @@ def main() -> int:
     torch.set_num_threads(2)
     recipe = TrainingRecipe() if args.epochs is None else replace(TrainingRecipe(), epochs=args.epochs)
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(args.out) if args.out else Path(tmp) / "fgd_encoder.safetensors"
+        out = Path(args.out) if args.out else Path(tmp) / ENCODER_FILE
         started = time.perf_counter()
         encoder = train_encoder(args.dataset, out, recipe=recipe, progress=False)
         seconds = time.perf_counter() - started
         losses = encoder.losses
         print(f"training: {seconds:.1f} s, {recipe.epochs} epochs on {losses['windows']} windows, loss "
               f"{losses['initial']['loss']:.4f} -> {losses['final']['loss']:.4f}; sha256 {encoder.sha256}")
-        encoder = load_encoder(out)
 
     robot = load_g1()
     motions = random_motions(robot, args.frames)

@@ -81,15 +81,14 @@ def main() -> None:
     parser.add_argument("--hours", type=float, default=1.0)
     parser.add_argument("--work", default=None, help="scratch folder (default: a temporary one)")
     args = parser.parse_args()
-    from benchmark.fgd import TrainingRecipe, load_encoder, train_encoder
+    from benchmark.fgd import ENCODER_FILE, TrainingRecipe, train_encoder
 
     work = Path(args.work or tempfile.mkdtemp(prefix="beat2g1-perf-score-"))
     source = Path(args.dataset) if args.dataset else sample_dataset(work)
     frames_target = int(round(args.hours * 3600 * 30))
     data = hour_dataset(source, work / "hour", frames_target)
-    encoder_path = work / "fgd_encoder.safetensors"
-    train_encoder(data, encoder_path, recipe=TrainingRecipe(epochs=1), progress=False)
-    encoder = load_encoder(encoder_path)
+    encoder_path = work / ENCODER_FILE
+    encoder = train_encoder(data, encoder_path, recipe=TrainingRecipe(epochs=1), progress=False)
     robot = load_g1()
     config = ScoreConfig()
     write_random_clip(data, work / "submission", config=BaselineConfig(samples_per_input=20))

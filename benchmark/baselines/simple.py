@@ -25,6 +25,7 @@ import numpy as np
 
 from beat2g1.dataset import Dataset, DatasetClip, open_dataset
 from beat2g1.motion import FEATURE_NAMES, FPS
+from beat2g1.motion.frame39 import JOINTS, VELOCITY, YAW_INCREMENT
 from beat2g1.robot import JOINT_NAMES, ROBOT_NAME, load_g1
 from benchmark.submission import SubmissionInfo, write_submission
 
@@ -72,7 +73,8 @@ def mean_frame(dataset: Dataset) -> np.ndarray:
         raise ValueError(f"{dataset.root}: manifest has no norm_stats (no training clips); the mean-pose and "
                          "audio-energy baselines need the training split's mean frame")
     frame = dataset.norm_stats.mean.copy()
-    frame[6:10] = 0.0  # yaw increment and yaw-local velocity: the mean of a still base
+    frame[YAW_INCREMENT] = 0.0  # yaw increment and yaw-local velocity: the mean of a still base
+    frame[VELOCITY] = 0.0
     return frame
 
 
@@ -153,12 +155,11 @@ def write_audio_energy_arms(dataset: Dataset | str | os.PathLike[str], out: str 
     columns = np.array([FEATURE_NAMES.index(name) for name in ARM_GAINS])
     gains = np.array(list(ARM_GAINS.values()))
     robot = load_g1()
-    joints = slice(len(FEATURE_NAMES) - len(JOINT_NAMES), len(FEATURE_NAMES))
 
     def make(clip: DatasetClip) -> list[np.ndarray]:
         frames = np.tile(frame, (clip.num_frames, 1))
         frames[:, columns] += speech_energy(clip, config)[:, None] * gains
-        frames[:, joints] = np.clip(frames[:, joints], robot.joint_lower, robot.joint_upper)
+        frames[:, JOINTS] = np.clip(frames[:, JOINTS], robot.joint_lower, robot.joint_upper)
         return [frames] * config.samples_per_input
 
     info = _info("Audio-energy arms", "frames39", config, f"train split mean frame + speech RMS "

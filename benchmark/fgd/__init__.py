@@ -22,6 +22,9 @@ file's sha256; see :mod:`benchmark.fgd.encoder`.  Train with ``beat2g1 fgd-train
 
 import importlib
 
+#: The encoder's file name inside a dataset folder: where ``fgd-train`` writes it and ``score`` looks for it.
+ENCODER_FILE = "fgd_encoder.safetensors"
+
 # Names are imported on first use, so that importing the package (e.g. for the CLI's argument parser) does
 # not import torch.
 _EXPORTS = {
@@ -31,7 +34,7 @@ _EXPORTS = {
     "benchmark.fgd.model": ("SkeletonAutoencoder", "SkeletonConv", "neighbourhood_mask", "tree_distances"),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
-__all__ = sorted(_MODULE_OF)
+__all__ = sorted([*_MODULE_OF, "ENCODER_FILE"])
 
 
 def __getattr__(name: str):

@@ -8,14 +8,14 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-DEFAULT_NAME = "fgd_encoder.safetensors"
+from benchmark.fgd import ENCODER_FILE
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add ``--dataset DIR [--out PATH] [--epochs N] [--split NAME] [--quiet]`` and set ``run`` as the handler."""
     parser.description = __doc__.splitlines()[0]
     parser.add_argument("--dataset", required=True, metavar="DIR", help="dataset folder (with manifest.json)")
-    parser.add_argument("--out", default=None, metavar="PATH", help=f"encoder file (default: DIR/{DEFAULT_NAME})")
+    parser.add_argument("--out", default=None, metavar="PATH", help=f"encoder file (default: DIR/{ENCODER_FILE})")
     parser.add_argument("--epochs", type=int, default=None, metavar="N", help="training epochs (default: recipe)")
     parser.add_argument("--split", default="train", help="split to train on (default: %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no per-epoch progress")
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"fgd-train: --epochs must be >= 1, got {args.epochs}", file=sys.stderr)
             return 2
         recipe = replace(recipe, epochs=args.epochs)
-    out = Path(args.out) if args.out else Path(args.dataset) / DEFAULT_NAME
+    out = Path(args.out) if args.out else Path(args.dataset) / ENCODER_FILE
     started = time.perf_counter()
     try:
         encoder = train_encoder(args.dataset, out, recipe=recipe, split=args.split, progress=not args.quiet)

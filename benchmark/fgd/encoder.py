@@ -28,6 +28,7 @@ from beat2g1.dataset import manifest_sha256, open_dataset
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
 from beat2g1.robot import G1, load_g1
+from benchmark.config_io import dataclass_from_dict
 from benchmark.fgd.features import NODE_CHANNELS, node_features, windows
 from benchmark.fgd.model import SkeletonAutoencoder
 
@@ -68,7 +69,7 @@ class EncoderConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> EncoderConfig:
-        return cls(**{**data, "channels": tuple(data["channels"])})
+        return dataclass_from_dict(cls, data)
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,7 @@ class TrainingRecipe:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainingRecipe:
-        return cls(**{**data, "betas": tuple(data["betas"])})
+        return dataclass_from_dict(cls, data)
 
 
 def pooling_groups(robot: G1) -> np.ndarray:
@@ -166,11 +167,13 @@ class FGDEncoder:
                 "latent_dim": self.config.latent_dim, "trained_on": dict(self.trained_on),
                 "recipe": json.loads(json.dumps(asdict(self.recipe)))}
 
-    def features(self, motions: Sequence[RobotMotion], robot: G1 | None = None, batch_size: int = 256) -> np.ndarray:
+    def features(self, motions: Sequence[RobotMotion], robot: G1 | None = None, batch_size: int = 256,
+                 positions: Sequence[np.ndarray] | None = None) -> np.ndarray:
         """``(N, latent_dim)`` float64 latents of every window of every motion, in input order.
 
         Windows are ``config.window_frames`` long every ``config.hop_frames`` frames (``floor((T - W)/hop) + 1``
-        per motion, 0 for a shorter one) of :func:`~benchmark.fgd.features.node_features`.
+        per motion, 0 for a shorter one) of :func:`~benchmark.fgd.features.node_features`.  ``positions``: the
+        motions' fixed-base body positions, when the caller already has them.
 
         ``batch_size`` windows go through the model per pass (see ``_encode``: the result of a window does not
         depend on the other windows; different ``batch_size`` values agree to float32 round-off, ~1e-7 relative).
@@ -186,7 +189,7 @@ class FGDEncoder:
             if motion.fps != self.config.fps:
                 raise ValueError(f"motions[{number}]: {motion.fps} fps, the encoder windows are defined at "
                                  f"{self.config.fps} fps; resample the motion first")
-            nodes.append(node_features(motion, robot))
+            nodes.append(node_features(motion, robot, None if positions is None else positions[number]))
         return self.features_from_nodes(nodes, batch_size)
 
     def features_from_nodes(self, node_features_list: Sequence[np.ndarray], batch_size: int = 256) -> np.ndarray:

@@ -31,15 +31,17 @@ def _time_derivative(values: np.ndarray, fps: float) -> np.ndarray:
     return np.gradient(values, axis=0) * fps
 
 
-def node_features(motion: RobotMotion, robot: G1 | None = None) -> np.ndarray:
+def node_features(motion: RobotMotion, robot: G1 | None = None, positions: np.ndarray | None = None) -> np.ndarray:
     """``(T, 30, 6)`` float32 node features of ``motion``, node ``j`` = ``robot.body_names[j]``.
 
     Channels (see the module docstring): bodies 1..29 get ``[p_j, dp_j/dt]`` in the fixed-base frame
     (m, m/s); the pelvis gets ``[R^T e_z, Rz(psi)^T dp_root/dt]`` (unit vector, m/s, heading frame).
-    Time derivatives are ``np.gradient`` along frames times ``motion.fps``.
+    Time derivatives are ``np.gradient`` along frames times ``motion.fps``.  ``positions`` are the motion's
+    fixed-base body positions ``(T, 30, 3)`` (m) when the caller already has them (computed when None).
     """
     robot = robot or load_g1()
-    positions = fixed_base_positions(motion, robot)  # (T, 30, 3) m
+    if positions is None:
+        positions = fixed_base_positions(motion, robot)  # (T, 30, 3) m
     out = np.empty((motion.num_frames, robot.num_bodies, NODE_CHANNELS), dtype=np.float64)
     out[:, :, :3] = positions
     out[:, :, 3:] = _time_derivative(positions, motion.fps)

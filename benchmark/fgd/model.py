@@ -63,8 +63,7 @@ class SkeletonConv(nn.Module):
         super().__init__()
         mask = np.asarray(mask, dtype=bool)
         nodes = mask.shape[0]
-        self.nodes, self.in_channels, self.out_channels = nodes, in_channels, out_channels
-        self.kernel, self.stride, self.padding, self.transpose = kernel, stride, padding, transpose
+        self.stride, self.padding, self.transpose = stride, padding, transpose
         node_mask = torch.from_numpy(mask).float()  # [output node, input node]
         block = torch.kron(node_mask, torch.ones(out_channels, in_channels))  # (J*Cout, J*Cin)
         if transpose:  # conv_transpose1d weight is (in, out, k)
@@ -115,7 +114,6 @@ class SkeletonAutoencoder(nn.Module):
         self.latent_frames = window // scale
         self.negative_slope = negative_slope
         mask = neighbourhood_mask(parents, max_distance)
-        self.register_buffer("mask", torch.from_numpy(mask), persistent=False)
         widths = (node_channels, *channels)
         self.down = nn.ModuleList(SkeletonConv(mask, a, b, negative_slope=negative_slope)
                                   for a, b in zip(widths[:-1], widths[1:], strict=True))

@@ -7,17 +7,16 @@ import json
 import time
 from pathlib import Path
 
+from benchmark.fgd import ENCODER_FILE
 from benchmark.scoring.result import results_table
 from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 from benchmark.scoring.score import ScoreConfig, ScoreError, prepare_reference
-
-DEFAULT_ENCODER = "fgd_encoder.safetensors"
 
 
 def _encoder(args: argparse.Namespace):
     from benchmark.fgd import load_encoder
 
-    path = Path(args.encoder) if args.encoder else Path(args.dataset) / DEFAULT_ENCODER
+    path = Path(args.encoder) if args.encoder else Path(args.dataset) / ENCODER_FILE
     if not path.is_file():
         raise ScoreError(f"{path}: no FGD encoder; train one with `beat2g1 fgd-train --dataset {args.dataset}` or pass "
                          "--encoder PATH (scores with different encoders are never comparable)")
@@ -39,7 +38,7 @@ def configure_score_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dataset", required=True, help="dataset folder (from `beat2g1 build`)")
     parser.add_argument("--out", required=True, help="result file to write, NAME.json (NAME.clips.parquet beside it)")
     parser.add_argument("--encoder", default=None,
-                        help=f"FGD encoder (default: DATASET/{DEFAULT_ENCODER}, from `beat2g1 fgd-train`)")
+                        help=f"FGD encoder (default: DATASET/{ENCODER_FILE}, from `beat2g1 fgd-train`)")
     parser.add_argument("--split", default="val", help="evaluated split (default: val)")
     parser.add_argument("--efficiency", default=None, metavar="JSON",
                         help="`beat2g1 timed-run --json` record of the method's run (ms/frame, peak RAM)")
@@ -83,7 +82,7 @@ def configure_baselines_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--split", default="val", help="split to answer (default: val)")
     parser.add_argument("--results", default=None, metavar="DIR",
                         help="also score every row into DIR/<id>.json (needs the FGD encoder)")
-    parser.add_argument("--encoder", default=None, help=f"FGD encoder (default: DATASET/{DEFAULT_ENCODER})")
+    parser.add_argument("--encoder", default=None, help=f"FGD encoder (default: DATASET/{ENCODER_FILE})")
     parser.add_argument("--previews", type=int, default=2, help="preview animations per scored row (default 2)")
 
 

@@ -69,16 +69,19 @@ class ClipScores:
 
 def clip_scores(prediction: RobotMotion, reference: RobotMotion, onsets: np.ndarray, mean_speed: np.ndarray,
                 upper_body: np.ndarray, robot: G1, beat: BeatAlignmentConfig = BeatAlignmentConfig(),
-                contact: ContactDetector = ContactDetector()) -> ClipScores:
+                contact: ContactDetector = ContactDetector(),
+                fixed: tuple[np.ndarray, np.ndarray] | None = None) -> ClipScores:
     """Every per-clip metric except MM, on the common prefix of ``prediction`` and ``reference``.
 
     Args:
         onsets: speech onset times (s) of the clip's audio.
         mean_speed: ``(J,)`` BA speed normaliser of the ``upper_body`` body indices (m/s).
+        fixed: the fixed-base body positions ``(T, 30, 3)`` (m) of the prediction's and the reference's common
+            prefix, when the caller already has them (computed when None).
     """
     frames = min(prediction.num_frames, reference.num_frames)
     pred, ref = prefix(prediction, frames), prefix(reference, frames)
-    fixed_pred, fixed_ref = fixed_base_positions(pred, robot), fixed_base_positions(ref, robot)
+    fixed_pred, fixed_ref = fixed or (fixed_base_positions(pred, robot), fixed_base_positions(ref, robot))
     world_pred, world_ref = world_poses(pred, robot), world_poses(ref, robot)
     trim = int(round(beat.trim_s * pred.fps))
     peaks = sliding_peaks(world_pred.sole_points, pred.fps, contact)

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from beat2g1.dataset import Dataset, open_dataset
 from beat2g1.robot import G1, load_g1
 from benchmark.baselines.simple import REFERENCE_ROWS
 from benchmark.scoring.previews import PreviewConfig, pick_preview_clips, render_preview
@@ -47,12 +48,13 @@ def score_to_file(submission: str | os.PathLike[str], reference: ReferenceData, 
     return result
 
 
-def write_and_score_reference_rows(dataset: str | os.PathLike[str], out: str | os.PathLike[str],
+def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], out: str | os.PathLike[str],
                                    results: str | os.PathLike[str] | None, split: str = "val", encoder: Any = None,
                                    previews: int = 2, reference: ReferenceData | None = None) -> list[dict]:
     """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
     ``results``, score each into ``results/<id>.json`` (against ``reference``, prepared here if not given) and
     return the records."""
+    dataset = dataset if isinstance(dataset, Dataset) else open_dataset(dataset)  # read the shard index once
     for name, (writer, _) in REFERENCE_ROWS.items():
         writer(dataset, Path(out) / name, split)
         print(f"wrote {Path(out) / name}")

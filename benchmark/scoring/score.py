@@ -32,7 +32,8 @@ from beat2g1.dataset import Dataset, open_dataset
 from beat2g1.motion import RobotMotion
 from beat2g1.motion.contact import ContactDetector
 from beat2g1.robot import G1, load_g1
-from benchmark.metrics import BeatAlignmentConfig, audio_onsets, frechet_distance, gaussian
+from benchmark.fgd.features import num_windows
+from benchmark.metrics import BeatAlignmentConfig, audio_onsets, fixed_base_positions, frechet_distance, gaussian
 from benchmark.scoring.clip_scores import ClipScores, clip_multimodality, clip_scores, mean_body_speeds, prefix
 from benchmark.scoring.intervals import cluster_bootstrap, subset_interval
 from benchmark.submission import MIN_SAMPLES_FOR_MM, Submission, open_submission, retarget_record, validate
@@ -215,23 +216,27 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
         return load_prediction(submission, reference, clip_id, k, retargeter)
 
     rows: list[ClipScores] = []
-    predictions, references, mm_values = [], [], []
+    predictions, references, fixed_positions, mm_values = [], [], [], []
     do_mm = k_total >= config.mm_samples
     for clip_id in clip_ids:
-        ref = reference.motions[clip_id]
         pred = load(clip_id, primary)
-        scores = clip_scores(pred, ref, reference.onsets[clip_id], reference.mean_speed, reference.upper_body, robot,
-                             config.beat, config.contact)
-        rows.append(scores)
-        predictions.append(prefix(pred, scores.frames))
-        references.append(prefix(ref, scores.frames))
+        frames = min(pred.num_frames, reference.motions[clip_id].num_frames)
+        pred_prefix, ref_prefix = prefix(pred, frames), prefix(reference.motions[clip_id], frames)
+        # fixed-base FK once per motion, shared by the per-clip metrics and FGD's node features
+        fixed = (fixed_base_positions(pred_prefix, robot), fixed_base_positions(ref_prefix, robot))
+        rows.append(clip_scores(pred_prefix, ref_prefix, reference.onsets[clip_id], reference.mean_speed,
+                                reference.upper_body, robot, config.beat, config.contact, fixed))
+        predictions.append(pred_prefix)
+        references.append(ref_prefix)
+        fixed_positions.append(fixed)
         if do_mm:
             samples = [pred if k == primary else load(clip_id, k) for k in range(config.mm_samples)]
             mm_values.append(clip_multimodality(samples, robot))
     per_clip = _per_clip_table(clip_ids, reference, rows, mm_values if do_mm else None)
     takes = np.array([reference.takes[c] for c in clip_ids])
     metrics, statistics = _aggregate(rows, takes, config, reference.mean_speed)
-    metrics["fgd"] = _fgd(encoder, predictions, references, config, robot)
+    metrics["fgd"] = _fgd(encoder, predictions, references, [f[0] for f in fixed_positions],
+                          [f[1] for f in fixed_positions], config, robot)
     metrics["mm"] = _mm(mm_values, takes, config, k_total)
     metrics["ms_per_frame"] = _efficiency("ms_per_frame", efficiency, submission)
     metrics["peak_ram_delta_mb"] = _efficiency("peak_ram_delta_mb", efficiency, submission)
@@ -240,17 +245,10 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
     return ScoreResult(record, per_clip)
 
 
-@dataclass(frozen=True)
-class _ReferenceClip:
-    """What a sample decoder reads of a reference clip: its qpos (the frames39 start position)."""
-
-    qpos: np.ndarray
-
-
 def load_prediction(submission: Submission, reference: ReferenceData, clip_id: str, k: int,
                     retargeter: Any = None) -> RobotMotion:
     """Sample ``k`` of ``clip_id`` as robot motion; a frames39 sample starts at the reference's first position."""
-    return submission.load_sample(clip_id, k, _ReferenceClip(reference.motions[clip_id].qpos[:1]), retargeter)
+    return submission.load_sample(clip_id, k, reference.motions[clip_id], retargeter)
 
 
 def _per_clip_table(clip_ids: list[str], reference: ReferenceData, rows: list[ClipScores],
@@ -337,19 +335,19 @@ def _aggregate(rows: list[ClipScores], takes: np.ndarray, config: ScoreConfig,
     return metrics, stats
 
 
-def _fgd(encoder: Any, predictions: list[RobotMotion], references: list[RobotMotion], config: ScoreConfig,
-         robot: G1) -> dict:
+def _fgd(encoder: Any, predictions: list[RobotMotion], references: list[RobotMotion], fixed_predictions: list,
+         fixed_references: list, config: ScoreConfig, robot: G1) -> dict:
     record = encoder.record()
     window, hop = record["window_frames"], record["hop_frames"]
-    counts = np.array([(m.num_frames - window) // hop + 1 if m.num_frames >= window else 0 for m in predictions])
+    counts = np.array([num_windows(m.num_frames, window, hop) for m in predictions])
     parameters = {"encoder_sha256": record["sha256"], "window_frames": window, "hop_frames": hop,
                   "latent_dim": record["latent_dim"], "epsilon": 1e-6, "pooling": "all windows of all clips",
                   "subset_fraction": config.fgd_subset_fraction, "subset_repeats": config.fgd_subset_repeats}
     if counts.sum() < 2:
         return _metric("fgd", None, None, None, int(counts.sum()), parameters,
                        note=f"fewer than 2 windows of {window} frames")
-    pred_features = encoder.features(predictions, robot)
-    ref_features = encoder.features(references, robot)
+    pred_features = encoder.features(predictions, robot, positions=fixed_predictions)
+    ref_features = encoder.features(references, robot, positions=fixed_references)
     bounds = np.concatenate([[0], np.cumsum(counts)])
     value = frechet_distance(*gaussian(ref_features), *gaussian(pred_features))
     with_windows = np.flatnonzero(counts > 0)

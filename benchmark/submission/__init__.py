@@ -23,6 +23,7 @@ from benchmark.submission.format import (
     info_from_dict,
     load_sample_file,
     load_submission_info,
+    motion_from_array,
     open_submission,
     read_npy,
     retarget_record,
@@ -40,6 +41,6 @@ __all__ = [
     "FORMAT_VERSION", "JOINT_LIMIT_TOLERANCE", "LENGTH_TOLERANCE", "MIN_SAMPLES_FOR_MM", "MOTIONS_DIR",
     "REPRESENTATIONS", "SCHEMA_PATH", "SUBMISSION_FILE", "Issue", "Runtime", "Submission", "SubmissionFormatError",
     "SubmissionInfo", "ValidationReport", "check_entry_name", "check_info_fields", "info_from_dict",
-    "load_sample_file", "load_submission_info", "open_submission", "read_npy", "retarget_record", "validate",
-    "write_submission",
+    "load_sample_file", "load_submission_info", "motion_from_array", "open_submission", "read_npy", "retarget_record",
+    "validate", "write_submission",
 ]

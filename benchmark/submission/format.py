@@ -415,21 +415,27 @@ def load_sample_file(path: str | os.PathLike[str], representation: str, referenc
             raise ValueError(f"{path}: representation smplx needs a Retargeter (e.g. "
                              "Retargeter(body_model, preset('default'))) to become robot motion")
         return retargeter(load_motion(path)).motion
-    array = read_npy(path)
+    return motion_from_array(read_npy(path), representation, reference, path)
+
+
+def motion_from_array(array: np.ndarray, representation: str, reference: Any = None,
+                      source: str | os.PathLike[str] = "sample") -> RobotMotion:
+    """A ``frames39`` or ``qpos`` sample array as robot motion (``reference`` as in :meth:`Submission.load_sample`);
+    errors name ``source``."""
     if array.dtype.kind != "f":
-        raise ValueError(f"{path}: dtype: expected float32 or float64, got {array.dtype}")
+        raise ValueError(f"{source}: dtype: expected float32 or float64, got {array.dtype}")
     if representation == "frames39":
         root_pos0 = None if reference is None else np.asarray(reference.qpos, dtype=np.float64)[0, :3]
         try:
             return decode(array.astype(np.float64), SUBMISSION_FPS, root_pos0)
         except ValueError as error:
-            raise ValueError(f"{path}: {error}") from error
+            raise ValueError(f"{source}: {error}") from error
     if representation == "qpos":
         try:
             return RobotMotion.from_qpos(array.astype(np.float64), SUBMISSION_FPS)
         except ValueError as error:
-            raise ValueError(f"{path}: {error}") from error
-    raise ValueError(f"{path}: unknown representation {representation!r}; expected one of "
+            raise ValueError(f"{source}: {error}") from error
+    raise ValueError(f"{source}: unknown representation {representation!r}; expected one of "
                      f"{', '.join(REPRESENTATIONS)}")
 
 

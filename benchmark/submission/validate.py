@@ -48,7 +48,7 @@ from benchmark.submission.format import (
     Issue,
     check_entry_name,
     check_info_fields,
-    load_sample_file,
+    motion_from_array,
     read_info_json,
 )
 
@@ -218,7 +218,7 @@ def _check_array_file(out: _Collector, path: Path, representation: str, clip: An
         q = array[:, 10:]
     _check_joints(out, path, q, robot.joint_lower, robot.joint_upper)
     try:
-        load_sample_file(path, representation, clip)
+        motion_from_array(array, representation, clip, path)
     except ValueError as error:  # anything the explicit checks above missed
         out.error(path, "values", f"cannot be converted to robot motion: {error}", "E_CONVERT")
 

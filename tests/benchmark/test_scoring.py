@@ -46,10 +46,11 @@ class WindowStatistics:
         return {"sha256": "f" * 64, "version": 1, "window_frames": self.window, "hop_frames": self.hop,
                 "latent_dim": 12, "trained_on": {"manifest_sha256": "0" * 64, "split": "train"}, "recipe": {}}
 
-    def features(self, motions, robot=None) -> np.ndarray:
+    def features(self, motions, robot=None, positions=None) -> np.ndarray:
         rows = []
-        for motion in motions:
-            x = fixed_base_positions(motion, robot)[:, [13, 20, 27]].reshape(motion.num_frames, -1)  # torso, wrists
+        for number, motion in enumerate(motions):
+            fixed = fixed_base_positions(motion, robot) if positions is None else positions[number]
+            x = fixed[:, [13, 20, 27]].reshape(motion.num_frames, -1)  # torso, wrists
             for start in range(0, motion.num_frames - self.window + 1, self.hop):
                 part = x[start:start + self.window]
                 rows.append(np.concatenate([part.mean(axis=0)[:6], part.std(axis=0)[:6]]))

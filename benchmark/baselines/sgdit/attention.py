@@ -104,7 +104,8 @@ class GlobalLocalCrossAttention(nn.Module):
         clipped = prior.clamp(min=-self.config.kappa)                                    # b~
         global_w = masked_softmax(scores, mask)
         local_w = masked_softmax(scores + clipped, mask)
-        support = torch.where(mask, prior.exp(), torch.zeros_like(prior)).amax(dim=-1, keepdim=True)  # (B,H,T,1)
+        lowest = torch.finfo(prior.dtype).min  # exp(lowest) = 0: a row without tokens has no support
+        support = torch.where(mask, prior, lowest).amax(dim=-1, keepdim=True).exp()  # max_n exp(b) (B,H,T,1)
         g = alpha * support
         if use_prior is not None:
             g = g * use_prior.to(g.dtype).view(-1, 1, 1, 1)

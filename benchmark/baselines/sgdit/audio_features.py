@@ -259,7 +259,6 @@ class Wav2Vec2AudioEncoder:
                              f"conv_stride, hidden_size): {error}") from error
         if len(kernels) != len(strides) or not kernels:
             raise ValueError(f"{self.path / 'config.json'}: conv_kernel and conv_stride differ in length")
-        self.kernels, self.strides = tuple(kernels), tuple(strides)
         self.hop_samples = int(np.prod(strides))
         self.receptive_field = 1 + int(sum((k - 1) * int(np.prod(strides[:i])) for i, k in enumerate(kernels)))
         self.sample_rate = SAMPLE_RATE
@@ -270,13 +269,6 @@ class Wav2Vec2AudioEncoder:
         self.name = f"wav2vec2:{self.path.name}:{directory_fingerprint(self.path)[:12]}"
         self._model = None
         self._extractor = None
-
-    def num_frames(self, num_samples: int) -> int:
-        """Output frames for ``num_samples`` input samples (after padding to the receptive field)."""
-        length = max(int(num_samples), self.receptive_field)
-        for kernel, stride in zip(self.kernels, self.strides, strict=True):
-            length = (length - kernel) // stride + 1
-        return length
 
     def _load(self):
         if self._model is None:

@@ -103,7 +103,6 @@ def save_checkpoint(path: str | os.PathLike[str], meta: CheckpointMeta, ema: Map
     if model is not None:
         tensors.update(_tensors(MODEL_PREFIX, model))
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
         save_file(tensors, str(tmp), metadata={METADATA_KEY: meta.to_json()})
     return path

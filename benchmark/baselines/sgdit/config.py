@@ -14,15 +14,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from benchmark.config_io import dataclass_from_dict
+
 MODALITIES: tuple[str, ...] = ("audio_text", "audio", "text")
-
-
-def _from_dict(cls: type, data: Mapping[str, Any]) -> Any:
-    """``cls(**data)`` with JSON lists back as tuples; unknown fields (a newer writer) raise ``ValueError``."""
-    unknown = sorted(set(data) - {f.name for f in dataclasses.fields(cls)})
-    if unknown:
-        raise ValueError(f"{cls.__name__}: unknown fields {unknown} (written by a newer version?)")
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
 
 
 @dataclass(frozen=True)
@@ -97,7 +91,7 @@ class SGDiTConfig:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SGDiTConfig:
-        return _from_dict(cls, data)
+        return dataclass_from_dict(cls, data)
 
 
 @dataclass(frozen=True)
@@ -160,7 +154,7 @@ class TrainRecipe:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> TrainRecipe:
-        return _from_dict(cls, data)
+        return dataclass_from_dict(cls, data)
 
 
 #: Named model sizes: ``"paper"`` (12 x 768, 8 heads, FFN 2048) and ``"demo"`` (4 x 128, 4 heads, FFN 256).

@@ -68,12 +68,6 @@ class Example:
         return self.window(int(rng.integers(0, self.num_frames - max_frames + 1)), max_frames)
 
 
-def token_centres(intervals: np.ndarray) -> np.ndarray:
-    """``(N,)`` token centres ``m_n = (s_n + e_n) / 2`` (s) of ``(N, 2)`` intervals ``[s_n, e_n]``."""
-    intervals = np.asarray(intervals, dtype=np.float64).reshape(-1, 2)
-    return intervals.mean(axis=1)
-
-
 @dataclass(frozen=True, eq=False)
 class Batch:
     """Padded tensors of a list of examples (B sequences, T frames, N tokens).
@@ -147,4 +141,4 @@ def collate(examples: Sequence[Example], fps: float) -> Batch:
                  None if motion is None else torch.from_numpy(motion), tuple(e.clip_id for e in examples))
 
 
-__all__ = ["Batch", "Example", "collate", "token_centres"]
+__all__ = ["Batch", "Example", "collate"]

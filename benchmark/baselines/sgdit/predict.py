@@ -25,13 +25,13 @@ import platform
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
 
 from beat2g1.dataset import open_dataset
-from beat2g1.motion import FEATURE_NAMES, FPS
+from beat2g1.motion import FPS
+from beat2g1.motion.frame39 import JOINTS
 from beat2g1.robot import JOINT_NAMES, ROBOT_NAME, load_g1
 from benchmark.baselines.sgdit.checkpoint import CheckpointMeta, load_model
 from benchmark.baselines.sgdit.data import Batch, collate
@@ -39,9 +39,6 @@ from benchmark.baselines.sgdit.flow import euler_sample, guided
 from benchmark.baselines.sgdit.model import SGDiT
 from benchmark.baselines.sgdit.train import Encoders, clip_example, condition_source, make_encoders
 from benchmark.submission import Runtime, SubmissionInfo, write_submission
-
-#: Columns of the 29 joint angles in the 39-D frame.
-JOINT_COLUMNS = slice(FEATURE_NAMES.index(JOINT_NAMES[0]), FEATURE_NAMES.index(JOINT_NAMES[-1]) + 1)
 
 
 def sample_seed(seed: int, clip_id: str) -> int:
@@ -184,7 +181,7 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
             noise = noise.to(device)
             x = sample_batch(model, batch.repeat(len(chunk)).to(device), noise, steps, cfg_scale)
             raw = smooth_frames(meta.norm_stats.denormalize(x.cpu().double().numpy()), smooth_sigma)
-            raw[..., JOINT_COLUMNS] = np.clip(raw[..., JOINT_COLUMNS], lower, upper)
+            raw[..., JOINTS] = np.clip(raw[..., JOINTS], lower, upper)
             arrays.extend(raw.astype(np.float32))
         generation_seconds += time.perf_counter() - started
         frames_out += frames * samples
@@ -209,12 +206,5 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
     return write_submission(out, info, results)
 
 
-def predict_summary(folder: Path) -> dict[str, Any]:
-    """A short description of a written submission (clips, samples) for the CLI."""
-    motions = folder / "motions"
-    clips = sorted(p.name for p in motions.iterdir()) if motions.is_dir() else []
-    return {"folder": str(folder), "clips": len(clips)}
-
-
-__all__ = ["JOINT_COLUMNS", "check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_noise",
+__all__ = ["check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_noise",
            "sample_seed", "smooth_frames"]

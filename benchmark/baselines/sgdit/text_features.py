@@ -185,10 +185,9 @@ class HFTextEncoder:
         with torch.inference_mode():
             input_ids = torch.tensor([ids], dtype=torch.long)
             mask = torch.ones_like(input_ids)
-            hidden = getattr(model(input_ids=input_ids, attention_mask=mask), "last_hidden_state", None)
-            if hidden is None:
-                hidden = model(input_ids=input_ids, attention_mask=mask, output_hidden_states=True).hidden_states[-1]
-            hidden = hidden[0].float().numpy()
+            output = model(input_ids=input_ids, attention_mask=mask, output_hidden_states=True)
+            hidden = getattr(output, "last_hidden_state", None)
+            hidden = (output.hidden_states[-1] if hidden is None else hidden)[0].float().numpy()
         if hidden.shape[1] != self.dim:
             raise ValueError(f"{self.path}: the model returns {hidden.shape[1]}-D hidden states, but config.json "
                              f"says hidden_size {self.dim}")

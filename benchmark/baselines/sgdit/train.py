@@ -42,7 +42,7 @@ from benchmark.baselines.sgdit.checkpoint import (
     state_path,
 )
 from benchmark.baselines.sgdit.config import SGDiTConfig, TrainRecipe, model_preset, recipe_preset
-from benchmark.baselines.sgdit.data import Example, collate, token_centres
+from benchmark.baselines.sgdit.data import Example, collate
 from benchmark.baselines.sgdit.flow import flow_loss, interpolate
 from benchmark.baselines.sgdit.model import SGDiT, count_parameters
 
@@ -107,7 +107,7 @@ def clip_example(clip: DatasetClip, conditions: Any, norm_stats: NormStats | Non
     frames = clip.num_frames if num_frames is None else num_frames
     motion = None if norm_stats is None else norm_stats.normalize(clip.frames39).astype(np.float32)
     return Example(clip.clip_id, frame_features(audio, frames, clip.fps).astype(np.float32),
-                   np.asarray(tokens.embeddings, np.float32), token_centres(tokens.intervals), motion)
+                   np.asarray(tokens.embeddings, np.float32), tokens.centers, motion)
 
 
 def holdout_split(clip_ids: Sequence[str], every: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -120,7 +120,7 @@ def holdout_split(clip_ids: Sequence[str], every: int) -> tuple[tuple[str, ...],
     if every == 0:
         return ids, ()
     held = ids[::every]
-    kept = tuple(i for i in ids if i not in set(held))
+    kept = tuple(i for n, i in enumerate(ids) if n % every)
     if not kept or not held:
         raise ValueError(f"holdout_every={every} leaves no training or no held-out clip among {len(ids)} clips; "
                          "use holdout_every=0 to train on all clips without validation")
@@ -334,11 +334,12 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         ema_update(ema, model, recipe.ema_decay)
         step += 1
         count += 1
-        for name, value in (("loss", loss.total), ("flow", loss.flow), ("temp", loss.temp)):
-            sums[name] += value.item()
+        values = {"loss": loss.total.item(), "flow": loss.flow.item(), "temp": loss.temp.item()}
+        for name, value in values.items():
+            sums[name] += value
         bar.update(1)
-        bar.set_postfix(loss=f"{loss.total.item():.4f}", flow=f"{loss.flow.item():.4f}",
-                        temp=f"{loss.temp.item():.4f}", val="-" if best_val is None else f"{best_val:.4f}")
+        bar.set_postfix(**{name: f"{value:.4f}" for name, value in values.items()},
+                        val="-" if best_val is None else f"{best_val:.4f}")
         stopping = (stop_at_step is not None and step >= stop_at_step) or (
             time_limit_s is not None and time.perf_counter() - loop_start >= time_limit_s)
         if step % recipe.val_every == 0 or step == recipe.steps or stopping:
