@@ -18,7 +18,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     result = run_demo(args.out)
     for path in result.written:
         print(f"wrote {path}")
-    print(f"sample corpus in {args.out}/sample")
+    print(f"sample corpus in {args.out}/sample: {_sample_traits(f'{args.out}/sample/beat2g1_sample.json')}")
     _print_build_summary(result.build)
     print("(the quarantined takes are the sample corpus's deliberately broken files)")
     print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
@@ -33,6 +33,23 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         print(f"results in {args.out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
         print(f"leaderboard: open {result.benchmark.site_index}")
     return 0 if not result.problems else 1
+
+
+def _sample_traits(path: str) -> str:
+    """One line on what the sample corpus's clean takes do (from its ``beat2g1_sample.json``)."""
+    import json
+
+    meta = json.loads(open(path).read())
+    clean = [t for t in meta["takes"] if "defect" not in t and "broken" not in t]
+    steps = [s for t in clean for s in t["motion"]["steps"]]
+    floors = sorted({t["motion"]["floor_offset_m"] for t in clean} - {0.0})
+    return (f"version {meta['sample_version']}, {len(meta['takes'])} takes; the {len(clean)} clean ones take "
+            f"{len(steps)} steps (lift {min(s['height'] for s in steps) * 100:.0f}-"
+            f"{max(s['height'] for s in steps) * 100:.0f} cm, {min(s['length_m'] for s in steps) * 100:.0f}-"
+            f"{max(s['length_m'] for s in steps) * 100:.0f} cm long), dip "
+            f"{min(t['motion']['dip']['depth'] for t in clean) * 100:.0f}-"
+            f"{max(t['motion']['dip']['depth'] for t in clean) * 100:.0f} cm, one glitch frame each, floors at "
+            + ", ".join(f"{f:+.2f} m" for f in floors) + " besides 0")
 
 
 def _cmd_robot(args: argparse.Namespace) -> int:
@@ -122,11 +139,30 @@ def _print_segment_summary(outcomes, out: str) -> None:
 
 def _cmd_retarget(args: argparse.Namespace) -> int:
     from beat2g1.retarget import preset
-    from beat2g1.retarget.run import retarget_folder
+    from beat2g1.retarget.run import retarget_folder, retarget_motions
 
-    rows = retarget_folder(args.clips, args.out, args.body_model, preset(args.preset), progress=not args.quiet)
+    if args.clips is not None:
+        _motion_flags_only_with_motions(args, "--clips")
+        rows = retarget_folder(args.clips, args.out, args.body_model, preset(args.preset), progress=not args.quiet)
+    else:
+        rows = retarget_motions(args.motions, args.out, args.body_model, preset(args.preset), up_axis=args.up_axis,
+                                fps=args.fps, progress=not args.quiet)
     _print_retarget_summary(rows, args.preset, args.out)
     return 0
+
+
+def _motion_flags_only_with_motions(args: argparse.Namespace, source: str) -> None:
+    given = [flag for flag, value in (("--up-axis", args.up_axis), ("--fps", args.fps)) if value is not None]
+    if given:
+        raise SystemExit(f"beat2g1 {args.command}: {' and '.join(given)} describe SMPL-X parameter files: use them "
+                         f"with --motions, not {source}")
+
+
+def _add_motion_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--up-axis", choices=["y", "z"], default=None,
+                        help="up axis of files that do not fix it (smplx-package npz); PHUMA/BEAT2 are y, AMASS z")
+    parser.add_argument("--fps", type=float, default=None,
+                        help="frame rate of files that store none (replaces PHUMA's 30 fps); resampled to 30")
 
 
 def _print_retarget_summary(rows: list[dict], name: str, out: str) -> None:
@@ -143,6 +179,10 @@ def _print_retarget_summary(rows: list[dict], name: str, out: str) -> None:
                   str(sum(r["penetration"] for r in done)), f"{np.mean([r['jerk'] for r in done] or [0]):.2f}")
     console = Console()
     console.print(table)
+    if done:
+        from beat2g1.retarget.report import contact_summary
+
+        console.print(_contact_table(contact_summary([r["contacts"] for r in done], [r["frames"] for r in done])))
     for r in rows:
         if r["error"]:
             console.print(f"[red]quarantined[/red] {r['clip_id']}: {r['error']}")
@@ -186,6 +226,19 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     split = SplitConfig(method=args.split, held_out=tuple(args.val_speakers.split(",")) if args.val_speakers else ())
     config = BuildConfig(retarget_preset=args.preset, filters_config=args.filters, split=split)
+    if args.motions is not None:
+        from beat2g1.pipeline import MotionsConfig, build_motions, dry_run_motions
+
+        source = MotionsConfig(up_axis=args.up_axis, fps=args.fps)
+        if args.dry_run:
+            for line in dry_run_motions(args.motions, args.out, args.body_model, config, source):
+                print(line)
+            return 0
+        report = build_motions(args.motions, args.out, args.body_model, config, source, workers=args.workers,
+                               executor=args.executor, address=args.address, progress=not args.quiet)
+        _print_build_summary(report)
+        return 0
+    _motion_flags_only_with_motions(args, "--beat2")
     if args.dry_run:
         for line in dry_run(args.beat2, args.out, args.body_model, config):
             print(line)
@@ -194,6 +247,16 @@ def _cmd_build(args: argparse.Namespace) -> int:
                    address=args.address, progress=not args.quiet)
     _print_build_summary(report)
     return 0
+
+
+def _contact_table(summary: dict):
+    """The retarget report's contact preservation, frame-weighted over clips, as a rich table."""
+    from rich.table import Table
+
+    table = Table(*summary, title="contact preservation (sole height and speed on the subject's planted frames; "
+                                  "frame-weighted over clips)")
+    table.add_row(*("-" if v is None else f"{v:.3f}" for v in summary.values()))
+    return table
 
 
 def _print_build_summary(report) -> None:
@@ -217,6 +280,8 @@ def _print_build_summary(report) -> None:
     console = Console()
     console.print(stages)
     console.print(speakers)
+    if report.contacts:
+        console.print(_contact_table(report.contacts))
     dropped = Counter(f for failed in report.dropped.values() for f in failed)
     console.print("dropped by quality filters (clips): " + (", ".join(f"{k} {v}" for k, v in sorted(dropped.items()))
                                                            or "none"))
@@ -281,9 +346,15 @@ def build_parser() -> argparse.ArgumentParser:
     segment.set_defaults(run=_cmd_segment)
 
     retarget = commands.add_parser("retarget", help="retarget SMPL-X clips to the G1 with mink IK",
-                                   description="Retarget every clip in CLIPS (from `beat2g1 segment`) to G1 qpos, "
-                                               "with a per-clip report (errors, iterations, limits, hand clearance).")
-    retarget.add_argument("--clips", required=True, help="folder of clips (OUT/clips of `beat2g1 segment`)")
+                                   description="Retarget every clip in CLIPS (from `beat2g1 segment`), or every "
+                                               "SMPL-X parameter file in MOTIONS (one clip per file, no audio), to "
+                                               "G1 qpos, with a per-clip report (errors, iterations, limits, hand "
+                                               "clearance).")
+    inputs = retarget.add_mutually_exclusive_group(required=True)
+    inputs.add_argument("--clips", default=None, help="folder of clips (OUT/clips of `beat2g1 segment`)")
+    inputs.add_argument("--motions", default=None, metavar="PATH",
+                        help="an SMPL-X parameter file or a folder of them (.npy PHUMA, .npz AMASS / smplx / BEAT2)")
+    _add_motion_flags(retarget)
     retarget.add_argument("--out", required=True, help="output folder")
     retarget.add_argument("--body-model", required=True, metavar="PATH",
                           help="SMPL-X model file (your SMPLX_NEUTRAL_2020.npz, or the sample's stand-in)")
@@ -309,9 +380,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     make = commands.add_parser("build", help="build the sharded robot-space dataset from BEAT2 (the main job)",
                                description="Segment, retarget, encode and quality-filter every take of a BEAT2 "
-                                           "tree with cached, resumable stages; write Parquet shards, manifest.json, "
-                                           "statistics.parquet (all clips) and run_report.json to OUT.")
-    make.add_argument("--beat2", required=True, help="BEAT2 folder (beat_english_v2.0.0 or its parent)")
+                                           "tree (or every SMPL-X parameter file of a folder, cut into equal windows, "
+                                           "with a flagged silent audio track) with cached, resumable stages; write "
+                                           "Parquet shards, manifest.json, statistics.parquet (all clips) and "
+                                           "run_report.json to OUT.")
+    sources = make.add_mutually_exclusive_group(required=True)
+    sources.add_argument("--beat2", default=None, help="BEAT2 folder (beat_english_v2.0.0 or its parent)")
+    sources.add_argument("--motions", default=None, metavar="DIR",
+                         help="folder of SMPL-X parameter files (.npy PHUMA, .npz AMASS / smplx / BEAT2); speaker = "
+                              "the file's folder below DIR, or 'motions'")
+    _add_motion_flags(make)
     make.add_argument("--out", required=True, help="dataset folder (the stage cache lives in OUT/cache)")
     make.add_argument("--body-model", required=True, metavar="PATH", help="SMPL-X model file (or the stand-in)")
     make.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
@@ -320,7 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
     make.add_argument("--preset", default="default", choices=["default", "gmr"], help="retargeter configuration")
     make.add_argument("--filters", default=None, metavar="TOML", help="filter configuration")
     make.add_argument("--split", choices=["speakers", "csv"], default="speakers",
-                      help="speaker-held-out (default) or BEAT2's train_test_split.csv")
+                      help="speaker-held-out (default) or the train_test_split.csv of BEAT2 (or of DIR for "
+                           "--motions: columns id,type with the file's take id)")
     make.add_argument("--val-speakers", default=None, metavar="A,B,C",
                       help="held-out speakers, e.g. 2_scott,... (default: the 3 with the highest ids)")
     make.add_argument("--dry-run", action="store_true", help="print what would run and why, run nothing")

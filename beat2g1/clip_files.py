@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,14 +66,19 @@ def _write_json(path: Path, data: dict) -> None:
         tmp.write_text(json.dumps(data, indent=1) + "\n")
 
 
-def write_clip(folder: str | os.PathLike[str], record: ClipRecord, motion: Beat2Motion, audio: Audio) -> Path:
-    """Write one clip's three files into ``folder``; returns the JSON path."""
+def write_clip(folder: str | os.PathLike[str], record: ClipRecord, motion: Beat2Motion, audio: Audio,
+               extra: Mapping | None = None) -> Path:
+    """Write one clip's three files into ``folder``; returns the JSON path.
+
+    ``extra`` adds JSON fields beside the record's (e.g. where a motion-only clip came from); :func:`read_clip`
+    ignores them, so readers that need them read the JSON themselves.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     save_motion(folder / f"{record.clip_id}.npz", motion)
     save_audio(folder / f"{record.clip_id}.wav", audio, subtype="FLOAT")
     path = folder / f"{record.clip_id}.json"
-    _write_json(path, record.to_dict())
+    _write_json(path, record.to_dict() | dict(extra or {}))
     return path
 
 

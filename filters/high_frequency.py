@@ -1,11 +1,9 @@
 """High-frequency filter: the share of joint-motion spectral energy above a cutoff frequency.
 
-With ``T`` frames at ``fps``, the analysed signal of joint ``j`` is its velocity (``signal =
-"velocity"``, default) ``x_tj = (q_{t+1,j} - q_tj) fps`` (rad/s, ``n = T - 1`` samples) or its angle
-(``signal = "position"``, ``n = T``).  Each joint's signal has its mean removed, is multiplied by a
-Hann window (``window = "hann"``; ``"none"`` for a rectangular one) and Fourier transformed:
+The spectrum is :mod:`beat2g1.motion.spectrum`'s (one definition, shared with the retarget report):
+each joint's velocity (``signal = "velocity"``, default) or angle (``"position"``), mean removed, Hann
+window (``window = "hann"``; ``"none"`` for a rectangular one), and
 
-    P_j(f_k) = |sum_t w_t x_tj exp(-2 pi i k t / n)|^2,   f_k = k fps / n,  k = 1..n/2
     energy_share = sum_j sum_{f_k > cutoff} P_j(f_k) / sum_j sum_k P_j(f_k)
 
 Velocity is the default because it weights the spectrum by f^2: a 3-5 degree tremor at 10 Hz carries
@@ -22,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from beat2g1.motion.spectrum import band_energy
 from filters.clip import ClipKinematics
 from filters.config import FilterConfig
 from filters.rules import Rule
@@ -47,20 +46,10 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
         "high_frequency.worst_joint": "",
         "high_frequency.worst_joint_share": 0.0,
     }
-    x = np.diff(q, axis=0) * fps if section.signal == "velocity" else q
-    n = x.shape[0]
-    if n < 4:
-        return out
-    x = x - x.mean(axis=0)
-    if section.window == "hann":
-        x = x * np.hanning(n)[:, None]
-    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
-    high_band = np.fft.rfftfreq(n, 1.0 / fps) > section.cutoff_hz
-    total_j = power[1:].sum(axis=0)
-    high_j = power[high_band].sum(axis=0)
+    high_j, total_j = band_energy(q, fps, section.cutoff_hz, section.signal, section.window)
     total = total_j.sum()
-    # Below ~1e-20 (rad/s)^2 of total energy the clip is still: the share of round-off is meaningless.
-    if total <= 1e-20 * n:
+    # Below ~1e-20 (rad/s)^2 of total energy the clip is still (or too short: 0): round-off has no share.
+    if total <= 1e-20 * q.shape[0]:
         return out
     worst = int(np.argmax(high_j))
     out["high_frequency.energy_share"] = float(high_j.sum() / total)

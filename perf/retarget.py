@@ -1,13 +1,16 @@
-"""Retargeting: the default preset against the GMR preset on the same sample clips, one core.
+"""Retargeting: the default preset against the GMR preset on the same clips, one core.
 
 Usage: python perf/retarget.py [--clips N]
 
-Generates and segments the sample corpus in a temporary folder (not timed), then retargets the clips of
-the clean takes with both presets in the same process and prints, per preset: frames/s end to end
-(SMPL-X FK + targets + IK + grounding), mean body position error and its 95th percentile over frames
-(per body, averaged) against that preset's own targets, limb direction error against the subject
-(comparable across presets), mean jerk of the result, solves per frame, and frames with hand-body
-penetration; then the same for the deliberately bad takes.
+Inputs: real recorded motion (``tests/data/real/phuma_kick.npy``, PHUMA, SMPL-X parameters) and the clips of
+the sample corpus's clean takes (generated and segmented in a temporary folder, not timed), then the
+deliberately bad takes.  Both presets run in the same process; per preset it prints: frames/s end to end
+(SMPL-X FK + contacts + targets + IK + grounding + report), mean body position error and its 95th percentile
+(per body, averaged) against that preset's own targets, limb direction error against the subject (comparable
+across presets), mean body jerk, solves per frame, frames with hand-body penetration; and contact
+preservation (the report's ``contacts``, frame-weighted over clips): on the subject's planted frames the
+robot's sole height p50/p90 and horizontal sole speed p90, the benchmark's C-Slide, knee-on-stop share,
+joint jerk of the robot and of the subject, knee velocity energy share above 6 Hz of the robot and subject.
 """
 
 from __future__ import annotations
@@ -26,10 +29,13 @@ import numpy as np  # noqa: E402
 
 from beat2g1.clip_files import list_clips, read_clip  # noqa: E402
 from beat2g1.retarget import Retargeter, preset  # noqa: E402
+from beat2g1.retarget.report import contact_summary  # noqa: E402
 from beat2g1.sample import BODY_MODEL_FILE, MOTION_DEFECTS, write_sample_corpus  # noqa: E402
 from beat2g1.segment import segment_corpus  # noqa: E402
-from beat2g1.smplx import load_body_model  # noqa: E402
+from beat2g1.smplx import load_body_model, load_params  # noqa: E402
 from beat2g1.timing import pin_to_one_core  # noqa: E402
+
+REAL_MOTION = Path(__file__).resolve().parents[1] / "tests" / "data" / "real" / "phuma_kick.npy"
 
 
 def measure(retargeter: Retargeter, motions: list) -> dict:
@@ -45,7 +51,9 @@ def measure(retargeter: Retargeter, motions: list) -> dict:
         "jerk (m/s^3)": np.average([r.mean_jerk for r in reports], weights=[r.frames for r in reports]),
         "solves/frame": sum(r.iterations_mean * r.frames for r in reports) / frames,
         "penetration frames": sum(r.hand_penetration_frames for r in reports),
-        "unreached frames": sum(r.unreached_frames for r in reports), "frames": frames,
+        "unreached frames": sum(r.unreached_frames for r in reports),
+        **contact_summary([r.contacts for r in reports], [r.frames for r in reports]),
+        "frames": frames,
     }
 
 
@@ -62,19 +70,24 @@ def main() -> None:
         bad_takes = {take for take in MOTION_DEFECTS}
         clean = [read_clip(p)[1] for p in clips if p.stem.split("-")[0] not in bad_takes][:args.clips]
         bad = [read_clip(p)[1] for p in clips if p.stem.split("-")[0] in bad_takes]
+    real, _ = load_params(REAL_MOTION)
+    sets = (("real motion (PHUMA kick)", [real]), ("sample corpus, clean takes", clean),
+            ("sample corpus, deliberately bad takes", bad))
     rows = {}
     for name in ("default", "gmr"):
         retargeter = Retargeter(body, preset(name))
         retargeter(clean[0])  # warm-up
-        rows[name] = (measure(retargeter, clean), measure(retargeter, bad))
-    keys = list(rows["default"][0])
-    for label, index in (("clean takes", 0), ("deliberately bad takes", 1)):
+        rows[name] = [measure(retargeter, motions) for _, motions in sets]
+    keys = list(rows["default"][0])[:-1]
+    for index, (label, _) in enumerate(sets):
         print(f"\n{label}: {rows['default'][index]['frames']} frames, 1 core")
-        print(f"{'preset':10s}" + "".join(f"{k:>19s}" for k in keys[:-1]))
-        for name, values in rows.items():
-            print(f"{name:10s}" + "".join(f"{values[index][k]:19.3f}" for k in keys[:-1]))
-    speed = rows["default"][0]["frames/s"] / rows["gmr"][0]["frames/s"]
-    print(f"\ndefault vs gmr on clean takes: {speed:.2f}x frames/s")
+        print(f"{'figure':22s}" + "".join(f"{name:>12s}" for name in rows))
+        for key in keys:
+            print(f"{key:22s}" + "".join(f"{rows[name][index][key]:12.3f}" if rows[name][index][key] is not None
+                                         else f"{'-':>12s}" for name in rows))
+    for index, (label, _) in enumerate(sets[:2]):
+        speed = rows["default"][index]["frames/s"] / rows["gmr"][index]["frames/s"]
+        print(f"default vs gmr, {label}: {speed:.2f}x frames/s")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,11 @@
-"""The stage graph behind ``beat2g1 build``: cached stages, executors, assembly into shards and manifest."""
+"""The stage graph behind ``beat2g1 build``: cached stages, executors, assembly into shards and manifest (from
+BEAT2, or from a folder of SMPL-X parameter files)."""
 
-from beat2g1.pipeline.build import BuildConfig, BuildReport, SplitConfig, build, dry_run
+from beat2g1.pipeline.build import BuildConfig, BuildReport, SplitConfig, build, build_motions, dry_run, dry_run_motions
 from beat2g1.pipeline.cache import StageCache, stage_key
+from beat2g1.pipeline.motions import SILENT_AUDIO, ClipTooShortError, MotionsConfig, discover_motions, run_motion
 from beat2g1.pipeline.stages import STAGES, Job, run_take
 
-__all__ = ["STAGES", "BuildConfig", "BuildReport", "Job", "SplitConfig", "StageCache", "build", "dry_run",
-           "run_take", "stage_key"]
+__all__ = ["SILENT_AUDIO", "STAGES", "BuildConfig", "BuildReport", "ClipTooShortError", "Job", "MotionsConfig",
+           "SplitConfig", "StageCache", "build", "build_motions", "discover_motions", "dry_run", "dry_run_motions",
+           "run_motion", "run_take", "stage_key"]

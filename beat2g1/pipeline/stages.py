@@ -8,6 +8,10 @@ retarget   SMPL-X FK -> targets -> mink IK -> canonicalise -> 39-D  segment key,
 statistics every quality filter's statistics (row.json)             retarget key, audio length
 ========== ======================================================= ================================
 
+For a folder of SMPL-X parameter files (``beat2g1 build --motions``) the segment stage is
+:func:`beat2g1.pipeline.motions.run_motion`'s (load, resample, cut into equal windows, silent audio); the
+retarget and statistics stages are the same (:func:`run_clip_stages`).
+
 Every key also holds the stage name, its code version and its configuration, so changing a stage's
 configuration re-runs that stage and the ones after it, nothing before.  SMPL-X kinematics,
 retargeting, canonicalisation and encoding share one cached stage because their intermediate results
@@ -20,6 +24,7 @@ from __future__ import annotations
 import json
 from collections import Counter
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import mink
 import numpy as np
@@ -32,9 +37,12 @@ from beat2g1.motion import RobotMotion, encode
 from beat2g1.pipeline.cache import StageCache, stage_key
 from beat2g1.retarget import RetargetConfig, Retargeter
 from beat2g1.segment import SegmentConfig, segment_take
-from beat2g1.smplx import load_body_model
+from beat2g1.smplx import BodyModel, load_body_model
 from filters import ClipKinematics, FilterConfig, clip_statistics
 from filters.statistics import STATISTICS_VERSION
+
+if TYPE_CHECKING:
+    from beat2g1.pipeline.motions import MotionsConfig
 
 SEGMENT_VERSION = 1
 RETARGET_VERSION = 1
@@ -51,6 +59,7 @@ class Job:
     filters: FilterConfig
     body_model: str
     body_model_sha256: str
+    motions: MotionsConfig | None = None  # loader flags of a `--motions` build; None for BEAT2
 
     def segment_key(self, file_hashes: tuple[str, ...]) -> str:
         return stage_key("segment", SEGMENT_VERSION, asdict(self.segment), *file_hashes)
@@ -107,6 +116,11 @@ def _retargeter(job: Job) -> Retargeter:
     return _RETARGETERS[key]
 
 
+def worker_body_model(job: Job) -> BodyModel:
+    """The body model of ``job``, loaded once per worker process (the one its retargeter uses)."""
+    return _retargeter(job).body_model
+
+
 def _segment(files: TakeFiles, job: Job, cache: StageCache, key: str) -> None:
     take = load_take(files)
     clips, plan = segment_take(take, job.segment)
@@ -126,7 +140,7 @@ def _retarget(job: Job, cache: StageCache, segment_dir, clip_id: str, key: str) 
     frames = encode(robot.root_pos, robot.root_quat_wxyz, robot.q, robot.fps)
     with cache.writing("retarget", key) as folder:
         with open(folder / "motion.npz", "wb") as handle:
-            np.savez(handle, qpos=robot.qpos, frames39=frames, fps=np.float64(robot.fps))
+            np.savez(handle, qpos=robot.qpos, frames39=frames, fps=np.float64(robot.fps), **result.contacts.to_arrays())
         (folder / "report.json").write_text(json.dumps(result.report.to_dict(), indent=1) + "\n")
 
 
@@ -155,6 +169,14 @@ def run_take(files: TakeFiles, job: Job) -> TakeResult:
     except (Beat2Error, ValueError, OSError) as error:
         failure = Quarantined("segment", take, type(error).__name__, str(error))
         return TakeResult(take, speaker, quarantined=(failure,), ran=dict(ran))
+    entries, quarantined, dropped = run_clip_stages(job, cache, segment_key, ran)
+    return TakeResult(take, speaker, entries, quarantined, dict(ran), dropped)
+
+
+def run_clip_stages(job: Job, cache: StageCache, segment_key: str,
+                    ran: Counter) -> tuple[tuple[ClipEntry, ...], tuple[Quarantined, ...], tuple[dict, ...]]:
+    """Retarget and statistics stages (run or found in the cache) for every clip of a segment entry; counts what
+    ran into ``ran``.  Returns the clips' entries, the quarantined clips and the segment's dropped word runs."""
     segment_dir = cache.path("segment", segment_key)
     index = json.loads((segment_dir / "take.json").read_text())
     entries, quarantined = [], []
@@ -174,4 +196,4 @@ def run_take(files: TakeFiles, job: Job) -> TakeResult:
             quarantined.append(Quarantined(stage, clip_id, type(error).__name__, str(error)))
             continue
         entries.append(ClipEntry(clip_id, segment_key, retarget_key, statistics_key))
-    return TakeResult(take, speaker, tuple(entries), tuple(quarantined), dict(ran), tuple(index["dropped"]))
+    return tuple(entries), tuple(quarantined), tuple(index["dropped"])

@@ -1,4 +1,4 @@
-"""Retargeting one BEAT2 clip: SMPL-X FK -> targets -> IK -> smoothing -> canonical G1 motion."""
+"""Retargeting one BEAT2 clip: SMPL-X FK -> subject contacts -> targets -> IK -> smoothing -> canonical G1 motion."""
 
 from __future__ import annotations
 
@@ -9,9 +9,10 @@ from scipy.signal import butter, filtfilt
 
 from beat2g1.beat2 import Beat2Motion
 from beat2g1.motion import Canonicalization, RobotMotion, canonicalize
-from beat2g1.retarget.config import RetargetConfig, default_config
+from beat2g1.retarget.config import ContactSpec, RetargetConfig, default_config
+from beat2g1.retarget.contacts import POINT_JOINTS, SubjectContacts, detect_contacts
 from beat2g1.retarget.model import ik_model
-from beat2g1.retarget.report import RetargetReport, build_report
+from beat2g1.retarget.report import RetargetReport, build_report, contact_report, tracked_points
 from beat2g1.retarget.solver import IKSolver
 from beat2g1.retarget.targets import RobotSegments, gmr_targets, segment_targets
 from beat2g1.robot import G1, fk, load_g1
@@ -20,11 +21,13 @@ from beat2g1.smplx import Y_UP_TO_Z_UP, BodyModel, joint_fk, rest_joints
 
 @dataclass(frozen=True)
 class RetargetResult:
-    """A retargeted clip: canonical G1 motion (Z-up, soles grounded, initial heading removed) and its report."""
+    """A retargeted clip: canonical G1 motion (Z-up, soles grounded, initial heading removed), its report, and
+    the subject's foot contacts (stored with the clip: ``contacts.to_arrays()``)."""
 
     motion: RobotMotion
     report: RetargetReport
     canonicalization: Canonicalization
+    contacts: SubjectContacts
 
 
 def subject_floor(model: BodyModel, betas: np.ndarray) -> float:
@@ -54,11 +57,14 @@ class Retargeter:
         config, robot, fps = self.config, self.robot, float(motion.mocap_frame_rate)
         rest = rest_joints(self.body_model, motion.betas)
         human = joint_fk(rest, motion.poses, motion.trans, z_up=True)
+        rest = rest @ Y_UP_TO_Z_UP.T
+        floor = subject_floor(self.body_model, motion.betas)
+        # GMR ignores contacts; they are still detected (default thresholds) so its report compares.
+        contacts = detect_contacts(human, rest[POINT_JOINTS, 2] - floor, fps, config.contacts or ContactSpec())
         if config.targets == "gmr":
             targets = gmr_targets(human, motion.betas, config)
         else:
-            floor = subject_floor(self.body_model, motion.betas)
-            targets = segment_targets(human, rest @ Y_UP_TO_Z_UP.T, floor, self.segments, config)
+            targets = segment_targets(human, rest, floor, self.segments, config, contacts)
         solution = self.solver.solve(targets)
         root_pos, quat, q = solution.qpos[:, :3], solution.qpos[:, 3:7], solution.qpos[:, 7:]
         if config.smoothing_cutoff_hz > 0:
@@ -70,11 +76,14 @@ class Retargeter:
             quat = _low_pass(quat * np.concatenate([[1.0], np.cumprod(flips)])[:, None], cutoff, fps)
             quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
         poses = fk(root_pos, quat, q, robot)
-        report = build_report(robot, config, targets, solution, poses, q, fps, human)
-        if config.targets == "gmr":  # GMR's HEIGHT_ADJUST: lowest body origin over the clip to z = 0
-            offset = -float(poses.positions[..., 2].min())
+        if config.targets == "gmr":  # GMR's HEIGHT_ADJUST: lowest body origin (its toe links too) to z = 0
+            offset = -float(min(poses.positions[..., 2].min(), tracked_points(robot, poses, config)[..., 2].min()))
             canonical = RobotMotion(root_pos + [0.0, 0.0, offset], quat, q, fps)
-            applied = Canonicalization(0.0, np.zeros(3), offset)
+            applied = Canonicalization(0.0, np.zeros(3), offset, "lowest body origin (GMR)")
         else:
-            canonical, applied = canonicalize(root_pos, quat, q, fps, robot)
-        return RetargetResult(canonical, report, applied)
+            canonical, applied = canonicalize(root_pos, quat, q, fps, robot, planted=contacts.planted)
+        grounded = fk(canonical.root_pos, canonical.root_quat_wxyz, canonical.q, robot)
+        report = build_report(robot, config, targets, solution, poses, q, fps, human,
+                              contact_report(robot, grounded, canonical.q, contacts, human, targets, fps, solution,
+                                             config.contacts))
+        return RetargetResult(canonical, report, applied, contacts)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-RETARGET_CONFIG_VERSION = 1
+RETARGET_CONFIG_VERSION = 2
 
 #: Joint velocity limits (rad/s) of the Unitree G1 URDF, by joint-name fragment (g1.md, "Effort and velocity").
 G1_VELOCITY_LIMITS: tuple[tuple[str, float], ...] = (
@@ -56,6 +56,74 @@ class CollisionSpec:
 
 
 @dataclass(frozen=True)
+class ContactSpec:
+    """How the subject's foot contacts are found and how the robot keeps them (:mod:`beat2g1.retarget.contacts`,
+    :mod:`beat2g1.retarget.feet`).
+
+    Detection (subject side, SMPL-X heel = ankle joint and toe = foot joint, heights above the estimated
+    floor minus the point's rest height, 3-D speeds by central differences):
+
+    * a point *enters* contact at ``enter_height_m`` / ``enter_speed_m_s`` and *stays* in it while within
+      ``hold_height_m`` / ``hold_speed_m_s`` (hysteresis: a run of "hold" frames containing an "enter"
+      frame); runs shorter than ``min_frames`` are dropped.  Measured on real motion (contacts.md): planted
+      feet move at a median 2 cm/s, swinging ones at 0.3-0.8 m/s; mocap noise of 1-3 mm adds ~6 cm/s.
+    * the floor is the median, over frames whose lowest point is slower than ``enter_speed_m_s``, of the
+      per-frame lowest point's height minus its rest height: robust to a crouch (the feet stay down), an
+      outlier frame and a floor not at 0.  Fewer than ``min_floor_frames`` such frames (a jump, a fall):
+      the ``fallback_quantile`` of all frames, recorded in the clip's report.
+
+    Robot side:
+
+    * ``knee_min_flexion_rad``: the knee targets never straighten beyond this smooth floor (softness
+      ``knee_softness_rad``).  The G1's knee stop is -0.087 rad; at a straight knee the foot-height
+      Jacobian vanishes and 1 mm of pelvis height moves the knee by ~0.1 rad, so warm-started IK chatters
+      on the stop.  A floor *in target space* keeps the solver away from the singularity; a narrowed joint
+      range would be a hard stop again.  ``reach_margin_m`` shortens the robot's reach in the targets, for
+      the millimetres its leg model leaves out (hip yaw, ankle offsets); and the posture task pulls each
+      knee towards the subject's floored flexion (``knee_posture_cost``, per rad), so a swing foot whose
+      target lies a few millimetres beyond reach leaves its knee bent rather than on the stop.
+    * a planted foot is held where it landed, sole flat on z = 0 and heading kept, as an exact equality
+      constraint of the IK (``lock = "constraint"``; ``"task"`` makes it a heavy cost instead); the hold is
+      blended in over ``blend_in_frames`` and released over ``blend_out_frames``; a step between two planted
+      runs lifts the foot ``swing_clearance_m`` before it moves and lands before it stops (over
+      ``min(swing_lift_frames, n // swing_lift_fraction)`` frames of an ``n``-frame step), unless the
+      subject's foot never rises ``swing_min_lift_m`` while the other foot also moves (the body slides).
+    * the pelvis height on planted frames is the height at which the robot's own leg, bent like the
+      subject's, puts the planted sole on the floor (a smooth minimum over the planted feet, softness
+      ``pelvis_softness_m``, then min-filtered and smoothed over ``pelvis_smoothing_frames``); elsewhere the
+      subject's scaled height plus the interpolated difference.
+    * swing-foot targets never go below the floor (smooth floor, softness ``sole_softness_m``).
+    * grounding (canonicalisation) uses the robot's sole heights on the subject's planted frames.
+    """
+
+    enter_height_m: float = 0.03
+    enter_speed_m_s: float = 0.15
+    hold_height_m: float = 0.05
+    hold_speed_m_s: float = 0.50
+    min_frames: int = 3
+    min_floor_frames: int = 5
+    fallback_quantile: float = 0.05
+    knee_min_flexion_rad: float = 0.12
+    knee_softness_rad: float = 0.03
+    reach_margin_m: float = 0.002
+    knee_posture_cost: float = 0.3
+    lock: str = "constraint"
+    lock_position_cost: float = 100.0
+    lock_orientation_cost: float = 30.0
+    blend_in_frames: int = 2
+    blend_out_frames: int = 6
+    swing_lift_frames: int = 3
+    swing_lift_fraction: int = 5
+    swing_min_lift_m: float = 0.015
+    swing_clearance_m: float = 0.03
+    pelvis_softness_m: float = 0.005
+    pelvis_smoothing_frames: float = 1.0
+    sole_softness_m: float = 0.002
+    robot_contact_height_m: float = 0.02   # report: the robot's foot is planted within this height ...
+    robot_contact_speed_m_s: float = 0.15  # ... and below this horizontal sole speed
+
+
+@dataclass(frozen=True)
 class RetargetConfig:
     """How SMPL-X joints become G1 configurations.
 
@@ -78,6 +146,7 @@ class RetargetConfig:
         error_decrease: GMR's rule instead: stop when the stage error drops by less than this.
         velocity_limit: pass mink's ``VelocityLimit`` (by keyword; GMR's call silently drops it).
         collision: hands-vs-body limit, or None.
+        contacts: contact-aware legs and grounding (:class:`ContactSpec`), or None (GMR: none).
         smoothing_cutoff_hz: zero-phase low-pass on the joint trajectories after IK (0: off, the
             default: the warm-started, damped IK adds no jitter of its own, a filter would hide the input's
             jitter from the high-frequency filter, and at 8 Hz it pushed hands ~2 mm into the torso).
@@ -101,6 +170,7 @@ class RetargetConfig:
     velocity_limit: bool = True
     velocity_limits: tuple[tuple[str, float], ...] = G1_VELOCITY_LIMITS
     collision: CollisionSpec | None = field(default_factory=CollisionSpec)
+    contacts: ContactSpec | None = field(default_factory=ContactSpec)
     smoothing_cutoff_hz: float = 0.0
     joint_ranges: tuple[tuple[str, float, float], ...] = ()  # narrowed ranges (GMR's XML); empty: the model's
 
@@ -168,7 +238,7 @@ def gmr_config() -> RetargetConfig:
     return RetargetConfig(
         name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0,
         dt=0.002, max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0,
-        error_decrease=1e-3, velocity_limit=False, collision=None, smoothing_cutoff_hz=0.0,
+        error_decrease=1e-3, velocity_limit=False, collision=None, contacts=None, smoothing_cutoff_hz=0.0,
         joint_ranges=tuple(ranges),
     )
 

@@ -8,6 +8,12 @@ start.  GMR's rule instead: the stage error decreasing by less than ``error_decr
 passed to ``solve_ik`` **by keyword** (GMR passes them positionally into ``safety_break``, which
 silently drops its velocity limit).  A QP that has no solution never
 aborts the clip: the frame keeps the previous configuration and is counted in ``failed``.
+
+Held tasks (``Targets.locked``: planted feet) are passed as mink equality ``constraints`` (satisfied exactly
+by each step) with ``ContactSpec.lock = "constraint"``, else as heavy tasks (``lock_position_cost``,
+``lock_orientation_cost``).  Frame 0, which starts from the standing pose far from its targets, and any
+solve whose constrained QP is infeasible (a held foot out of reach within the limits) use the heavy tasks;
+the latter are counted in ``lock_fallback``.
 """
 
 from __future__ import annotations
@@ -31,13 +37,15 @@ UNREACHED_DISTANCE = 0.01
 @dataclass(frozen=True)
 class Solution:
     """IK output: ``qpos (T, nq)``; per frame the solves used, whether the cap stopped it, whether a QP had
-    no solution, and whether it ended farther than :data:`UNREACHED_DISTANCE` from a position target."""
+    no solution, whether it ended farther than :data:`UNREACHED_DISTANCE` from a position target, and whether
+    a held task had to be solved as a heavy task instead of a constraint."""
 
     qpos: np.ndarray
     iterations: np.ndarray
     capped: np.ndarray
     failed: np.ndarray
     unreached: np.ndarray
+    lock_fallback: np.ndarray
 
 
 def _fragment_value(name: str, table: tuple[tuple[str, float], ...], default: float) -> float:
@@ -53,6 +61,12 @@ class IKSolver:
         self.tasks = [mink.FrameTask(t.body, t.frame_type, position_cost=t.position_cost,
                                      orientation_cost=t.orientation_cost, lm_damping=config.task_lm_damping)
                       for t in config.tasks]
+        spec = config.contacts
+        self.lock_tasks = [mink.FrameTask(t.body, t.frame_type, position_cost=spec.lock_position_cost,
+                                          orientation_cost=spec.lock_orientation_cost,
+                                          lm_damping=config.task_lm_damping) if spec else None
+                           for t in config.tasks]
+        self.exact_locks = spec is not None and spec.lock == "constraint"
         self.stages = sorted({t.stage for t in config.tasks})
         self.stage_tasks = {s: [k for k, t in enumerate(config.tasks) if t.stage == s] for s in self.stages}
         joints = [model.joint(j).name for j in range(1, model.njnt)]
@@ -60,8 +74,12 @@ class IKSolver:
         if config.posture_default > 0 or config.posture_cost:
             cost = np.zeros(model.nv)
             cost[6:] = [_fragment_value(n, config.posture_cost, config.posture_default) for n in joints]
+            self.knees = np.array([7 + j for j, n in enumerate(joints) if "knee" in n])
+            if config.contacts is not None:  # knees pulled towards the subject's (floored) flexion
+                cost[self.knees - 1] = config.contacts.knee_posture_cost
             self.posture = mink.PostureTask(model, cost=cost)
             self.posture.set_target(standing_qpos)
+
         self.limits: list = [mink.ConfigurationLimit(model)]
         if config.velocity_limit:
             velocities = {n: _fragment_value(n, config.velocity_limits, 20.0) for n in joints}
@@ -97,25 +115,34 @@ class IKSolver:
         distance = segment_distance(pos[a] + axis[a], pos[a] - axis[a], pos[b] + axis[b], pos[b] - axis[b])
         return float((distance - self.model.geom_size[a, 0] - self.model.geom_size[b, 0]).min())
 
-    def _solve(self, configuration: mink.Configuration, tasks: list, clearance: float) -> tuple[np.ndarray, float]:
-        """One QP step from a configuration whose hand-body ``clearance`` is known; returns the velocity
-        and the new clearance.  With collision protection the step is halved (up to 6 times) while it
-        would make the hands penetrate the body, because the collision limit is only a linearisation."""
-        dt = self.config.dt
-        velocity = mink.solve_ik(configuration, tasks, dt, self.config.solver,
-                                 damping=self.config.damping, safety_break=False, limits=self.limits)
+    def _solve(self, configuration: mink.Configuration, tasks: list, clearance: float,
+               held: list) -> tuple[np.ndarray, float, bool]:
+        """One QP step from a configuration whose hand-body ``clearance`` is known; returns the velocity,
+        the new clearance and whether the ``held`` tasks fell back to heavy tasks.  With collision protection
+        the step is halved (up to 6 times) while it would make the hands penetrate the body, because the
+        collision limit is only a linearisation."""
+        dt, fallback = self.config.dt, False
+        try:
+            velocity = mink.solve_ik(configuration, tasks, dt, self.config.solver, damping=self.config.damping,
+                                     safety_break=False, limits=self.limits, constraints=held or None)
+        except mink.NoSolutionFound:
+            if not held:
+                raise
+            fallback = True
+            velocity = mink.solve_ik(configuration, tasks + held, dt, self.config.solver,
+                                     damping=self.config.damping, safety_break=False, limits=self.limits)
         if self.pairs is None:
             configuration.integrate_inplace(velocity, dt)
-            return velocity, clearance
+            return velocity, clearance, fallback
         start = configuration.q.copy()
         for _ in range(7):
             configuration.integrate_inplace(velocity, dt)
             after = self._clearance(configuration.data)
             if after >= min(0.0, clearance):
-                return velocity, after
+                return velocity, after, fallback
             configuration.update(start)
             velocity = velocity * 0.5
-        return np.zeros_like(velocity), clearance
+        return np.zeros_like(velocity), clearance, fallback
 
     def _position_error(self, data: mujoco.MjData, targets: np.ndarray) -> float:
         """Largest distance (m) between a position-tracked frame and its target ``(K, 3)``."""
@@ -144,20 +171,35 @@ class IKSolver:
         capped = np.zeros(frames, dtype=bool)
         failed = np.zeros(frames, dtype=bool)
         unreached = np.zeros(frames, dtype=bool)
+        lock_fallback = np.zeros(frames, dtype=bool)
+        locked = targets.locked if targets.locked is not None else np.zeros((frames, count), dtype=bool)
+        if locked.any() and self.lock_tasks[0] is None:
+            raise ValueError("Targets.locked: held tasks need RetargetConfig.contacts (a ContactSpec)")
         clearance = self._clearance(configuration.data) if self.pairs is not None else np.inf
+        posture_target = self.standing.copy()
         for t in range(frames):
+            if targets.knees is not None and self.posture is not None:
+                posture_target[self.knees] = targets.knees[t]
+                self.posture.set_target(posture_target)
+
             for k in range(count):
-                self.tasks[k].set_target(mink.SE3(wxyz_xyz=poses[t, k]))
+                task = self.lock_tasks[k] if locked[t, k] else self.tasks[k]
+                task.set_target(mink.SE3(wxyz_xyz=poses[t, k]))
             cap = cfg.first_frame_iterations if t == 0 else cfg.max_iterations
             try:
                 for stage in self.stages:
                     indices = self.stage_tasks[stage]
-                    active = [self.tasks[k] for k in indices] + ([self.posture] if self.posture else [])
+                    active = [self.tasks[k] for k in indices if not locked[t, k]]
+                    held = [self.lock_tasks[k] for k in indices if locked[t, k]]
+                    if not self.exact_locks or t == 0:
+                        active, held = active + held, []
+                    active += [self.posture] if self.posture else []
                     converged, error = False, None
                     if cfg.error_decrease is not None:
                         error = self._stage_error(configuration, indices)
                     for _ in range(cap):
-                        velocity, clearance = self._solve(configuration, active, clearance)
+                        velocity, clearance, fell_back = self._solve(configuration, active, clearance, held)
+                        lock_fallback[t] |= fell_back
                         iterations[t] += 1
                         if cfg.error_decrease is not None:
                             new_error = self._stage_error(configuration, indices)
@@ -174,4 +216,4 @@ class IKSolver:
             qpos[t] = configuration.q
             error = self._position_error(configuration.data, targets.positions[t, bodies_first])
             unreached[t] = error > UNREACHED_DISTANCE
-        return Solution(qpos, iterations, capped, failed, unreached)
+        return Solution(qpos, iterations, capped, failed, unreached, lock_fallback)

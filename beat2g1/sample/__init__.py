@@ -3,10 +3,14 @@
 from beat2g1.sample.corpus import (
     BODY_MODEL_FILE,
     BROKEN_FILES,
+    FLOOR_OFFSETS,
     LANGUAGE_DIR,
     MOTION_DEFECTS,
+    SAMPLE_VERSION,
+    TRAIT_EXPECTATIONS,
     SampleConfig,
     write_sample_corpus,
 )
 
-__all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "LANGUAGE_DIR", "MOTION_DEFECTS", "SampleConfig", "write_sample_corpus"]
+__all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "FLOOR_OFFSETS", "LANGUAGE_DIR", "MOTION_DEFECTS", "SAMPLE_VERSION",
+           "TRAIT_EXPECTATIONS", "SampleConfig", "write_sample_corpus"]

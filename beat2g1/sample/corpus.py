@@ -7,6 +7,14 @@ settings, and what each deliberately bad take or file is expected to trigger.
 It is synthetic data for offline runs and tests: six invented speakers, three takes each, speech-like
 audio, MFA-style alignments, and SMPL-X poses for the stand-in body model (``standin_body_model.npz``,
 written beside the tree).  It is not BEAT2 and not SMPL-X.
+
+Motion (version 2) behaves like real BEAT2 motion measured through the stand-in (shared notes,
+contacts.md §1): near-straight knees, 1-3 real steps per take with the other foot planted, about a metre
+of pelvis travel, one crouch-like dip of about 10 cm, 1-3 mm of smoothed mocap jitter, one glitch frame,
+and two clean takes whose floor is not at y = 0 (:data:`FLOOR_OFFSETS`).  A take's motion is the upper
+body of :mod:`beat2g1.sample.gestures`, the pelvis and legs of :mod:`beat2g1.sample.stance` (two-bone IK on
+the subject's rest skeleton) and the artefacts of :mod:`beat2g1.sample.mocap`; ``beat2g1_sample.json``
+records each take's traits and, under ``trait_expectations``, what they must and must not trigger.
 """
 
 from __future__ import annotations
@@ -17,14 +25,17 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import Audio, Beat2Motion, save_audio, save_motion, save_textgrid
-from beat2g1.sample.gestures import FPS, MotionStyle, gesture_motion
-from beat2g1.sample.script import write_script
+from beat2g1.sample.gestures import FPS, J, MotionStyle, gesture_motion
+from beat2g1.sample.mocap import Glitch, MocapNoise, add_glitch, add_jitter, glitch_frame
+from beat2g1.sample.script import Script, write_script
 from beat2g1.sample.speech import SAMPLE_RATE, Voice, synthesize
-from beat2g1.smplx import StandinConfig, standing_trans, write_standin_body_model
+from beat2g1.sample.stance import STANCE_JOINTS, LegGeometry, plan_stance, sliding_offset, stance_motion
+from beat2g1.smplx import BodyModel, StandinConfig, joint_fk, load_body_model, rest_joints, write_standin_body_model
 
-SAMPLE_VERSION = 1
+SAMPLE_VERSION = 2
 LANGUAGE_DIR = "beat_english_v2.0.0"
 BODY_MODEL_FILE = "standin_body_model.npz"
 
@@ -46,6 +57,42 @@ MOTION_DEFECTS = {
     "6_farid_0_87_87": ("feet_sliding", "foot_contact", "the body glides while the legs stay still"),
     "2_bram_0_2_2": ("length_mismatch", "duration", "the motion stops 6 s before the speech does"),
 }
+#: Clean takes recorded with the floor away from y = 0 (m, Y-up, the whole take shifted), like PHUMA's floor
+#: at y = 1.35 - pelvis height: per-clip grounding must remove it.
+FLOOR_OFFSETS = {"3_cleo_0_1_1": 0.30, "6_farid_0_2_2": -0.20}
+#: What the realistic traits of version 2 must and must not trigger downstream (written to beat2g1_sample.json).
+TRAIT_EXPECTATIONS = {
+    "knees": {"what": "near-straight knees, flexion 4-25 degrees (standing 5-12, more in the dip and swings)",
+              "must": "be retargeted without chattering on the G1 knee's hyperextension stop",
+              "must_not": "trigger high_frequency, smoothness or joint_continuity"},
+    "steps": {"what": "1-3 real steps per take: the ankle lifts 4-12 cm and lands 10-28 cm away, turned up to "
+                      "0.2 rad, the other foot planted; the pelvis moves over the new support",
+              "must": "keep the stance foot fixed (no sliding) and be seen as a swing, not a contact",
+              "must_not": "trigger foot_contact (sliding, floating or penetration) or set the ground"},
+    "pelvis_travel": {"what": "about 1 m of horizontal pelvis path per take (steps, weight shifts, sway)",
+                      "must_not": "trigger joint_continuity (root jumps) or make the feet slide"},
+    "dip": {"what": "one crouch-like dip of the pelvis of 8-12 cm per take, knees bent, feet planted",
+            "must_not": "set the ground (a floor from the lowest frame would float every standing frame) or "
+                        "trigger foot_contact"},
+    "noise": {"what": "1-3 mm of smoothed (Gaussian, 2 frames) jitter on every body joint's position",
+              "must_not": "trigger high_frequency (its velocity energy share above 6 Hz stays well below 0.25) "
+                          "or make a planted foot count as sliding"},
+    "glitch": {"what": "one frame per take on which the whole body drops 2-3 cm",
+               "must_not": "set the ground (a single minimum latches onto it), or drop its clip"},
+    "floor_offset": {"what": "two clean takes whose floor is at y = +0.30 m and -0.20 m (FLOOR_OFFSETS)",
+                     "must": "be removed by per-clip grounding (soles on z = 0 after retargeting)",
+                     "must_not": "trigger foot_contact (floating or penetration)"},
+    "all": {"must_not": "make any clip of a clean take be dropped by a quality filter"},
+}
+#: How each take's ``motion`` record in beat2g1_sample.json reads.
+MOTION_RECORD = (
+    "Times in s from the take's start, lengths in m, angles in rad, positions in BEAT2's Y-up world as (x, z) "
+    "ankle ground positions (Z-up after FK: (x, -z)), floor at y = 0 before floor_offset_m. steps: foot, lift "
+    "and land times, peak ankle lift (height), start/end ground positions, foot headings, peak toe-up pitch, "
+    "length_m. dip: deepest from time to time + hold, depth, down/up durations, forward pelvis pitch. glitch: "
+    "frame index and depth_m of the one-frame drop of the whole body. noise: MocapNoise settings and the "
+    "measured joint-position jitter RMS over body joints 0-21 (joint_rms_m). pelvis_path_clean_m: horizontal "
+    "pelvis path without jitter. knee_flexion_standing_deg: planned flexion of the straighter standing knee.")
 #: Extra takes whose files are broken, and the typed error the reader must raise.
 BROKEN_FILES = {
     "1_ada_0_3_3": ("motion", "truncated npz", "MotionFileError"),
@@ -56,20 +103,71 @@ BROKEN_FILES = {
 
 @dataclass(frozen=True)
 class SampleConfig:
-    """Generator settings (version 1)."""
+    """Generator settings (version 2).  ``mocap_artefacts = False`` writes the same takes without the jitter
+    and the glitch frame (for measuring them); everything else is identical."""
 
     version: int = SAMPLE_VERSION
     seed: int = 20261212
     min_take_seconds: float = 30.0
     max_take_seconds: float = 60.0
+    mocap_artefacts: bool = True
+    noise_rms_m: tuple[float, float] = (0.0015, 0.0025)  # range of the per-take joint-position jitter (RMS)
 
 
 def _take_rng(config: SampleConfig, speaker: int, take: int) -> np.random.Generator:
     return np.random.default_rng([config.seed, speaker, take])
 
 
+#: Joint-position jitter RMS (m, body joints 0-21) per radian of ``MocapNoise.angle_rad`` on the stand-in, with
+#: ``trans_m = 0.3 x`` the target RMS (measured: the recorded ``joint_rms_m`` lands within 1.6-2.6 mm for
+#: targets of 1.5-2.5 mm).
+_RMS_PER_RAD = 1.1
+
+
+def _floor_y(model: BodyModel, betas: np.ndarray) -> float:
+    """Model-frame y of the rest mesh's lowest vertex (the soles) for these betas."""
+    vertices = model.v_template + model.shapedirs[:, :, :betas.size] @ betas.astype(np.float64)
+    return float(vertices[:, 1].min())
+
+
+def _take_motion(poses: np.ndarray, betas: np.ndarray, take_id: str, duration: float, style: MotionStyle,
+                 model: BodyModel, script: Script, config: SampleConfig, seeds: list[int]):
+    """Poses (T, 165) and trans (T, 3) of a take: upper body + stance + artefacts; and the trait record."""
+    frames = poses.shape[0]
+    rest = rest_joints(model, betas)
+    legs = LegGeometry.from_rest(rest, _floor_y(model, betas))
+    stance_rng, noise_rng = (np.random.default_rng([*seeds, k]) for k in (1, 2))
+    plan = plan_stance(stance_rng, duration, style.facing, legs, moving=style.defect != "feet_sliding")
+    lower = stance_motion(plan, legs, frames, FPS)
+    rotvec = poses.reshape(frames, 55, 3).astype(np.float64)
+    rotvec[:, list(STANCE_JOINTS)] = lower.rotvecs
+    rotvec[:, J["spine1"]] = (Rotation.from_rotvec(lower.spine_correction)
+                              * Rotation.from_rotvec(rotvec[:, J["spine1"]])).as_rotvec()
+    poses, trans = rotvec.reshape(frames, 165), lower.trans
+    if style.defect == "feet_sliding":  # the body glides about while the legs stay still
+        trans = trans + sliding_offset(frames, FPS)
+    target = float(noise_rng.uniform(*config.noise_rms_m))
+    noise = MocapNoise(angle_rad=target / _RMS_PER_RAD, trans_m=0.3 * target)
+    glitch = Glitch(frame=glitch_frame(script, frames, noise_rng, FPS), depth_m=float(noise_rng.uniform(0.02, 0.03)))
+    record = {"steps": [{**asdict(s), "length_m": s.length} for s in plan.steps],
+              "dip": asdict(plan.dip) if plan.dip else None,
+              "knee_flexion_standing_deg": float(np.degrees(plan.knee_flexion)),
+              "pelvis_path_clean_m": float(np.linalg.norm(np.diff(lower.trans[:, [0, 2]], axis=0), axis=1).sum())}
+    if config.mocap_artefacts:
+        clean = joint_fk(rest, poses, trans, z_up=False).positions[:, :22]
+        poses, trans = add_jitter(poses, trans, noise, noise_rng)
+        jitter = joint_fk(rest, poses, trans, z_up=False).positions[:, :22] - clean
+        record["noise"] = {**asdict(noise), "joint_rms_m": float(np.sqrt((jitter ** 2).sum(-1).mean()))}
+        trans = add_glitch(trans, glitch)
+        record["glitch"] = asdict(glitch)
+    offset = FLOOR_OFFSETS.get(take_id, 0.0)
+    trans = trans + (0.0, offset, 0.0)
+    record["floor_offset_m"] = offset
+    return poses, trans, record
+
+
 def _write_take(root: Path, take_id: str, speaker: tuple, take: int, config: SampleConfig, body: StandinConfig,
-                defect: str | None) -> dict:
+                model: BodyModel, defect: str | None) -> dict:
     speaker_id, _, female, f0, _ = speaker
     rng = _take_rng(config, speaker_id, take)
     duration = float(rng.uniform(config.min_take_seconds, config.max_take_seconds))
@@ -82,15 +180,17 @@ def _write_take(root: Path, take_id: str, speaker: tuple, take: int, config: Sam
     style = MotionStyle(gesture_rate=float(rng.uniform(0.45, 0.8)), amplitude=float(rng.uniform(0.8, 1.2)),
                         right_handed=0.75 if speaker_id % 2 else 0.35, facing=float(rng.uniform(-0.5, 0.5)),
                         defect=defect)
-    poses, offset, voiced = gesture_motion(script, frames, style, rng)
+    poses, voiced = gesture_motion(script, frames, style, rng)
     betas = np.zeros(body.num_betas, np.float32)
     betas[:4] = rng.normal(0.0, 0.6, 4)
     if defect == "beyond_reach":
         betas[0] = 3.0  # a subject about 15 % taller
+    poses, trans, traits = _take_motion(poses, betas, take_id, frames / FPS, style, model, script, config,
+                                        [config.seed, speaker_id, take])
     expressions = np.zeros((frames, body.num_expressions))
     expressions[:, 0] = 0.8 * voiced
     expressions[:, 1] = 0.2 * np.sin(2 * np.pi * 0.1 * np.arange(frames) / FPS)
-    motion = Beat2Motion(poses=poses.astype(np.float32), trans=standing_trans(body) + offset, betas=betas,
+    motion = Beat2Motion(poses=poses.astype(np.float32), trans=trans, betas=betas,
                          expressions=expressions, mocap_frame_rate=FPS, model="smplx2020", gender="neutral")
     save_motion(root / "smplxflame_30" / f"{take_id}.npz", motion)
     # BEAT2 stores some takes as IEEE float32 WAV and others as PCM16.
@@ -99,7 +199,7 @@ def _write_take(root: Path, take_id: str, speaker: tuple, take: int, config: Sam
     words, phones = script.alignment()
     save_textgrid(root / "textgrid" / f"{take_id}.TextGrid", words, script.duration, phones)
     return {"id": take_id, "frames": frames, "audio_seconds": script.duration, "words": len(words),
-            "style": asdict(style)}
+            "style": asdict(style), "motion": traits}
 
 
 def _break_files(root: Path, take_id: str, part: str) -> None:
@@ -124,6 +224,9 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
     for folder in ("smplxflame_30", "wave16k", "textgrid"):
         (root / folder).mkdir(parents=True, exist_ok=True)
     body = StandinConfig()
+    model_path = Path(body_model) if body_model else out / BODY_MODEL_FILE
+    write_standin_body_model(model_path, body)
+    model = load_body_model(model_path)
     takes, split_rows = [], []
     for speaker in SPEAKERS:
         speaker_id, name, _, _, numbers = speaker
@@ -133,7 +236,7 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
             if take == 3 and broken is None:
                 continue
             defect = MOTION_DEFECTS.get(take_id, (None,))[0]
-            record = _write_take(root, take_id, speaker, take, config, body, defect)
+            record = _write_take(root, take_id, speaker, take, config, body, model, defect)
             if broken:
                 _break_files(root, take_id, broken[0])
                 record["broken"] = {"file": broken[0], "what": broken[1], "expected_error": broken[2]}
@@ -148,10 +251,9 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
         "# beat2g1 sample corpus (synthetic)\n\nGenerated by `beat2g1 sample`: invented speakers, synthetic\n"
         "speech-like audio and SMPL-X poses for the beat2g1 stand-in body model. Same layout and file formats as\n"
         "BEAT2 (beat_english_v2.0.0); not BEAT2 data. See ../beat2g1_sample.json for what each take contains.\n")
-    model_path = Path(body_model) if body_model else out / BODY_MODEL_FILE
-    write_standin_body_model(model_path, body)
     (out / "beat2g1_sample.json").write_text(json.dumps({
         "sample_version": SAMPLE_VERSION, "config": asdict(config), "body_model": os.path.relpath(model_path, out),
-        "body_model_config": asdict(body), "takes": takes,
+        "body_model_config": asdict(body), "trait_expectations": TRAIT_EXPECTATIONS,
+        "motion_record": MOTION_RECORD, "takes": takes,
     }, indent=1) + "\n")
     return root

@@ -8,11 +8,11 @@ subject's left = +x.  A take is built from:
 * beat gestures on stressed words: the upper arm swings from its rest direction towards a
   stroke direction while the elbow flexes, peaking just after the stressed syllable's onset
   (preparation 0.35 s, hold 0.1 s, retraction 0.5 s); overlapping strokes blend continuously;
-* head nods (10 degrees of head pitch) on some stressed words, jaw opening on voiced syllables;
-* weight shifts every 8-15 s: the pelvis moves up to 3 cm sideways while both hips and ankles roll
-  by the angle that keeps the feet planted (legs stay straight and parallel).
+* head nods (10 degrees of head pitch) on some stressed words, jaw opening on voiced syllables.
 
-:class:`MotionStyle` carries the per-speaker choices and the deliberate defects of some takes.
+The pelvis, legs and root translation (feet, steps, weight shifts, the dip) come from
+:mod:`beat2g1.sample.stance`; :class:`MotionStyle` carries the per-speaker choices and the deliberate
+defects of some takes.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from beat2g1.sample.script import Script
 from beat2g1.smplx import JOINT_NAMES
@@ -37,8 +36,7 @@ class MotionStyle:
     gesture_rate: float = 0.6      # probability that a stressed content word gets a stroke
     amplitude: float = 1.0         # scales stroke directions' departure from rest and elbow flexion
     right_handed: float = 0.7      # probability that a stroke uses the right arm
-    facing: float = 0.0            # constant heading of the pelvis about +y
-    leg_length: float = 0.85       # hip joint to floor, for the weight-shift compensation
+    facing: float = 0.0            # initial heading of the body about +y (the stance's feet set it later)
     defect: str | None = None      # one of DEFECTS, or None for a clean take
 
 
@@ -99,11 +97,8 @@ def _arm(t, strokes, side: str, style: MotionStyle, rng: np.random.Generator):
 
 
 def gesture_motion(script: Script, frames: int, style: MotionStyle, rng: np.random.Generator):
-    """Return ``poses (T, 165)`` axis-angle and ``pelvis_offset (T, 3)`` metres (Y-up) for a take.
-
-    ``pelvis_offset`` is the displacement of the pelvis from its standing position (weight shifts,
-    and for the ``feet_sliding`` defect a drift with the legs held still).
-    """
+    """Return ``poses (T, 165)`` axis-angle of the upper body (pelvis and legs zero) and ``voiced (T,)``,
+    the 0-1 voicing envelope (it drives the jaw and the jaw-drop expression)."""
     t = np.arange(frames) / FPS
     rotvec = np.zeros((frames, 55, 3))
     stressed = [w.syllables[w.stressed_syllable][0] for w in script.words if w.stressed_syllable >= 0]
@@ -140,22 +135,4 @@ def gesture_motion(script: Script, frames: int, style: MotionStyle, rng: np.rand
         for start, end in word.syllables:
             voiced = np.maximum(voiced, _pulse(t, (start + end) / 2, 0.06, (end - start) * 0.4, 0.08))
     rotvec[:, J["jaw"]] = _about("x", np.radians(6.0) * voiced)
-
-    # Weight shifts along the body's lateral axis (x in the body frame), feet kept planted.
-    lateral = np.zeros(frames)
-    clock, position = float(rng.uniform(2.0, 6.0)), 0.0
-    while clock < t[-1]:
-        target = float(rng.uniform(-0.03, 0.03))
-        lateral += (target - position) * _smoothstep((t - clock) / 1.5)
-        position, clock = target, clock + float(rng.uniform(8.0, 15.0))
-    tilt = -np.arcsin(lateral / style.leg_length)
-    for name in ("left_hip", "right_hip"):
-        rotvec[:, J[name]] = _about("z", tilt)
-    for name in ("left_ankle", "right_ankle"):
-        rotvec[:, J[name]] = _about("z", -tilt)
-    facing = Rotation.from_rotvec(_about("y", np.full(frames, style.facing)))
-    offset = facing.apply(np.stack([lateral, -style.leg_length * (1 - np.cos(tilt)), np.zeros(frames)], 1))
-    if style.defect == "feet_sliding":  # the body glides about while the legs stay still
-        offset += 0.25 * np.stack([np.sin(2 * np.pi * t / 3.0), np.zeros(frames), np.sin(2 * np.pi * t / 4.0)], 1)
-    rotvec[:, J["pelvis"]] = facing.as_rotvec()
-    return rotvec.reshape(frames, 165), offset, voiced
+    return rotvec.reshape(frames, 165), voiced

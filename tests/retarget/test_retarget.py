@@ -93,12 +93,16 @@ def test_limits_hold_and_output_is_grounded_and_deterministic(retargeter):
     a, b = retargeter(wild), retargeter(wild)
     np.testing.assert_array_equal(a.motion.qpos, b.motion.qpos)
     assert np.all(a.motion.q >= robot.joint_lower - 1e-9) and np.all(a.motion.q <= robot.joint_upper + 1e-9)
-    soles = fk(a.motion.root_pos, a.motion.root_quat_wxyz, a.motion.q, robot).sole_points
-    assert soles[..., 2].min() == pytest.approx(0.0, abs=1e-9)
+    feet = fk(a.motion.root_pos, a.motion.root_quat_wxyz, a.motion.q, robot).sole_points[..., 2].min(axis=2)
+    planted = a.contacts.planted
+    assert a.canonicalization.ground_method == "planted frames"
+    assert np.median(feet[planted]) == pytest.approx(0.0, abs=1e-9)  # grounded on the planted frames
     assert a.motion.root_pos[0, :2] == pytest.approx([0.0, 0.0], abs=1e-9)
 
 
-def test_static_pose_converges_in_one_solve_after_the_first_frame(retargeter):
+def test_static_pose_converges_in_one_solve_after_the_first_frames(retargeter):
+    # Frame 0 holds the planted feet as heavy tasks (it starts far from its targets); frames 1-2 switch them to
+    # exact constraints while the hold blends in (ContactSpec.blend_in_frames) and may take one more solve.
     solution_iterations = []
     original = retargeter.solver.solve
 
@@ -112,7 +116,7 @@ def test_static_pose_converges_in_one_solve_after_the_first_frame(retargeter):
         retargeter(human(ARMS_DOWN, frames=20))
     finally:
         retargeter.solver.solve = original
-    assert np.all(solution_iterations[0][1:] == 1)
+    assert np.all(solution_iterations[0][3:] == 1) and np.all(solution_iterations[0][1:3] <= 2)
 
 
 def test_unreachable_target_finishes_and_is_recorded(retargeter):

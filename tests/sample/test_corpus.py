@@ -1,16 +1,28 @@
-"""The sample corpus: BEAT2 layout and formats, speech-like audio, plausible motion, the planned defects."""
+"""The sample corpus: BEAT2 layout and formats, speech-like audio, motion that behaves like real BEAT2
+(measured through the stand-in's FK, the figures of the shared notes' contacts.md §1), the planned defects."""
 
 import hashlib
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from beat2g1.beat2 import AudioFileError, MotionFileError, TextGridError, discover, load_take
-from beat2g1.sample import BROKEN_FILES, MOTION_DEFECTS, write_sample_corpus
+from beat2g1.sample import (
+    BROKEN_FILES,
+    FLOOR_OFFSETS,
+    MOTION_DEFECTS,
+    SAMPLE_VERSION,
+    SampleConfig,
+    write_sample_corpus,
+)
 from beat2g1.smplx import JOINT_NAMES, joint_fk, load_body_model, rest_joints
 
 J = {name: k for k, name in enumerate(JOINT_NAMES)}
+FPS = 30
+ANKLES, TOES = [J["left_ankle"], J["right_ankle"]], [J["left_foot"], J["right_foot"]]
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +46,72 @@ def joints(sample, take):
     out, _, _ = sample
     model = load_body_model(out / "standin_body_model.npz")
     return joint_fk(rest_joints(model, take.motion.betas), take.motion.poses, take.motion.trans, z_up=True)
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) of each run of True."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
+
+
+def knee_flexion(p: np.ndarray) -> np.ndarray:
+    """(T, 2) degrees: 180 - the inner angle between thigh (hip -> knee) and shin (knee -> ankle)."""
+    thigh = p[:, [J["left_knee"], J["right_knee"]]] - p[:, [J["left_hip"], J["right_hip"]]]
+    shin = p[:, ANKLES] - p[:, [J["left_knee"], J["right_knee"]]]
+    cos = (thigh * shin).sum(-1) / np.linalg.norm(thigh, axis=-1) / np.linalg.norm(shin, axis=-1)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+class Measured:
+    """One clean take measured through the stand-in FK (Z-up: z is height, x/y horizontal)."""
+
+    def __init__(self, take, positions: np.ndarray, meta: dict, ankle_over_sole: float):
+        self.take, self.p, self.meta = take, positions, meta
+        self.ankle_over_sole = ankle_over_sole       # rest ankle joint above the rest mesh's soles (m)
+        self.base = np.median(self.p[:, ANKLES, 2], axis=0)          # planted ankle heights (2,)
+        self.toe_base = np.median(self.p[:, TOES, 2], axis=0)
+        self.lift = self.p[:, ANKLES, 2] - self.base                 # (T, 2)
+        self.swings = [runs(self.lift[:, k] > 0.02) for k in range(2)]
+        near_swing = np.zeros((self.p.shape[0], 2), bool)
+        for k in range(2):
+            for a, b in self.swings[k]:
+                near_swing[max(a - 10, 0):b + 10, k] = True
+        self.planted = ~near_swing & (self.lift < 0.01) & (self.p[:, TOES, 2] - self.toe_base < 0.01)
+        pelvis = self.p[:, J["pelvis"], 2]
+        self.pelvis_smooth = np.median(np.stack([np.roll(pelvis, k) for k in range(-2, 3)]), axis=0)
+        self.pelvis_standing = float(np.median(pelvis))
+
+
+def expected_ground(step_xz) -> np.ndarray:
+    """A recorded Y-up ground position (x, z) in the Z-up frame's (x, y)."""
+    return np.array([step_xz[0], -step_xz[1]])
+
+
+@pytest.fixture(scope="module")
+def measured(sample, loaded):
+    out, _, _ = sample
+    model = load_body_model(out / "standin_body_model.npz")
+    meta = {t["id"]: t for t in json.loads((out / "beat2g1_sample.json").read_text())["takes"]}
+    result = {}
+    for take_id, take in loaded.items():
+        if take_id in MOTION_DEFECTS:
+            continue
+        betas = take.motion.betas.astype(np.float64)
+        rest = rest_joints(model, betas)
+        vertices = model.v_template + model.shapedirs[:, :, :betas.size] @ betas
+        positions = joint_fk(rest, take.motion.poses, take.motion.trans, z_up=True).positions
+        result[take_id] = Measured(take, positions, meta[take_id], float(rest[J["left_ankle"], 1]
+                                                                          - vertices[:, 1].min()))
+    assert len(result) == 13
+    return result
+
+
+@pytest.fixture(scope="module")
+def twin(tmp_path_factory):
+    """The same corpus without mocap artefacts (jitter, glitch), to measure them by difference."""
+    out = tmp_path_factory.mktemp("twin")
+    root = write_sample_corpus(out, SampleConfig(mocap_artefacts=False))
+    return out, {str(f.take_id): f for f in discover(root).takes}
 
 
 def test_layout_speakers_and_split(sample):
@@ -93,21 +171,135 @@ def test_audio_is_speech_like(loaded):
     assert corr[lag] > 0.3 * corr[0] and 80 <= rate / lag <= 300
 
 
-def test_clean_motion_stands_on_the_floor_with_hands_outside_the_torso(sample, loaded):
-    for take_id, take in loaded.items():
-        if take_id in MOTION_DEFECTS:
-            continue
-        poses = joints(sample, take)
-        feet = poses.positions[:, [J["left_ankle"], J["right_ankle"], J["left_foot"], J["right_foot"]]]
-        assert np.ptp(feet[..., 2], axis=0).max() < 0.02  # planted feet: no vertical motion beyond 2 cm
-        speed = np.linalg.norm(np.diff(feet, axis=0), axis=-1).max() * 30
-        assert speed < 0.3  # m/s: no sliding
-        head, pelvis = poses.positions[:, J["head"], 2], poses.positions[:, J["pelvis"], 2]
+def test_clean_motion_is_upright_with_hands_outside_the_torso(measured):
+    for m in measured.values():
+        head, pelvis = m.p[:, J["head"], 2], m.p[:, J["pelvis"], 2]
         assert np.all(head > pelvis + 0.4)
-        chest = poses.positions[:, J["spine3"]]
+        chest = m.p[:, J["spine3"]]
         for wrist in ("left_wrist", "right_wrist"):
-            distance = np.linalg.norm(poses.positions[:, J[wrist]] - chest, axis=1)
-            assert distance.min() > 0.15
+            assert np.linalg.norm(m.p[:, J[wrist]] - chest, axis=1).min() > 0.15
+
+
+def test_knees_are_near_straight(measured):
+    for take_id, m in measured.items():
+        flexion = knee_flexion(m.p)
+        assert np.percentile(flexion, 5) >= 4.0, take_id
+        assert np.percentile(flexion, 95) <= 25.5, take_id
+        standing = m.planted.all(axis=1)
+        for a, b in runs(m.pelvis_smooth < m.pelvis_standing - 0.02):  # not in (or a second around) the dip
+            standing[max(a - FPS, 0):b + FPS] = False
+        assert standing.mean() > 0.6
+        assert 5.0 <= np.median(flexion[standing]) <= 12.0, take_id
+        assert 4.0 <= np.percentile(flexion[standing], 5) and np.percentile(flexion[standing], 95) <= 16.0, take_id
+
+
+def test_steps_lift_a_foot_and_land_it_elsewhere_with_the_other_planted(measured):
+    for take_id, m in measured.items():
+        recorded = m.meta["motion"]["steps"]
+        swings = [(k, a, b) for k in range(2) for a, b in m.swings[k]]
+        assert 1 <= len(swings) <= 3 and len(swings) == len(recorded), take_id
+        for k, a, b in swings:
+            step = min(recorded, key=lambda s: abs((s["lift"] + s["land"]) / 2 - (a + b) / 2 / FPS))
+            assert ["left", "right"][k] == step["foot"] and abs((step["lift"] + step["land"]) / 2
+                                                                 - (a + b) / 2 / FPS) < 0.1
+            assert 0.03 <= m.lift[a:b, k].max() <= 0.15                                   # the ankle lifts
+            assert 0.02 <= (m.p[a:b, TOES[k], 2] - m.toe_base[k]).max() <= 0.18           # and the toes
+            before = np.median(m.p[a - 12:a - 6, ANKLES[k], :2], axis=0)
+            after = np.median(m.p[b + 6:b + 12, ANKLES[k], :2], axis=0)
+            assert 0.10 <= np.linalg.norm(after - before) <= 0.30                         # lands elsewhere
+            assert np.linalg.norm(after - expected_ground(step["end"])) < 0.01            # where it was asked
+            other = m.p[a - 12:b + 12, [ANKLES[1 - k], TOES[1 - k]], :2]
+            assert np.ptp(other, axis=0).max() < 0.01                                     # the other stays put
+            # The pelvis is over the stance foot at take-off and over the new support a second after landing.
+            lift_frame, land_frame = round(step["lift"] * FPS), round(step["land"] * FPS)
+            pelvis = m.p[lift_frame, J["pelvis"], :2]
+            ankles = m.p[lift_frame, ANKLES, :2]
+            assert np.linalg.norm(pelvis - ankles[1 - k]) < np.linalg.norm(pelvis - ankles[k])
+            late = min(land_frame + FPS, m.p.shape[0] - 1)
+            centre = m.p[late, ANKLES, :2].mean(axis=0)
+            assert np.linalg.norm(m.p[late, J["pelvis"], :2] - centre) < 0.05
+
+
+def test_planted_feet_stay_put(measured):
+    for take_id, m in measured.items():
+        for k in range(2):
+            for joint in (ANKLES[k], TOES[k]):
+                speed = np.linalg.norm(np.diff(m.p[:, joint, :2], axis=0), axis=1) * FPS
+                planted = m.planted[1:, k] & m.planted[:-1, k]
+                assert planted.mean() > 0.8
+                assert np.median(speed[planted]) < 0.02 and np.percentile(speed[planted], 95) < 0.04, take_id
+
+
+def test_pelvis_travels_about_a_metre(measured):
+    paths = [np.linalg.norm(np.diff(m.p[:, J["pelvis"], :2], axis=0), axis=1).sum() for m in measured.values()]
+    assert 0.5 <= min(paths) and max(paths) <= 1.6
+    assert 0.8 <= np.mean(paths) <= 1.2
+
+
+def test_one_dip_of_about_ten_centimetres_with_the_feet_planted(measured):
+    for take_id, m in measured.items():
+        low = runs(m.pelvis_smooth < m.pelvis_standing - 0.04)
+        assert len(low) == 1, take_id
+        a, b = low[0]
+        depth = m.pelvis_standing - m.pelvis_smooth[a:b].min()
+        assert 0.08 <= depth <= 0.13, take_id
+        dip = m.meta["motion"]["dip"]
+        assert abs(depth - dip["depth"]) < 0.015 and dip["time"] - 0.5 < a / FPS < dip["time"] + dip["hold"]
+        assert m.planted[a:b].all()
+        assert np.ptp(m.p[a:b][:, ANKLES + TOES, :2], axis=0).max() < 0.01
+        assert knee_flexion(m.p[a:b]).max() > 30.0  # the knees bend
+
+
+def test_one_glitch_frame_sets_the_lowest_ankle(measured):
+    for take_id, m in measured.items():
+        z = m.p[:, J["pelvis"], 2]
+        spike = z[1:-1] - 0.5 * (z[:-2] + z[2:])
+        glitch = m.meta["motion"]["glitch"]
+        assert np.flatnonzero(spike < -0.01).tolist() == [glitch["frame"] - 1], take_id  # one frame, lower
+        assert 0.018 <= -spike[glitch["frame"] - 1] <= 0.032
+        lowest = m.p[:, ANKLES, 2].min(axis=1)
+        assert int(np.argmin(lowest)) == glitch["frame"]
+        assert 0.018 <= m.base.min() - lowest.min() <= 0.035  # below the median stance height: a biased floor
+
+
+def test_floor_is_at_zero_except_for_the_offset_takes(measured):
+    assert set(FLOOR_OFFSETS) <= set(measured)
+    assert any(v > 0 for v in FLOOR_OFFSETS.values()) and any(v < 0 for v in FLOOR_OFFSETS.values())
+    for take_id, m in measured.items():
+        floor = m.p[:, ANKLES, 2][m.planted] - m.ankle_over_sole
+        assert np.median(floor) == pytest.approx(FLOOR_OFFSETS.get(take_id, 0.0), abs=0.003), take_id
+        assert m.meta["motion"]["floor_offset_m"] == FLOOR_OFFSETS.get(take_id, 0.0)
+
+
+def high_frequency_share(q: np.ndarray, cutoff: float = 6.0) -> float:
+    """The high_frequency filter's statistic on (T, n) angles: velocity energy share above ``cutoff`` Hz."""
+    x = np.diff(q, axis=0) * FPS
+    x = (x - x.mean(axis=0)) * np.hanning(x.shape[0])[:, None]
+    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    return float(power[np.fft.rfftfreq(x.shape[0], 1 / FPS) > cutoff].sum() / power[1:].sum())
+
+
+def test_mocap_jitter_is_millimetres_and_smooth(sample, measured, twin):
+    out, twin_files = twin
+    model = load_body_model(out / "standin_body_model.npz")
+    for take_id, m in measured.items():
+        clean = load_take(twin_files[take_id]).motion
+        assert np.array_equal(clean.betas, m.take.motion.betas)
+        reference = joint_fk(rest_joints(model, clean.betas), clean.poses, clean.trans, z_up=True).positions
+        jitter = m.p[:, :22] - reference[:, :22]
+        frame = m.meta["motion"]["glitch"]["frame"]
+        others = np.delete(jitter, frame, axis=0)
+        rms = np.sqrt((others ** 2).sum(-1).mean())
+        assert 0.001 <= rms <= 0.003, take_id
+        assert rms == pytest.approx(m.meta["motion"]["noise"]["joint_rms_m"], rel=0.05)
+        assert np.abs(others).max() < 0.02
+        # The glitch frame: the whole body 2-3 cm lower.
+        drop = -jitter[frame, :, 2] + np.median(others[..., 2])
+        assert np.all((0.017 <= drop) & (drop <= 0.033))
+        # Smoothed like optical mocap noise: little velocity energy above 6 Hz, in the noise and in the take.
+        angles = m.take.motion.poses[:, 3:66].astype(np.float64)
+        assert high_frequency_share(angles - clean.poses[:, 3:66]) < 0.05
+        assert high_frequency_share(angles) < 0.05, take_id
 
 
 def test_defects_are_present(sample, loaded):
@@ -127,11 +319,32 @@ def test_defects_are_present(sample, loaded):
     slide = joints(sample, by_kind["feet_sliding"])
     feet = slide.positions[:, [J["left_ankle"], J["right_ankle"]], :2]
     assert (np.linalg.norm(np.diff(feet, axis=0), axis=-1) * 30).max() > 0.3
+    relative = slide.positions[:, ANKLES] - slide.positions[:, [J["pelvis"]]]
+    assert relative.std(axis=0).max() < 0.01  # the legs stay still relative to the pelvis
+
+
+def test_traits_and_expectations_are_recorded(sample, measured):
+    out, _, _ = sample
+    meta = json.loads((out / "beat2g1_sample.json").read_text())
+    assert meta["sample_version"] == SAMPLE_VERSION == 2
+    expectations = meta["trait_expectations"]
+    assert {"knees", "steps", "pelvis_travel", "dip", "noise", "glitch", "floor_offset", "all"} <= set(expectations)
+    assert "foot_contact" in expectations["steps"]["must_not"] and "ground" in expectations["glitch"]["must_not"]
+    for m in measured.values():
+        motion = m.meta["motion"]
+        for step in motion["steps"]:
+            assert step["lift"] < step["land"] and 0.10 <= step["length_m"] <= 0.30 and 0.03 <= step["height"] <= 0.15
+        assert 0.08 <= motion["dip"]["depth"] <= 0.12 and 0.02 <= motion["glitch"]["depth_m"] <= 0.03
+        assert {"angle_rad", "trans_m", "smoothing_frames", "joint_rms_m"} <= set(motion["noise"])
 
 
 def test_generation_is_deterministic(sample, tmp_path):
+    """Same bytes for the same config, generated again in another process."""
     out, root, _ = sample
-    again = write_sample_corpus(tmp_path)
+    code = "import sys; from beat2g1.sample import write_sample_corpus; write_sample_corpus(sys.argv[1])"
+    subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=True)
+    again = tmp_path / root.name
+    assert (out / "beat2g1_sample.json").read_bytes() == (tmp_path / "beat2g1_sample.json").read_bytes()
     for path in sorted(root.rglob("*")):
         if path.is_file():
             twin = again / path.relative_to(root)

@@ -1,0 +1,246 @@
+"""A folder of SMPL-X parameter files as a ``beat2g1 build`` source (``--motions DIR``) beside BEAT2.
+
+Files.  Every ``.npy``/``.npz`` below ``DIR`` (dotfiles skipped), read by :func:`beat2g1.smplx.load_params` (PHUMA,
+AMASS, smplx-package or BEAT2 layout) with the :class:`MotionsConfig` flags.  A file's **take id** is its path below
+``DIR`` without the suffix, parts joined by ``_`` and every character outside ``[A-Za-z0-9_-]`` replaced by ``_`` (so
+clip ids are valid benchmark names); two files with the same take id are a discovery problem (the later one, in
+path order, is quarantined).  Its **speaker** is :func:`beat2g1.smplx.speaker_of`: the folder below ``DIR`` (parts
+joined by ``_``; for AMASS ``DATASET/SUBJECT/*.npz`` that is ``DATASET_SUBJECT``), or ``"motions"`` for a file
+directly in ``DIR``.
+
+Clips.  There are no words to cut at, so the segment stage cuts each file (at 30 fps, after resampling) of ``T``
+frames into the fewest equal consecutive windows of at most ``SegmentConfig.max_clip_frames`` (600) frames:
+``n = ceil(T / max)`` windows ``[round(k T / n), round((k + 1) T / n))``, whose lengths differ by at most one frame
+(each at least ``max / 2`` when ``n > 1``).  A file shorter than ``SegmentConfig.min_clip_frames`` (60) is one clip
+if it has at least :attr:`MotionsConfig.min_frames` (32, the benchmark's FGD window), else it is quarantined with
+:class:`ClipTooShortError`.  Clip ids are ``{take}-{start frame:06d}`` like BEAT2's; ``emotion`` is ``"unknown"``,
+the transcript empty and there are no words.
+
+Audio.  There is none, but every dataset row carries a non-nullable 16 kHz FLAC ``audio`` column, so each clip gets
+an all-zero (silent) track of the motion's length (``round(T / 30 * 16000)`` samples: the duration filter compares
+like lengths and passes), flagged as such in every clip's ``provenance.audio`` (:data:`SILENT_AUDIO`) beside
+``provenance.source`` (the :class:`~beat2g1.smplx.MotionSource` record, path relative to ``DIR``) and in the
+manifest's ``stage_configs.motions.audio``.  Silent FLAC costs a few bytes per second.  Audio-conditioned models and
+the beat-alignment metric have nothing to learn from such clips: keep motion-only datasets apart from speech.
+
+Cache key of the segment stage: the file's sha256, its take id, speaker and relative path, :class:`MotionsConfig`
+(flags included), the segment configuration, the loader's :data:`~beat2g1.smplx.PARAMS_VERSION` and the body
+model's sha256 (the exact Z-up conversion uses its rest pelvis); the retarget and statistics stages are BEAT2's.
+
+Split (:meth:`beat2g1.pipeline.SplitConfig.assign_motions`).  ``speakers``: the ``held_out`` speakers, by default
+the last ``num_held_out`` (3) by name but never all of them, form ``val``; a folder with one speaker (all files
+directly in ``DIR``) holds nothing out (every clip is ``train``, and the manifest's split says so).  ``csv``:
+``DIR/train_test_split.csv`` with columns ``id,type`` (id = take id, type one of train/val/test/additional);
+unlisted files are ``unlisted``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+from collections import Counter
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from beat2g1.beat2 import AUDIO_SAMPLE_RATE, SPLIT_FILE, SPLITS, Audio, Beat2Error, SplitFileError
+from beat2g1.clip_files import ClipRecord, write_clip
+from beat2g1.hashing import file_sha256
+from beat2g1.pipeline.cache import StageCache, stage_key
+from beat2g1.pipeline.stages import Job, Quarantined, TakeResult, run_clip_stages, worker_body_model
+from beat2g1.retarget.run import UNKNOWN_EMOTION
+from beat2g1.smplx import PARAMS_VERSION, UP_AXES, ParamsFileError, find_params_files, load_params, speaker_of
+
+MOTIONS_CONFIG_VERSION = 1
+MOTIONS_SEGMENT_VERSION = 1
+#: What every motion-only clip's ``provenance.audio`` (and the manifest) says about its audio column.
+SILENT_AUDIO = ("silent placeholder: the source is motion only (SMPL-X parameter file); the audio column holds "
+                "zeros of the motion's length")
+_UNSAFE = re.compile(r"[^A-Za-z0-9_-]")
+
+
+class ClipTooShortError(ParamsFileError):
+    """A parameter file too short to make a clip (fewer than ``MotionsConfig.min_frames`` frames at 30 fps)."""
+
+
+@dataclass(frozen=True)
+class MotionsConfig:
+    """How a folder of SMPL-X parameter files becomes clips (version 1); recorded in the manifest.
+
+    Attributes:
+        up_axis: ``"y"``/``"z"`` for files whose format does not fix it (``load_params(up_axis=)``), or None.
+        fps: source rate for files that store none (``load_params(fps=)``), or None.
+        min_frames: a file shorter than ``SegmentConfig.min_clip_frames`` is kept as one clip if it has at least
+            this many frames (at 30 fps), else quarantined.
+    """
+
+    version: int = MOTIONS_CONFIG_VERSION
+    up_axis: str | None = None
+    fps: float | None = None
+    min_frames: int = 32
+
+    def __post_init__(self) -> None:
+        if self.up_axis is not None and self.up_axis not in UP_AXES:
+            raise ValueError(f"MotionsConfig.up_axis: expected one of {UP_AXES} or None, got {self.up_axis!r}")
+        if self.fps is not None and not (math.isfinite(self.fps) and self.fps > 0):
+            raise ValueError(f"MotionsConfig.fps: expected a positive frame rate or None, got {self.fps!r}")
+        if self.min_frames < 2:
+            raise ValueError(f"MotionsConfig.min_frames: expected at least 2 frames, got {self.min_frames}")
+
+
+@dataclass(frozen=True)
+class MotionFile:
+    """One parameter file of a ``--motions`` folder.
+
+    Attributes:
+        path: the file.
+        relative: its path below the folder (POSIX), recorded in the clips' provenance.
+        take: the take id (module docstring), prefix of its clip ids.
+        speaker: the speaker (its folder below the folder, or ``"motions"``).
+    """
+
+    path: Path
+    relative: str
+    take: str
+    speaker: str
+
+
+@dataclass(frozen=True)
+class MotionsCorpus:
+    """The parameter files found under one folder: ``files`` sorted by take id, ``problems`` (take-id collisions)
+    collected rather than raised."""
+
+    root: Path
+    files: tuple[MotionFile, ...]
+    problems: tuple[Beat2Error, ...]
+
+
+def take_id(relative: str | os.PathLike[str]) -> str:
+    """Take id of a file at ``relative`` below the folder: suffix dropped, parts joined by ``_``, characters outside
+    ``[A-Za-z0-9_-]`` replaced by ``_`` (``"ACCAD/Male 1/walk.npz"`` -> ``"ACCAD_Male_1_walk"``)."""
+    relative = Path(relative)
+    return _UNSAFE.sub("_", "_".join((*relative.parent.parts, relative.stem)))
+
+
+def discover_motions(root: str | os.PathLike[str]) -> MotionsCorpus:
+    """The parameter files of a folder with their take ids and speakers (see the module docstring).
+
+    Raises:
+        ParamsFileError: ``root`` is not a folder, or holds no ``.npy``/``.npz`` file.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise ParamsFileError(root, "folder", "does not exist or is not a folder",
+                              "pass a folder of SMPL-X parameter files (.npy/.npz) to --motions")
+    files, problems, taken = [], [], {}
+    for path in find_params_files(root):
+        relative = path.relative_to(root).as_posix()
+        take = take_id(relative)
+        if take in taken:
+            problems.append(ParamsFileError(path, "take id", f"{take!r} is already the take id of {taken[take]}",
+                                            "rename one of the files (take ids are paths with unsafe characters "
+                                            "replaced by '_')"))
+            continue
+        taken[take] = relative
+        files.append(MotionFile(path, relative, take, speaker_of(path, root)))
+    if not files and not problems:
+        raise ParamsFileError(root, "folder", "holds no .npy or .npz files", "pass the folder that holds the motion "
+                              "files (it is searched recursively)")
+    return MotionsCorpus(root, tuple(sorted(files, key=lambda f: f.take)), tuple(problems))
+
+
+def read_motion_splits(root: str | os.PathLike[str]) -> dict[str, str]:
+    """``take id -> split`` from ``root/train_test_split.csv`` (columns ``id,type``; type one of train, val, test,
+    additional).
+
+    Raises:
+        SplitFileError: the file is missing or malformed (names the line and the fix).
+    """
+    path = Path(root) / SPLIT_FILE
+    fix = (f"write {SPLIT_FILE} with a header 'id,type' and one row per file (id = its take id, e.g. "
+           f"'subject1_walk' for subject1/walk.npz; type one of {', '.join(SPLITS)}), or use --split speakers")
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as handle:
+            reader = csv.DictReader(handle)
+            rows, header = list(reader), list(reader.fieldnames or [])
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise SplitFileError(path, "file", f"cannot be read ({error})", fix) from error
+    if not {"id", "type"} <= set(header):
+        raise SplitFileError(path, "header", f"needs columns id and type (found {', '.join(header) or 'none'})", fix)
+    splits: dict[str, str] = {}
+    for line, row in enumerate(rows, start=2):
+        take, split = (row["id"] or "").strip(), (row["type"] or "").strip()
+        if not take:
+            raise SplitFileError(path, f"line {line}: id", "is empty", fix)
+        if split not in SPLITS:
+            raise SplitFileError(path, f"line {line}: type", f"{split!r} for {take!r} is not one of "
+                                 f"{', '.join(SPLITS)}", fix)
+        if splits.setdefault(take, split) != split:
+            raise SplitFileError(path, f"line {line}: id", f"{take!r} is listed as both {splits[take]!r} and "
+                                 f"{split!r}", fix)
+    return splits
+
+
+def plan_windows(frames: int, max_frames: int) -> list[tuple[int, int]]:
+    """The fewest equal consecutive windows ``[start, end)`` of at most ``max_frames`` covering ``frames`` frames:
+    ``n = ceil(frames / max_frames)``, boundaries ``round(k frames / n)`` (lengths differ by at most one)."""
+    count = max(1, math.ceil(frames / max_frames))
+    bounds = [round(k * frames / count) for k in range(count + 1)]
+    return list(zip(bounds[:-1], bounds[1:], strict=True))
+
+
+def silent_audio(frames: int, fps: float = 30.0) -> Audio:
+    """All-zero 16 kHz audio as long as ``frames`` motion frames: ``round(frames / fps * 16000)`` samples."""
+    return Audio(np.zeros(max(1, round(frames / fps * AUDIO_SAMPLE_RATE)), dtype=np.float32), AUDIO_SAMPLE_RATE)
+
+
+def motion_segment_key(job: Job, file: MotionFile) -> str:
+    """Cache key of a file's segment stage (module docstring: everything the clips depend on)."""
+    if job.motions is None:
+        raise ValueError("motion_segment_key: job.motions is None; build the job with a MotionsConfig")
+    config = {"source": "smplx-params", "params_version": PARAMS_VERSION, "motions": asdict(job.motions),
+              "segment": asdict(job.segment)}
+    return stage_key("segment", MOTIONS_SEGMENT_VERSION, config, file_sha256(file.path), file.take, file.speaker,
+                     file.relative, job.body_model_sha256)
+
+
+def _segment(file: MotionFile, job: Job, cache: StageCache, key: str) -> None:
+    motions, segment = job.motions, job.segment
+    motion, source = load_params(file.path, up_axis=motions.up_axis, fps=motions.fps,
+                                 body_model=worker_body_model(job))
+    source = replace(source, path=file.relative)
+    frames = motion.num_frames
+    shortest = min(segment.min_clip_frames, motions.min_frames)
+    if frames < shortest:
+        raise ClipTooShortError(file.path, "frames", f"has {frames} frames at {motion.mocap_frame_rate} fps (after "
+                                f"resampling); a clip needs at least {shortest}",
+                                "leave the file out, or lower MotionsConfig.min_frames")
+    clips = []
+    with cache.writing("segment", key) as folder:
+        for start, end in plan_windows(frames, segment.max_clip_frames):
+            record = ClipRecord(clip_id=f"{file.take}-{start:06d}", take=file.take, speaker=file.speaker,
+                                emotion=UNKNOWN_EMOTION, split=None, start_frame=start, end_frame=end, words=(),
+                                reasons=())
+            write_clip(folder, record, motion.slice(start, end), silent_audio(end - start, segment.fps),
+                       extra={"source": source.to_dict(), "audio": SILENT_AUDIO})
+            clips.append(record.clip_id)
+        (folder / "take.json").write_text(json.dumps({"clips": clips, "dropped": []}, indent=1) + "\n")
+
+
+def run_motion(file: MotionFile, job: Job) -> TakeResult:
+    """Run (or find in the cache) every stage for one parameter file; failures are quarantined, never raised."""
+    cache, ran = StageCache(job.cache_root), Counter()
+    try:
+        key = motion_segment_key(job, file)
+        if not cache.has("segment", key):
+            _segment(file, job, cache, key)
+            ran["segment"] += 1
+    except (Beat2Error, ValueError, OSError) as error:
+        failure = Quarantined("segment", file.take, type(error).__name__, str(error))
+        return TakeResult(file.take, file.speaker, quarantined=(failure,), ran=dict(ran))
+    entries, quarantined, dropped = run_clip_stages(job, cache, key, ran)
+    return TakeResult(file.take, file.speaker, entries, quarantined, dict(ran), dropped)
