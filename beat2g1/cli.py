@@ -249,13 +249,14 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _contact_table(summary: dict):
+def _contact_table(summary: dict, clips: str = "clips"):
     """The retarget report's contact preservation, frame-weighted over clips, as a rich table."""
     from rich.table import Table
 
-    table = Table(*summary, title="contact preservation (sole height and speed on the subject's planted frames; "
-                                  "frame-weighted over clips)")
-    table.add_row(*("-" if v is None else f"{v:.3f}" for v in summary.values()))
+    table = Table("contact preservation", "value", title=f"retargeting, frame-weighted over the {clips} (sole "
+                  "height and speed on the subject's planted frames)")
+    for label, value in summary.items():
+        table.add_row(label, "-" if value is None else f"{value:.3f}")
     return table
 
 
@@ -281,7 +282,7 @@ def _print_build_summary(report) -> None:
     console.print(stages)
     console.print(speakers)
     if report.contacts:
-        console.print(_contact_table(report.contacts))
+        console.print(_contact_table(report.contacts, "kept clips"))
     dropped = Counter(f for failed in report.dropped.values() for f in failed)
     console.print("dropped by quality filters (clips): " + (", ".join(f"{k} {v}" for k, v in sorted(dropped.items()))
                                                            or "none"))

@@ -35,3 +35,12 @@ def test_every_failure_names_statistic_and_threshold(demo_run):
     failures = [f for i in range(len(table)) for f in decide(table.row(i), table.config).failures]
     assert failures and all(f.value > f.threshold for f in failures)
     assert {f.filter for f in failures} >= {"self_collision", "foot_contact", "high_frequency", "duration"}
+
+
+def test_kept_clips_keep_their_feet_on_the_ground(demo_run):
+    # Contact preservation of the sample corpus's kept clips (issue 14's figures; the run report keeps them).
+    _, result = demo_run
+    contacts = result.build.contacts
+    assert contacts["sole h p50 (mm)"] <= 3.0 and contacts["sole h p90 (mm)"] <= 10.0
+    assert contacts["sole v p90 (cm/s)"] <= 2.0 and contacts["C-Slide (m/s)"] <= 0.03
+    assert contacts["knee stop L (%)"] <= 5.0 and contacts["knee stop R (%)"] <= 5.0

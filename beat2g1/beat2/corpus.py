@@ -97,11 +97,16 @@ def _language_folder(root: Path) -> Path:
     return children[0]
 
 
-def _read_splits(path: Path) -> dict[str, str]:
-    """``id -> type`` from ``train_test_split.csv``; ``{}`` if the file does not exist."""
+def read_split_file(path: Path, fix: str | None = None) -> dict[str, str]:
+    """``id -> type`` from a split CSV like BEAT2's ``train_test_split.csv`` (header ``id,type``, type one of
+    :data:`SPLITS`); ``{}`` if the file does not exist.  ``fix`` is the advice of every error message.
+
+    Raises:
+        SplitFileError: unreadable, a missing column, a short or empty row, an unknown type, a conflicting id.
+    """
     if not path.is_file():
         return {}
-    fix = f"restore {SPLIT_FILE} from the BEAT2 download (header 'id,type', type one of {', '.join(SPLITS)})"
+    fix = fix or f"restore {SPLIT_FILE} from the BEAT2 download (header 'id,type', type one of {', '.join(SPLITS)})"
     try:
         with open(path, newline="", encoding="utf-8-sig") as handle:
             rows = list(csv.reader(handle))
@@ -151,7 +156,7 @@ def discover(root: str | os.PathLike[str]) -> Beat2Corpus:
         SplitFileError: ``train_test_split.csv`` exists but is malformed.
     """
     folder = _language_folder(Path(root))
-    splits = _read_splits(folder / SPLIT_FILE)
+    splits = read_split_file(folder / SPLIT_FILE)
     found = [_files_by_stem(folder / name, suffix) for name, suffix in PARTNERS]
     takes: list[TakeFiles] = []
     problems: list[Beat2Error] = []

@@ -123,7 +123,7 @@ class BuildReport:
     quarantined: tuple
     split: dict
     dropped: dict[str, tuple[str, ...]]  # clip id -> the filters that dropped it
-    contacts: dict[str, float] = field(default_factory=dict)  # contact preservation over all retargeted clips
+    contacts: dict[str, float] = field(default_factory=dict)  # contact preservation over the kept clips
 
 
 def _job(config: BuildConfig, cache: Path, body_model: str,
@@ -244,11 +244,11 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
                "motion_seconds": (record.end_frame - record.start_frame) / job.segment.fps,
                "audio_seconds": stats.pop("audio_seconds")} | stats
         rows.append(row)
-        retargeted = json.loads((cache.path("retarget", entry.retarget_key) / "report.json").read_text())
-        contacts.append(retargeted["contacts"])
-        frames.append(retargeted["frames"])
         decision = decide(row, filters)
-        if decision.keep:  # a motion-only clip's source record and audio flag join its provenance
+        if decision.keep:
+            retargeted = json.loads((cache.path("retarget", entry.retarget_key) / "report.json").read_text())
+            contacts.append(retargeted["contacts"])
+            frames.append(retargeted["frames"])  # a motion-only clip's source record and audio flag join its provenance
             keep.append((entry, record, stats, {key: raw[key] for key in ("source", "audio") if key in raw}))
         else:
             dropped[record.clip_id] = decision.failed_filters
@@ -287,7 +287,7 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
     report = BuildReport(out=out, takes=takes, clips=len(rows), kept=len(keep), ran=dict(ran),
                          cached={s: max(0, total[s] - ran.get(s, 0)) for s in STAGES},
                          quarantined=tuple(quarantined), split=split_info, dropped=dropped,
-                         contacts=contact_summary(contacts, frames) if rows else {})
+                         contacts=contact_summary(contacts, frames) if keep else {})
     with atomic_path(out / "run_report.json") as tmp:
         tmp.write_text(json.dumps({
             "takes": report.takes, "clips": report.clips, "kept": report.kept, "ran": report.ran,

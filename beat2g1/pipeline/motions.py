@@ -36,7 +36,6 @@ unlisted files are ``unlisted``.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -48,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from beat2g1.beat2 import AUDIO_SAMPLE_RATE, SPLIT_FILE, SPLITS, Audio, Beat2Error, SplitFileError
+from beat2g1.beat2.corpus import read_split_file
 from beat2g1.clip_files import ClipRecord, write_clip
 from beat2g1.hashing import file_sha256
 from beat2g1.pipeline.cache import StageCache, stage_key
@@ -163,26 +163,9 @@ def read_motion_splits(root: str | os.PathLike[str]) -> dict[str, str]:
     path = Path(root) / SPLIT_FILE
     fix = (f"write {SPLIT_FILE} with a header 'id,type' and one row per file (id = its take id, e.g. "
            f"'subject1_walk' for subject1/walk.npz; type one of {', '.join(SPLITS)}), or use --split speakers")
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            reader = csv.DictReader(handle)
-            rows, header = list(reader), list(reader.fieldnames or [])
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise SplitFileError(path, "file", f"cannot be read ({error})", fix) from error
-    if not {"id", "type"} <= set(header):
-        raise SplitFileError(path, "header", f"needs columns id and type (found {', '.join(header) or 'none'})", fix)
-    splits: dict[str, str] = {}
-    for line, row in enumerate(rows, start=2):
-        take, split = (row["id"] or "").strip(), (row["type"] or "").strip()
-        if not take:
-            raise SplitFileError(path, f"line {line}: id", "is empty", fix)
-        if split not in SPLITS:
-            raise SplitFileError(path, f"line {line}: type", f"{split!r} for {take!r} is not one of "
-                                 f"{', '.join(SPLITS)}", fix)
-        if splits.setdefault(take, split) != split:
-            raise SplitFileError(path, f"line {line}: id", f"{take!r} is listed as both {splits[take]!r} and "
-                                 f"{split!r}", fix)
-    return splits
+    if not path.is_file():
+        raise SplitFileError(path, "file", "does not exist (--split csv reads it)", fix)
+    return read_split_file(path, fix)
 
 
 def plan_windows(frames: int, max_frames: int) -> list[tuple[int, int]]:

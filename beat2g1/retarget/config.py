@@ -85,8 +85,8 @@ class ContactSpec:
     * a planted foot is held where it landed, sole flat on z = 0 and heading kept, as an exact equality
       constraint of the IK (``lock = "constraint"``; ``"task"`` makes it a heavy cost instead); the hold is
       blended in over ``blend_in_frames`` and released over ``blend_out_frames``; a step between two planted
-      runs lifts the foot ``swing_clearance_m`` before it moves and lands before it stops (over
-      ``min(swing_lift_frames, n // swing_lift_fraction)`` frames of an ``n``-frame step), unless the
+      runs lifts the foot before it moves and lands before it stops (its sole clears a ``swing_clearance_m
+      sin^2`` bump, and it moves horizontally only while its sole is ``swing_move_height_m`` high), unless the
       subject's foot never rises ``swing_min_lift_m`` while the other foot also moves (the body slides).
     * the pelvis height on planted frames is the height at which the robot's own leg, bent like the
       subject's, puts the planted sole on the floor (a smooth minimum over the planted feet, softness
@@ -112,12 +112,11 @@ class ContactSpec:
     lock_orientation_cost: float = 30.0
     blend_in_frames: int = 2
     blend_out_frames: int = 6
-    swing_lift_frames: int = 3
-    swing_lift_fraction: int = 5
+    swing_move_height_m: float = 0.04
     swing_min_lift_m: float = 0.015
-    swing_clearance_m: float = 0.03
+    swing_clearance_m: float = 0.08
     pelvis_softness_m: float = 0.005
-    pelvis_smoothing_frames: float = 1.0
+    pelvis_smoothing_frames: float = 2.0
     sole_softness_m: float = 0.002
     robot_contact_height_m: float = 0.02   # report: the robot's foot is planted within this height ...
     robot_contact_speed_m_s: float = 0.15  # ... and below this horizontal sole speed

@@ -12,12 +12,13 @@ Holding a foot (per foot, over each run of planted frames ``[a, b)`` of the subj
   scaled by ``1 - w_t`` on the run, so a held sole stays exactly flat);
 * a step (the frames between two planted runs of a foot, if the subject's foot rises by at least
   ``swing_min_lift_m`` or the other foot stays planted meanwhile; a body sliding on both feet is left
-  sliding) lifts before it moves and lands before it stops: its horizontal path is the free target's,
-  time-warped to stand still for the first and last ``k = min(swing_lift_frames, n // swing_lift_fraction)``
-  of its ``n`` frames, and its sole is kept at least ``swing_clearance_m`` high in between (a
-  smoothstep up over the first ``k`` frames and down over the last ``k``); its rotation turns to the
-  landing's flat heading over the last ``k`` frames.  So a robot foot never moves over the floor within the
-  benchmark's 2 cm contact height, which is what C-Slide measures.
+  sliding) lifts before it moves and lands before it stops: its sole is kept above
+  ``swing_clearance_m sin^2(pi u)`` (``u`` = 0 .. 1 over the step: a smooth bump, so the lift adds no fast
+  knee motion), and its horizontal path is the free target's, time-warped onto the frames where the sole
+  (the subject's own lift or the bump) is at least ``swing_move_height_m`` high -- a quick lift, as in a
+  kick, barely changes the timing; its rotation turns to the landing's flat heading while it comes down.
+  So a robot foot does not move over the floor within the benchmark's 2 cm contact height, which is what
+  C-Slide measures.
 
 Pelvis height: for each foot ``f`` with hip ``h_f`` (relative to the pelvis), leg direction ``u_f`` and the
 robot's reach ``d_f`` at the subject's (floored) knee flexion, the pelvis height that puts its ankle at
@@ -60,11 +61,6 @@ def hold_weights(planted: np.ndarray, spec: ContactSpec) -> tuple[np.ndarray, np
     return weight, anchor
 
 
-def _held_xy(free_xy: np.ndarray, weight: np.ndarray, anchor: np.ndarray) -> np.ndarray:
-    held = free_xy[np.maximum(anchor, 0)]
-    return free_xy + weight[:, None] * (held - free_xy)
-
-
 def pelvis_height(legs, pelvis_xy: np.ndarray, subject_pelvis_z: np.ndarray, contacts: SubjectContacts,
                   scale: float, ankle_height: float, spec: ContactSpec) -> np.ndarray:
     """``(T,)`` pelvis target height (m, above the floor) from the legs (module docstring).
@@ -75,9 +71,9 @@ def pelvis_height(legs, pelvis_xy: np.ndarray, subject_pelvis_z: np.ndarray, con
     for f, (hip, direction, reach) in enumerate(legs):
         hip_xy = pelvis_xy + hip[:, :2]
         planted = contacts.planted[:, f]
-        weight, anchor = hold_weights(planted, spec)
-        weight = np.where(planted, weight, 0.0)  # the held point only while held; a lifting foot is free
-        at = _held_xy(hip_xy + reach[:, None] * direction[:, :2], weight, anchor)
+        free_xy = hip_xy + reach[:, None] * direction[:, :2]
+        anchor = hold_weights(planted, spec)[1]
+        at = np.where(planted[:, None], free_xy[np.maximum(anchor, 0)], free_xy)  # held where it landed
         r = np.minimum(np.linalg.norm(at - hip_xy, axis=1), 0.98 * reach)
         heights.append(ankle_height + np.sqrt(reach**2 - r**2) - hip[:, 2])
         support.append(planted)
@@ -104,28 +100,32 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3.0 - 2.0 * x)
 
 
-def _shape_swings(free_xy: np.ndarray, rotation: np.ndarray, planted: np.ndarray, subject_clearance: np.ndarray,
-                  other_planted: np.ndarray, spec: ContactSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _shape_swings(free_xy: np.ndarray, rotation: np.ndarray, lowest: np.ndarray, planted: np.ndarray,
+                  subject_clearance: np.ndarray, other_planted: np.ndarray, spec: ContactSpec
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Steps between two planted runs, lifted before they move (module docstring): ``(xy (T, 2), rotation
-    (T, 3, 3), minimum sole clearance (T,))``; frames outside such steps keep ``free_xy`` and ``rotation``."""
+    (T, 3, 3), minimum sole clearance (T,))``; frames outside such steps keep ``free_xy`` and ``rotation``.
+    ``lowest (T,)`` is the targets' lowest sole point height before the lift (m)."""
     xy, rotation, clearance = free_xy.copy(), rotation.copy(), np.zeros(len(free_xy))
     start, stop = runs(planted)
     frames = np.arange(len(free_xy), dtype=float)
     for b, c in zip(stop[:-1].tolist(), start[1:].tolist(), strict=True):  # release b, next landing c
         n = c - b + 1                                # frames b - 1 (last held) .. c (landing)
-        k = min(spec.swing_lift_frames, max(1, n // spec.swing_lift_fraction))
         stepping = subject_clearance[b:c].max() >= spec.swing_min_lift_m or other_planted[b:c].all()
         if n < 3 or not stepping:
             continue                                 # a flicker, or a body that slides on both feet: left as is
         t = frames[b - 1:c + 1]
-        u = (t - (b - 1)) / n
-        warp = np.clip((u - k / n) / (1.0 - 2.0 * k / n), 0.0, 1.0)
-        source = (b - 1) + warp * n
-        path = np.column_stack([np.interp(source, frames, free_xy[:, d]) for d in range(2)])
+        bump = spec.swing_clearance_m * np.sin(np.pi * (t - (b - 1)) / n) ** 2
+        # The foot moves horizontally only while its sole (the subject's lift or the bump) is clear of the
+        # floor: the step's path, time-warped onto the frames between the first and last such frame.
+        clear = np.flatnonzero(np.maximum(lowest[b - 1:c + 1], bump)[1:-1] >= spec.swing_move_height_m) + 1
+        first, last = (clear[0], clear[-1]) if clear.size else (n // 2, n // 2)
+        warp = np.clip((np.arange(n + 1) - (first - 1)) / (last - first + 1), 0.0, 1.0)
+        path = np.column_stack([np.interp((b - 1) + warp * n, frames, free_xy[:, d]) for d in range(2)])
         drift = xy[b - 1] - free_xy[b - 1]          # where the held foot is, against its free target
         xy[b:c] = (path + (1.0 - warp)[:, None] * drift)[1:-1]
-        rise, fall = _smoothstep((t - (b - 1)) / k), _smoothstep((c - t) / k)
-        clearance[b:c] = (spec.swing_clearance_m * rise * fall)[1:-1]
+        clearance[b:c] = bump[1:-1]
+        fall = _smoothstep((c - t) / max(1, n - last))  # turn to the landing heading while coming down
         landing = rotation_z(heading(rotation[c]))
         relative = Rotation.from_matrix(np.swapaxes(rotation[b:c], 1, 2) @ landing).as_rotvec()
         rotation[b:c] = rotation[b:c] @ Rotation.from_rotvec(relative * (1.0 - fall[1:-1])[:, None]).as_matrix()
@@ -134,8 +134,9 @@ def _shape_swings(free_xy: np.ndarray, rotation: np.ndarray, planted: np.ndarray
 
 def hold_planted_feet(position: np.ndarray, rotation: np.ndarray, planted: np.ndarray, subject_clearance: np.ndarray,
                       other_planted: np.ndarray, sole_points: np.ndarray, ankle_height: float, spec: ContactSpec
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One foot's targets ``(position (T, 3), rotation (T, 3, 3), held (T,) bool)`` from its free targets.
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """One foot's targets ``(position (T, 3), rotation (T, 3, 3))`` from its free targets; the IK holds them
+    exactly on the ``planted`` frames.
 
     ``subject_clearance (T,)`` is the subject's foot height over its planted height (m), ``other_planted (T,)``
     the other foot's contact; ``sole_points (N, 3)`` are the foot's sole points in its own frame (module
@@ -149,11 +150,12 @@ def hold_planted_feet(position: np.ndarray, rotation: np.ndarray, planted: np.nd
     out_position[planted, :2] = held_position[planted, :2]  # held from landing on; height and tilt blend in
     relative = Rotation.from_matrix(np.swapaxes(rotation, 1, 2) @ held_rotation).as_rotvec()
     out_rotation = rotation @ Rotation.from_rotvec(relative * weight[:, None]).as_matrix()
-    out_position[:, :2], out_rotation, clearance = _shape_swings(out_position[:, :2], out_rotation, planted,
+    lowest = out_position[:, 2] + np.einsum("tj,nj->tn", out_rotation[:, 2, :], sole_points).min(axis=1)
+    out_position[:, :2], out_rotation, clearance = _shape_swings(out_position[:, :2], out_rotation, lowest, planted,
                                                                  subject_clearance, other_planted, spec)
     lowest = out_position[:, 2] + np.einsum("tj,nj->tn", out_rotation[:, 2, :], sole_points).min(axis=1)
     tau = spec.sole_softness_m
     # Smooth max(clearance - lowest, 0): off the held frames the sole stays above the floor (and the step height).
     free = np.where(planted, 1.0 - weight, 1.0)  # a held sole stays exactly flat, a released one is lifted
     out_position[:, 2] += free * tau * np.logaddexp(0.0, (clearance - lowest) / tau)
-    return out_position, out_rotation, planted.copy()
+    return out_position, out_rotation

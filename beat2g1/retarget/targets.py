@@ -35,6 +35,7 @@ import numpy as np
 
 from beat2g1.retarget.config import RetargetConfig
 from beat2g1.retarget.contacts import SubjectContacts
+from beat2g1.retarget.feet import hold_planted_feet, pelvis_height
 from beat2g1.robot import G1, fk
 from beat2g1.rotations import heading, quat_wxyz_to_matrix, rotation_z
 from beat2g1.smplx import JOINT_NAMES, Y_UP_TO_Z_UP, JointPoses
@@ -179,8 +180,6 @@ def segment_targets(
         robot: G1 offsets and lengths.
         contacts: the subject's floor and foot contacts (:func:`beat2g1.retarget.contacts.detect_contacts`).
     """
-    from beat2g1.retarget.feet import hold_planted_feet, pelvis_height
-
     spec = config.contacts
     if spec is None:
         raise ValueError("RetargetConfig.contacts: the 'segments' targets need a ContactSpec (only GMR's "
@@ -224,10 +223,10 @@ def segment_targets(
     locked = np.zeros((frames, len(config.tasks)), dtype=bool)
     for k, side in enumerate(("left", "right")):
         name = f"{side}_ankle"
-        points[name], frames_rot[name], held = hold_planted_feet(
+        points[name], frames_rot[name] = hold_planted_feet(
             points[name], frames_rot[name], contacts.planted[:, k], contacts.clearance[:, 2 * k:2 * k + 2].min(axis=1),
             contacts.planted[:, 1 - k], robot.sole_points[k], robot.ankle_height, spec)
-        locked[:, [t.joint == name for t in config.tasks]] = held[:, None]
+        locked[:, [t.joint == name for t in config.tasks]] = contacts.planted[:, [k]]
     positions = np.stack([points.get(t.joint, pelvis) for t in config.tasks], axis=1)
     rotations = np.stack([frames_rot.get(t.joint, G[:, J[t.joint]] @ C) for t in config.tasks], axis=1)
     targets = Targets(positions, rotations, locked=locked, knees=np.stack(knees, axis=1))

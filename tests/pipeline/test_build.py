@@ -1,6 +1,5 @@
 """beat2g1 build: caching per stage, quarantine, determinism, kill-and-resume, the Ray executor."""
 
-import hashlib
 import json
 import os
 import shutil
@@ -15,6 +14,7 @@ import pytest
 from beat2g1.dataset import open_dataset, verify
 from beat2g1.pipeline import BuildConfig, SplitConfig, build, dry_run
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+from tests.pipeline.helpers import digests
 
 TAKES = ("1_ada_0_1_1", "2_bram_0_73_73", "3_cleo_0_3_3")  # two clean takes and one with a broken WAV
 CONFIG = BuildConfig(split=SplitConfig(held_out=("2_bram",)))
@@ -30,11 +30,6 @@ def corpus(tmp_path_factory):
         for take in TAKES:
             shutil.copy(sample / folder / f"{take}{suffix}", root / folder)
     return root, sample.parent / BODY_MODEL_FILE
-
-
-def digests(folder: Path) -> dict[str, str]:
-    names = ["manifest.json", "statistics.parquet", *sorted(p.name for p in folder.glob("shard-*.parquet"))]
-    return {n: hashlib.sha256((folder / n).read_bytes()).hexdigest() for n in names}
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,7 @@ from beat2g1.pipeline import SILENT_AUDIO, BuildConfig, MotionsConfig, SplitConf
 from beat2g1.pipeline.motions import discover_motions, plan_windows, take_id
 from beat2g1.segment import SegmentConfig
 from beat2g1.smplx import Y_UP_TO_Z_UP, load_body_model, rest_joints, write_standin_body_model
+from tests.pipeline.helpers import digests
 
 PHUMA = Path(__file__).resolve().parents[1] / "data" / "real" / "phuma_kick.npy"
 CONFIG = BuildConfig(segment=SegmentConfig(max_clip_frames=100))  # PHUMA's 146 frames make two windows
@@ -40,11 +41,6 @@ def folder(tmp_path_factory):
     np.savez(root / "subjB" / "kick zup.npz", poses=poses, trans=(raw[:, :3] + pelvis) @ Y_UP_TO_Z_UP.T - pelvis,
              betas=np.zeros(16), mocap_framerate=np.array(60.0))
     return root, body
-
-
-def digests(out: Path) -> dict[str, str]:
-    names = ["manifest.json", "statistics.parquet", *sorted(p.name for p in out.glob("shard-*.parquet"))]
-    return {n: hashlib.sha256((out / n).read_bytes()).hexdigest() for n in names}
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +136,7 @@ def test_split_rules_for_parameter_files(folder, tmp_path):
         "note"]
     from beat2g1.beat2 import SplitFileError
 
-    with pytest.raises(SplitFileError, match=r"train_test_split\.csv: file: cannot be read"):
+    with pytest.raises(SplitFileError, match=r"train_test_split\.csv: file: does not exist"):
         SplitConfig(method="csv").assign_motions(discover_motions(flat))
     (flat / "train_test_split.csv").write_text("id,type\na,val\n")
     splits, info = SplitConfig(method="csv").assign_motions(discover_motions(flat))

@@ -13,19 +13,9 @@ from beat2g1.retarget.config import ContactSpec
 from beat2g1.retarget.contacts import _hysteresis
 from beat2g1.retarget.feet import hold_weights
 from beat2g1.robot import fk
-from beat2g1.smplx import load_body_model, load_params, write_standin_body_model
+from beat2g1.smplx import load_params
 
 REAL = Path(__file__).resolve().parents[1] / "data" / "real" / "phuma_kick.npy"
-
-
-@pytest.fixture(scope="module")
-def body(tmp_path_factory):
-    return load_body_model(write_standin_body_model(tmp_path_factory.mktemp("body") / "standin.npz"))
-
-
-@pytest.fixture(scope="module")
-def retargeter(body):
-    return Retargeter(body)
 
 
 @pytest.fixture(scope="module")

@@ -12,19 +12,9 @@ from beat2g1.retarget.model import ik_model
 from beat2g1.retarget.solver import IKSolver
 from beat2g1.retarget.targets import Targets
 from beat2g1.robot import fk
-from beat2g1.smplx import JOINT_NAMES, load_body_model, standing_trans, write_standin_body_model
+from beat2g1.smplx import JOINT_NAMES, standing_trans
 
 J = {name: k for k, name in enumerate(JOINT_NAMES)}
-
-
-@pytest.fixture(scope="module")
-def body(tmp_path_factory):
-    return load_body_model(write_standin_body_model(tmp_path_factory.mktemp("body") / "standin.npz"))
-
-
-@pytest.fixture(scope="module")
-def retargeter(body):
-    return Retargeter(body)
 
 
 def human(rotations: dict[str, tuple[str, float]], frames: int = 12) -> Beat2Motion:
