@@ -195,20 +195,20 @@ def _cmd_filter(args: argparse.Namespace) -> int:
 
     table, decisions, quarantined = filter_folder(args.g1, args.out, load_config(args.config),
                                                   progress=not args.quiet)
-    _print_filter_summary(decisions, quarantined, f"{args.out}/statistics.parquet")
+    speakers = {table.row(i)["clip_id"]: table.row(i)["speaker"] for i in range(len(table))}
+    _print_filter_summary(decisions, speakers, quarantined, f"{args.out}/statistics.parquet")
     return 0
 
 
-def _print_filter_summary(decisions, quarantined: list[dict], stats: str) -> None:
+def _print_filter_summary(decisions, speaker_of: dict[str, str], quarantined: list[dict], stats: str) -> None:
     from collections import Counter
 
     from rich.console import Console
     from rich.table import Table
 
-    speakers = sorted({d.clip_id.split("_")[0] + "_" + d.clip_id.split("_")[1] for d in decisions})
     table = Table("speaker", "clips", "kept", "dropped", "dropped by (clips)", title="quality filters")
-    for speaker in speakers:
-        mine = [d for d in decisions if d.clip_id.startswith(speaker + "_")]
+    for speaker in sorted(set(speaker_of.values())):
+        mine = [d for d in decisions if speaker_of[d.clip_id] == speaker]
         reasons = Counter(f for d in mine for f in d.failed_filters)
         table.add_row(speaker, str(len(mine)), str(sum(d.keep for d in mine)), str(sum(not d.keep for d in mine)),
                       ", ".join(f"{name} {count}" for name, count in sorted(reasons.items())))
