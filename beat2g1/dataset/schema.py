@@ -19,6 +19,9 @@ frames39           list<fixed_size_list<float32, 39>>          ``(T, 39)`` frame
 root_pos           list<fixed_size_list<float64, 3>>           ``(T, 3)`` pelvis position, metres
 root_quat_wxyz     list<fixed_size_list<float64, 4>>           ``(T, 4)`` unit pelvis orientation
 qpos               list<fixed_size_list<float64, 36>>          ``(T, 36)`` MuJoCo qpos ``[root_pos, quat, q]``
+foot_contacts      list<fixed_size_list<uint8, 4>> (nullable)  ``(T, 4)`` the subject's foot contacts, 1 = planted:
+                                                               left heel, left toe, right heel, right toe
+                                                               (:mod:`beat2g1.retarget.contacts`); null: unknown
 filter_stats       string (JSON, sorted keys)                  per-clip filter statistics
 provenance         string (JSON, sorted keys)                  per-clip provenance (inputs, stage versions)
 =================  ==========================================  =============================================
@@ -49,8 +52,10 @@ from beat2g1.motion import FEATURE_NAMES, FPS, NUM_FEATURES
 from beat2g1.robot import NUM_JOINTS
 
 #: Version of the row layout; stored in every shard's schema metadata and in the manifest.
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 QPOS_WIDTH = 7 + NUM_JOINTS
+#: Columns of ``foot_contacts``: left heel, left toe, right heel, right toe.
+FOOT_CONTACT_POINTS = 4
 #: Full scale of the 16-bit audio grid: a sample ``x`` is stored as ``clip(round(x * 32768), -32768, 32767)``.
 AUDIO_FULL_SCALE = 32768
 
@@ -79,6 +84,7 @@ SCHEMA = pa.schema(
         pa.field("root_pos", _matrix_type(pa.float64(), 3), nullable=False),
         pa.field("root_quat_wxyz", _matrix_type(pa.float64(), 4), nullable=False),
         pa.field("qpos", _matrix_type(pa.float64(), QPOS_WIDTH), nullable=False),
+        pa.field("foot_contacts", _matrix_type(pa.uint8(), FOOT_CONTACT_POINTS), nullable=True),
         pa.field("filter_stats", pa.string(), nullable=False),
         pa.field("provenance", pa.string(), nullable=False),
     ],
@@ -172,6 +178,8 @@ class DatasetClip:
         filter_stats: per-clip filter statistics (JSON object; normalised through JSON on construction).
         provenance: per-clip provenance (JSON object; normalised through JSON on construction).
         fps: frames per second of ``frames39`` and ``qpos``.
+        foot_contacts: ``(T, 4)`` bool, the subject's foot contacts (left heel, left toe, right heel, right toe),
+            or None when unknown.
     """
 
     clip_id: str
@@ -189,6 +197,7 @@ class DatasetClip:
     filter_stats: Mapping = field(default_factory=dict)
     provenance: Mapping = field(default_factory=dict)
     fps: float = FPS
+    foot_contacts: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = f"clip {self.clip_id!r}"
@@ -233,6 +242,10 @@ class DatasetClip:
             raise ValueError(f"{where}: qpos[:, 3:7] must be unit quaternions (w, x, y, z); frame {first} has norm "
                              f"{norm[first]:.6g}")
         object.__setattr__(self, "qpos", qpos)
+        if self.foot_contacts is not None:
+            contacts = as_frames(f"{where}: foot_contacts", np.asarray(self.foot_contacts, dtype=np.float64),
+                                 FOOT_CONTACT_POINTS, frames=frames.shape[0])
+            object.__setattr__(self, "foot_contacts", contacts != 0)
         for name in ("filter_stats", "provenance"):
             object.__setattr__(self, name, json.loads(canonical_json(f"{where}: {name}", getattr(self, name))))
 
@@ -272,6 +285,9 @@ class DatasetClip:
             and all(np.array_equal(getattr(self, n), getattr(other, n)) and getattr(self, n).dtype
                     == getattr(other, n).dtype for n in ("frames39", "qpos"))
             and np.array_equal(self.audio.samples, other.audio.samples)
+            and ((self.foot_contacts is None and other.foot_contacts is None)
+                 or (self.foot_contacts is not None and other.foot_contacts is not None
+                     and np.array_equal(self.foot_contacts, other.foot_contacts)))
         )
 
 
@@ -281,6 +297,16 @@ def _matrix_array(blocks: Sequence[np.ndarray], value_type: pa.DataType, width: 
     flat = np.concatenate([np.ascontiguousarray(b).reshape(-1) for b in blocks]) if blocks else np.zeros(0)
     rows = pa.FixedSizeListArray.from_arrays(pa.array(flat, type=value_type), width)
     return pa.ListArray.from_arrays(pa.array(offsets), rows)
+
+
+def _optional_matrix_array(blocks: Sequence[np.ndarray | None], value_type: pa.DataType, width: int) -> pa.Array:
+    """Like :func:`_matrix_array`, with a null row where a block is None."""
+    present = [b if b is not None else np.zeros((0, width)) for b in blocks]
+    dense = _matrix_array([b.astype(value_type.to_pandas_dtype()) for b in present], value_type, width)
+    if all(b is not None for b in blocks):
+        return dense
+    mask = pa.array([b is None for b in blocks])
+    return pa.ListArray.from_arrays(dense.offsets, dense.values, type=dense.type, mask=mask)
 
 
 def to_record_batch(clips: Sequence[DatasetClip]) -> pa.RecordBatch:
@@ -303,6 +329,7 @@ def to_record_batch(clips: Sequence[DatasetClip]) -> pa.RecordBatch:
         "root_pos": _matrix_array([c.root_pos for c in clips], pa.float64(), 3),
         "root_quat_wxyz": _matrix_array([c.root_quat_wxyz for c in clips], pa.float64(), 4),
         "qpos": _matrix_array([c.qpos for c in clips], pa.float64(), QPOS_WIDTH),
+        "foot_contacts": _optional_matrix_array([c.foot_contacts for c in clips], pa.uint8(), FOOT_CONTACT_POINTS),
         "filter_stats": pa.array([canonical_json("filter_stats", c.filter_stats) for c in clips], pa.string()),
         "provenance": pa.array([canonical_json("provenance", c.provenance) for c in clips], pa.string()),
     }
@@ -340,12 +367,18 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
             raise ValueError(f"{source}: column {expected.name!r} has type {actual}, expected {expected.type}")
     col = {name: batch.column(name) for name in SCHEMA.names}
     for name in SCHEMA.names:
-        if col[name].null_count:
+        if col[name].null_count and not SCHEMA.field(name).nullable:
             raise ValueError(f"{source}: column {name!r} has {col[name].null_count} null rows; rebuild the shard")
     frames = matrix_rows(col["frames39"], NUM_FEATURES, source, "frames39")
     qpos = matrix_rows(col["qpos"], QPOS_WIDTH, source, "qpos")
     root_pos = matrix_rows(col["root_pos"], 3, source, "root_pos")
     root_quat = matrix_rows(col["root_quat_wxyz"], 4, source, "root_quat_wxyz")
+    contacts = col["foot_contacts"]
+    if contacts.null_count == 0:
+        foot_contacts = matrix_rows(contacts, FOOT_CONTACT_POINTS, source, "foot_contacts")
+    else:  # clips without contact labels (null rows) beside labelled ones
+        foot_contacts = [None if contacts[i].as_py() is None else np.array(contacts[i].as_py(), dtype=np.uint8)
+                         for i in range(len(contacts))]
     word_offsets = col["words"].offsets.to_numpy()
     word_offsets = word_offsets - word_offsets[0]
     text, start, end = col["words"].flatten().flatten()
@@ -374,6 +407,6 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
             end_frame=scalars["end_frame"][i], transcript=scalars["transcript"][i],
             words=tuple(Word(text[k], float(start[k]), float(end[k])) for k in range(lo, hi)),
             audio=decode_flac(col["audio"][i].as_py(), where), frames39=frames[i], qpos=qpos[i],
-            filter_stats=stats, provenance=provenance, fps=scalars["fps"][i],
+            filter_stats=stats, provenance=provenance, fps=scalars["fps"][i], foot_contacts=foot_contacts[i],
         ))
     return clips

@@ -255,7 +255,7 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
 
     def kept_clips():  # ... then the kept clips' audio and motion, streamed into the shards in clip-id order
         for entry, record, stats, source in keep:
-            motion, frames = load_retargeted(cache, entry.retarget_key)
+            motion, frames, contacts = load_retargeted(cache, entry.retarget_key)
             yield DatasetClip(
                 clip_id=record.clip_id, speaker=record.speaker, take=record.take, emotion=record.emotion,
                 split=splits[record.take], start_frame=record.start_frame, end_frame=record.end_frame,
@@ -264,7 +264,7 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
                 frames39=frames, qpos=motion.qpos, filter_stats=stats,
                 provenance={"segment_key": entry.segment_key, "retarget_key": entry.retarget_key,
                             "statistics_key": entry.statistics_key, "code_version": __version__} | source,
-                fps=motion.fps)
+                fps=motion.fps, foot_contacts=contacts)
 
     quarantined = [asdict(q) for r in results for q in r.quarantined] + problems
     out.mkdir(parents=True, exist_ok=True)

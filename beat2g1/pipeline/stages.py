@@ -144,13 +144,15 @@ def _retarget(job: Job, cache: StageCache, segment_dir, clip_id: str, key: str) 
         (folder / "report.json").write_text(json.dumps(result.report.to_dict(), indent=1) + "\n")
 
 
-def load_retargeted(cache: StageCache, key: str) -> tuple[RobotMotion, np.ndarray]:
+def load_retargeted(cache: StageCache, key: str) -> tuple[RobotMotion, np.ndarray, np.ndarray]:
+    """A retarget entry's canonical motion, its 39-D frames and the subject's foot contacts ``(T, 4)``."""
     with np.load(cache.path("retarget", key) / "motion.npz") as data:
-        return RobotMotion.from_qpos(data["qpos"], float(data["fps"])), data["frames39"].copy()
+        return (RobotMotion.from_qpos(data["qpos"], float(data["fps"])), data["frames39"].copy(),
+                data["contacts"].astype(bool))
 
 
 def _statistics(job: Job, cache: StageCache, segment_dir, clip_id: str, retarget_key: str, key: str) -> None:
-    motion, _ = load_retargeted(cache, retarget_key)
+    motion = load_retargeted(cache, retarget_key)[0]
     audio_seconds = soundfile.info(str(segment_dir / f"{clip_id}.wav")).duration
     row = clip_statistics(ClipKinematics.from_motion(motion, audio_seconds), job.filters)
     with cache.writing("statistics", key) as folder:

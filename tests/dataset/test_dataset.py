@@ -49,6 +49,8 @@ def make_clip(robot, index: int, speaker: str, split: str, frames: int) -> Datas
         audio=Audio(samples.astype(np.float32), 16000), frames39=encode(root_pos, quat, q), qpos=qpos,
         filter_stats={"jerk": 1.5 + index, "foot_slide_m": 0.01 * index, "kept": True},
         provenance={"source": f"{take}.npz", "stages": {"retarget": 3}},
+        # Labelled and unlabelled clips side by side (a null foot_contacts row).
+        foot_contacts=(np.arange(frames)[:, None] + np.arange(4)) % 3 == 0 if index % 2 == 0 else None,
     )
 
 
@@ -234,6 +236,8 @@ def test_clip_validation_names_the_field(clips, tmp_path):
         DatasetClip(**{**fields, "audio": Audio(base.audio.samples, 8000)})
     with pytest.raises(ValueError, match="provenance"):
         DatasetClip(**fields, provenance={"bad": float("nan")})
+    with pytest.raises(ValueError, match="foot_contacts"):
+        DatasetClip(**fields, foot_contacts=np.zeros((base.num_frames, 3)))
 
 
 def test_a_failed_write_leaves_no_shard(clips, tmp_path):
