@@ -39,7 +39,9 @@ def test_every_failure_names_statistic_and_threshold(demo_run):
 
 def test_kept_clips_keep_their_feet_on_the_ground(demo_run):
     # Contact preservation of the sample corpus's kept clips (issue 14's figures; the run report keeps them).
-    _, result = demo_run
+    out, result = demo_run
+    for clip in open_dataset(out / "dataset"):  # the subject's contacts are stored with every clip
+        assert clip.foot_contacts.shape == (clip.num_frames, 4) and clip.foot_contacts.any()
     contacts = result.build.contacts
     assert contacts["sole h p50 (mm)"] <= 3.0 and contacts["sole h p90 (mm)"] <= 10.0
     assert contacts["sole v p90 (cm/s)"] <= 2.0 and contacts["C-Slide (m/s)"] <= 0.03
