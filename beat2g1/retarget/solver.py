@@ -29,12 +29,6 @@ from beat2g1.retarget.geometry import segment_distance
 from beat2g1.retarget.targets import Targets
 from beat2g1.rotations import matrix_to_quat_wxyz
 
-#: No point of the robot lies farther than this (m) from a hip, waist or arm joint axis that moves a hand relative
-#: to the torso, pelvis, head or thighs (the arm is ~0.55 m from shoulder to hand): a solve that turns those joints
-#: by ``sum |dq|`` rad brings a hand at most ``LEVER_M * sum |dq|`` closer to the body.
-LEVER_M = 1.0
-#: The step-halving check computes the exact hand-body clearance only once its lower bound is below this (m).
-EXACT_CLEARANCE_M = 0.05
 #: A frame whose solve ends with some position target farther than this (m) is reported as unreached,
 #: whichever rule stopped it (same threshold for every preset, so reports compare).
 UNREACHED_DISTANCE = 0.01
@@ -105,9 +99,6 @@ class IKSolver:
             self.pairs = (np.repeat(moving, obstacles.size), np.tile(obstacles, moving.size))
             capsule = model.geom_type == int(mujoco.mjtGeom.mjGEOM_CAPSULE)
             self.half_length = np.where(capsule, model.geom_size[:, 1], 0.0)
-            # Velocity entries of the joints that move a hand relative to the body (knees and ankles do not).
-            self.relative = np.array([6 + j for j, n in enumerate(joints)
-                                      if not any(f in n for f in ("knee", "ankle"))])
         # Position-tracked frames, read straight from MuJoCo's data after each solve.
         tracked = [(k, t) for k, t in enumerate(config.tasks) if t.position_cost > 0]
         self.tracked_tasks = np.array([k for k, _ in tracked], dtype=int)
@@ -126,11 +117,10 @@ class IKSolver:
 
     def _solve(self, configuration: mink.Configuration, tasks: list, clearance: float,
                held: list) -> tuple[np.ndarray, float, bool]:
-        """One QP step from a configuration whose hand-body ``clearance`` is known (or bounded from below);
-        returns the velocity, the new clearance (or its lower bound) and whether the ``held`` tasks fell back to
-        heavy tasks.  With collision protection the step is halved (up to 6 times) while it would make the
-        hands penetrate the body, because the collision limit is only a linearisation; the exact check is
-        skipped while the hands are provably farther than :data:`EXACT_CLEARANCE_M` (:data:`LEVER_M`)."""
+        """One QP step from a configuration whose hand-body ``clearance`` is known; returns the velocity, the new
+        clearance and whether the ``held`` tasks fell back to heavy tasks.  With collision protection the step
+        is halved (up to 6 times) while it would make the hands penetrate the body, because the collision limit
+        is only a linearisation."""
         dt, fallback = self.config.dt, False
         try:
             velocity = mink.solve_ik(configuration, tasks, dt, self.config.solver, damping=self.config.damping,
@@ -144,10 +134,6 @@ class IKSolver:
         if self.pairs is None:
             configuration.integrate_inplace(velocity, dt)
             return velocity, clearance, fallback
-        bound = clearance - LEVER_M * float(np.abs(velocity[self.relative]).sum()) * dt
-        if bound >= EXACT_CLEARANCE_M:
-            configuration.integrate_inplace(velocity, dt)
-            return velocity, bound, fallback
         start = configuration.q.copy()
         for _ in range(7):
             configuration.integrate_inplace(velocity, dt)
