@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -27,6 +28,7 @@ import mink
 import numpy as np
 
 from beat2g1.atomic import atomic_path
+from beat2g1.beat2 import Beat2Motion
 from beat2g1.clip_files import ClipRecord, list_clips, read_clip
 from beat2g1.retarget.clip import Retargeter, RetargetResult
 from beat2g1.retarget.config import RetargetConfig
@@ -72,29 +74,41 @@ def _write_report(out: Path, meta: dict, rows: list[dict]) -> None:
         tmp.write_text(json.dumps({**meta, "clips": rows}, indent=1) + "\n")
 
 
+def _retarget_each(items: list[tuple[str, dict, Callable[[], tuple[dict, Beat2Motion]]]], out: Path,
+                   retargeter: Retargeter, meta: dict, progress: bool) -> list[dict]:
+    """Retarget ``(clip id, extra summary fields, load)`` items, where ``load()`` gives the clip's record and
+    motion; a load or retarget that fails is quarantined in its row and the run goes on."""
+    from rich.progress import track
+
+    rows = []
+    for clip_id, extra, load in track(items, description=f"retargeting ({retargeter.config.name})") \
+            if progress else items:
+        try:
+            record_dict, motion = load()
+            result = retargeter(motion)
+        except (ValueError, OSError, mink.NoSolutionFound) as error:
+            rows.append({"clip_id": clip_id, **extra, "error": f"{type(error).__name__}: {error}"})
+            continue
+        write_result(out / "clips", record_dict, result, meta)
+        rows.append(_summary(record_dict, result) | extra)
+    _write_report(out, meta, rows)
+    return rows
+
+
 def retarget_folder(clips: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str | os.PathLike[str],
                     config: RetargetConfig, progress: bool = True) -> list[dict]:
     """Retarget every clip in ``clips``; returns one summary row per clip (``error`` set if quarantined)."""
-    from rich.progress import track
-
     model = load_body_model(body_model)
     retargeter = Retargeter(model, config)
-    out = Path(out)
-    meta = _meta(retargeter, model, config)
-    rows = []
-    paths = list_clips(clips)
-    for path in track(paths, description=f"retargeting ({config.name})") if progress else paths:
-        try:
+
+    def loader(path: Path) -> Callable[[], tuple[dict, Beat2Motion]]:
+        def load() -> tuple[dict, Beat2Motion]:
             record, motion, audio = read_clip(path)
-            result = retargeter(motion)
-        except (ValueError, OSError) as error:
-            rows.append({"clip_id": path.stem, "error": f"{type(error).__name__}: {error}"})
-            continue
-        record_dict = record.to_dict() | {"audio_seconds": audio.duration}
-        write_result(out / "clips", record_dict, result, meta)
-        rows.append(_summary(record_dict, result))
-    _write_report(out, meta, rows)
-    return rows
+            return record.to_dict() | {"audio_seconds": audio.duration}, motion
+        return load
+
+    items = [(path.stem, {}, loader(path)) for path in list_clips(clips)]
+    return _retarget_each(items, Path(out), retargeter, _meta(retargeter, model, config), progress)
 
 
 def retarget_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str],
@@ -110,31 +124,24 @@ def retarget_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str
     Raises:
         ParamsFileError: ``motions`` does not exist.
     """
-    from rich.progress import track
-
     model = load_body_model(body_model)
     retargeter = Retargeter(model, config)
-    out = Path(out)
     meta = _meta(retargeter, model, config) | {"motions": {"path": str(motions), "up_axis": up_axis, "fps": fps}}
-    rows, seen = [], {}
-    paths = find_params_files(motions)
-    for path in track(paths, description=f"retargeting ({config.name})") if progress else paths:
-        try:
+    seen: dict[str, Path] = {}
+
+    def loader(path: Path) -> Callable[[], tuple[dict, Beat2Motion]]:
+        def load() -> tuple[dict, Beat2Motion]:
             if path.stem in seen:
                 raise ValueError(f"{path}: clip id {path.stem!r} is already taken by {seen[path.stem]}; rename one "
                                  "of the files (clip ids are file stems)")
             seen[path.stem] = path
             motion, source = load_params(path, up_axis=up_axis, fps=fps, body_model=model)
-            result = retargeter(motion)
-        except (ValueError, OSError, mink.NoSolutionFound) as error:
-            rows.append({"clip_id": path.stem, "file": str(path), "error": f"{type(error).__name__}: {error}"})
-            continue
-        record = ClipRecord(clip_id=path.stem, take=path.stem, speaker=speaker_of(path, motions),
-                            emotion=UNKNOWN_EMOTION, split=None, start_frame=0, end_frame=motion.num_frames, words=(),
-                            reasons=())
-        record_dict = record.to_dict() | {"audio_seconds": motion.duration, "audio": NO_AUDIO,
-                                          "source": source.to_dict()}
-        write_result(out / "clips", record_dict, result, meta)
-        rows.append(_summary(record_dict, result) | {"file": str(path)})
-    _write_report(out, meta, rows)
-    return rows
+            record = ClipRecord(clip_id=path.stem, take=path.stem, speaker=speaker_of(path, motions),
+                                emotion=UNKNOWN_EMOTION, split=None, start_frame=0, end_frame=motion.num_frames,
+                                words=(), reasons=())
+            return record.to_dict() | {"audio_seconds": motion.duration, "audio": NO_AUDIO,
+                                       "source": source.to_dict()}, motion
+        return load
+
+    items = [(path.stem, {"file": str(path)}, loader(path)) for path in find_params_files(motions)]
+    return _retarget_each(items, Path(out), retargeter, meta, progress)
