@@ -11,6 +11,10 @@ import numpy as np
 from beat2g1 import __version__
 from beat2g1.segment import SegmentConfig
 
+# Preset names are checked against beat2g1.retarget.PRESETS before any work (beat2g1.inputs.check_preset), not
+# listed here: importing the retargeter to build the parser would slow every `--help`.
+PRESET_HELP = "retargeter configuration, a name in beat2g1.retarget.PRESETS (default: %(default)s)"
+
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from beat2g1.demo import run_demo
@@ -142,7 +146,6 @@ def _cmd_retarget(args: argparse.Namespace) -> int:
     from beat2g1.retarget.run import retarget_folder, retarget_motions
 
     if args.clips is not None:
-        _motion_flags_only_with_motions(args, "--clips")
         rows = retarget_folder(args.clips, args.out, args.body_model, preset(args.preset), progress=not args.quiet)
     else:
         rows = retarget_motions(args.motions, args.out, args.body_model, preset(args.preset), up_axis=args.up_axis,
@@ -152,10 +155,11 @@ def _cmd_retarget(args: argparse.Namespace) -> int:
 
 
 def _motion_flags_only_with_motions(args: argparse.Namespace, source: str) -> None:
+    from beat2g1.inputs import InputError
+
     given = [flag for flag, value in (("--up-axis", args.up_axis), ("--fps", args.fps)) if value is not None]
     if given:
-        raise SystemExit(f"beat2g1 {args.command}: {' and '.join(given)} describe SMPL-X parameter files: use them "
-                         f"with --motions, not {source}")
+        raise InputError(" and ".join(given), f"describe SMPL-X parameter files: use them with --motions, not {source}")
 
 
 def _add_motion_flags(parser: argparse.ArgumentParser) -> None:
@@ -190,8 +194,7 @@ def _print_retarget_summary(rows: list[dict], name: str, out: str) -> None:
 
 
 def _cmd_filter(args: argparse.Namespace) -> int:
-    from beat2g1.quality import filter_folder
-    from filters import load_config
+    from filters import filter_folder, load_config
 
     table, decisions, quarantined = filter_folder(args.g1, args.out, load_config(args.config),
                                                   progress=not args.quiet)
@@ -200,7 +203,7 @@ def _cmd_filter(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_filter_summary(decisions, speaker_of: dict[str, str], quarantined: list[dict], stats: str) -> None:
+def _print_filter_summary(decisions, speaker_of: dict[str, str], quarantined: list, stats: str) -> None:
     from collections import Counter
 
     from rich.console import Console
@@ -217,7 +220,7 @@ def _print_filter_summary(decisions, speaker_of: dict[str, str], quarantined: li
     console = Console()
     console.print(table)
     for q in quarantined:
-        console.print(f"[red]quarantined[/red] {q['clip_id']}: {q['error']}")
+        console.print(f"[red]quarantined[/red] {q}")
     console.print(f"statistics of all clips in {stats}; each decision beside its clip (*.decision.json)")
 
 
@@ -238,7 +241,6 @@ def _cmd_build(args: argparse.Namespace) -> int:
                                executor=args.executor, address=args.address, progress=not args.quiet)
         _print_build_summary(report)
         return 0
-    _motion_flags_only_with_motions(args, "--beat2")
     if args.dry_run:
         for line in dry_run(args.beat2, args.out, args.body_model, config):
             print(line)
@@ -301,6 +303,68 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+# Shared inputs: what every stage of a command reads, checked once before its first take (beat2g1.inputs); a
+# problem is a usage error (exit 2) naming the flag, the file and the fix.  Per-take and per-clip problems stay
+# quarantined by the stages.  Commands without such inputs set no ``check_inputs``.
+def _inputs_segment(args: argparse.Namespace) -> None:
+    from beat2g1.inputs import check_beat2
+
+    check_beat2(args.beat2)
+
+
+def _inputs_retarget(args: argparse.Namespace) -> None:
+    from beat2g1.inputs import check_body_model, check_clips, check_motions, check_preset, check_robot
+
+    if args.clips is not None:
+        _motion_flags_only_with_motions(args, "--clips")
+        check_clips(args.clips)
+    else:
+        check_motions(args.motions, folder_only=False)
+    check_body_model(args.body_model)
+    check_preset(args.preset)
+    check_robot()
+
+
+def _inputs_filter(args: argparse.Namespace) -> None:
+    from beat2g1.inputs import check_filters, check_retargeted, check_robot
+
+    check_retargeted(args.g1)
+    check_filters(args.config, "--config")
+    check_robot()
+
+
+def _inputs_build(args: argparse.Namespace) -> None:
+    from beat2g1.inputs import (
+        check_beat2,
+        check_body_model,
+        check_executor,
+        check_filters,
+        check_motions,
+        check_preset,
+        check_robot,
+    )
+
+    if args.motions is not None:
+        check_motions(args.motions)
+    else:
+        _motion_flags_only_with_motions(args, "--beat2")
+        check_beat2(args.beat2)
+    check_body_model(args.body_model)
+    check_filters(args.filters)
+    check_preset(args.preset)
+    check_executor(args.executor, args.address)
+    check_robot()
+
+
+def _inputs_score(args: argparse.Namespace) -> None:
+    from beat2g1.inputs import check_body_model, check_preset, check_robot
+
+    if args.body_model:
+        check_body_model(args.body_model)
+        check_preset(args.retarget_preset, "--retarget-preset")
+    check_robot()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="beat2g1",
@@ -344,7 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
     segment.add_argument("--min-frames", type=int, default=defaults.min_clip_frames, help="default %(default)s")
     segment.add_argument("--max-frames", type=int, default=defaults.max_clip_frames, help="default %(default)s")
     segment.add_argument("--quiet", action="store_true", help="no progress bar")
-    segment.set_defaults(run=_cmd_segment)
+    segment.set_defaults(run=_cmd_segment, check_inputs=_inputs_segment)
 
     retarget = commands.add_parser("retarget", help="retarget SMPL-X clips to the G1 with mink IK",
                                    description="Retarget every clip in CLIPS (from `beat2g1 segment`), or every "
@@ -359,10 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     retarget.add_argument("--out", required=True, help="output folder")
     retarget.add_argument("--body-model", required=True, metavar="PATH",
                           help="SMPL-X model file (your SMPLX_NEUTRAL_2020.npz, or the sample's stand-in)")
-    retarget.add_argument("--preset", default="default", choices=["default", "gmr"],
-                          help="retargeter configuration (default: %(default)s)")
+    retarget.add_argument("--preset", default="default", help=PRESET_HELP)
     retarget.add_argument("--quiet", action="store_true", help="no progress bar")
-    retarget.set_defaults(run=_cmd_retarget)
+    retarget.set_defaults(run=_cmd_retarget, check_inputs=_inputs_retarget)
 
     quality = commands.add_parser("filter", help="quality-filter retargeted clips (statistics, then decisions)",
                                   description="Compute every quality filter's statistics for the clips of "
@@ -373,7 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     quality.add_argument("--config", default=None, metavar="TOML",
                          help="filter configuration (default: filters/defaults.toml)")
     quality.add_argument("--quiet", action="store_true", help="no progress bar")
-    quality.set_defaults(run=_cmd_filter)
+    quality.set_defaults(run=_cmd_filter, check_inputs=_inputs_filter)
 
     from filters.ablate import configure_parser
 
@@ -394,9 +457,10 @@ def build_parser() -> argparse.ArgumentParser:
     make.add_argument("--out", required=True, help="dataset folder (the stage cache lives in OUT/cache)")
     make.add_argument("--body-model", required=True, metavar="PATH", help="SMPL-X model file (or the stand-in)")
     make.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    make.add_argument("--executor", choices=["local", "ray"], default="local", help="default: %(default)s")
+    make.add_argument("--executor", default="local",
+                      help="where takes run, a name in beat2g1.pipeline.executors.EXECUTORS (default: %(default)s)")
     make.add_argument("--address", default=None, help="Ray cluster address (default: start a local instance)")
-    make.add_argument("--preset", default="default", choices=["default", "gmr"], help="retargeter configuration")
+    make.add_argument("--preset", default="default", help=PRESET_HELP)
     make.add_argument("--filters", default=None, metavar="TOML", help="filter configuration")
     make.add_argument("--split", choices=["speakers", "csv"], default="speakers",
                       help="speaker-held-out (default) or the train_test_split.csv of BEAT2 (or of DIR for "
@@ -405,11 +469,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="held-out speakers, e.g. 2_scott,... (default: the 3 with the highest ids)")
     make.add_argument("--dry-run", action="store_true", help="print what would run and why, run nothing")
     make.add_argument("--quiet", action="store_true", help="no progress bars")
-    make.set_defaults(run=_cmd_build)
+    make.set_defaults(run=_cmd_build, check_inputs=_inputs_build)
 
     import benchmark.cli
 
     benchmark.cli.add_commands(commands)
+    commands.choices["score"].set_defaults(check_inputs=_inputs_score)
 
     import leaderboard
 
@@ -429,6 +494,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from beat2g1.beat2 import Beat2Error
+    from beat2g1.inputs import InputError
     from beat2g1.robot import RobotAssetError
     from beat2g1.smplx import BodyModelError
     from benchmark.scoring import ScoreError
@@ -436,8 +502,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from filters import ConfigError
 
     try:
+        if getattr(args, "check_inputs", None) is not None:
+            args.check_inputs(args)  # once, before any work
         return args.run(args)
-    except (RobotAssetError, Beat2Error, BodyModelError, ConfigError, ScoreError, SubmissionFormatError) as error:
+    except (InputError, RobotAssetError, Beat2Error, BodyModelError, ConfigError, ScoreError,
+            SubmissionFormatError) as error:
         print(f"beat2g1 {args.command}: {error}", file=sys.stderr)
         return 2
 

@@ -16,6 +16,10 @@ from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import Audio, Beat2Motion, Word, load_audio, load_motion, save_audio, save_motion
 
 CLIP_FORMAT_VERSION = 1
+#: ``clip.audio`` of a clip made from a motion-only file (SMPL-X parameters, no speech).
+NO_AUDIO = "none"
+#: ``clip.emotion`` of a clip made from a motion-only file.
+UNKNOWN_EMOTION = "unknown"
 
 
 @dataclass(frozen=True)

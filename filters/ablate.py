@@ -60,8 +60,9 @@ from pathlib import Path
 
 import numpy as np
 
-from filters.config import FILTERS, ConfigError, FilterConfig, read_toml
-from filters.decide import ALL_RULES, RULES
+from filters import registry
+from filters.config import ConfigError, FilterConfig, read_toml
+from filters.decide import config_rules, missing_rules
 from filters.statistics import StatisticsTable
 
 GRID_VERSION = 1
@@ -168,10 +169,13 @@ class AblationResult:
         settings: as in the grid, baseline first.
         thresholds: ``(S,)`` dicts of all thresholds applied per setting.
         keep: ``(S, N)`` clip kept.
-        failed: ``(S, F, N)`` clip failed any rule of filter ``f`` (:data:`filters.config.FILTERS` order).
+        failed: ``(S, F, N)`` clip failed any rule of filter ``filters[f]``.
         hours: ``(N,)`` motion hours of each clip.
         splits, speakers: sorted unique values; ``split_code``/``speaker_code`` ``(N,)`` index them.
         seconds: time spent evaluating the settings (excluding reading and writing files).
+        filters: the filters, in configuration order.
+        not_evaluated: rules whose statistic the table lacks (written before they existed): they drop
+            no clip in any setting, and the reports name them.
     """
 
     settings: tuple[Setting, ...]
@@ -184,6 +188,8 @@ class AblationResult:
     speakers: tuple[str, ...]
     speaker_code: np.ndarray
     seconds: float
+    filters: tuple[str, ...] = ()
+    not_evaluated: tuple[str, ...] = ()
 
     def rows(self) -> list[dict[str, object]]:
         """One flat dict per setting (the CSV rows)."""
@@ -202,7 +208,7 @@ class AblationResult:
             for i, split in enumerate(self.splits):
                 row[f"kept_clips.split.{split}"] = int(split_clips[i])
                 row[f"kept_hours.split.{split}"] = float(split_hours[i])
-            for f, name in enumerate(FILTERS):
+            for f, name in enumerate(self.filters):
                 failed = self.failed[s, f]
                 row[f"dropped_clips.{name}"] = int(failed.sum())
                 row[f"dropped_hours.{name}"] = float(self.hours[failed].sum())
@@ -226,18 +232,23 @@ def apply_grid(table: StatisticsTable, grid: Grid) -> AblationResult:
     """Evaluate every setting of ``grid`` on ``table`` (vectorised over clips; see the module docstring)."""
     start = time.perf_counter()
     baseline = table.config
-    values = {rule.name: table.column(rule.column).astype(np.float64, copy=False) for rule in ALL_RULES}
+    names, rules, missing = baseline.filter_names, config_rules(baseline), missing_rules(table, baseline)
+    values = {rule.name: table.column(rule.column).astype(np.float64, copy=False)
+              for rule in rules if rule.name not in missing}
+    never = np.zeros(len(table), dtype=bool)
     cache: dict[tuple[str, float], np.ndarray] = {}
     base = baseline.thresholds() | grid.base
     keep = np.empty((len(grid.settings), len(table)), dtype=bool)
-    failed = np.empty((len(grid.settings), len(FILTERS), len(table)), dtype=bool)
+    failed = np.empty((len(grid.settings), len(names), len(table)), dtype=bool)
     applied = []
     for s, setting in enumerate(grid.settings):
         thresholds = base | setting.overrides
         applied.append(thresholds)
-        for f, name in enumerate(FILTERS):
-            masks = []
-            for rule in RULES[name]:
+        for f, name in enumerate(names):
+            masks = [never]
+            for rule in rules:
+                if rule.filter != name or rule.name in missing:
+                    continue
                 key = (rule.name, thresholds[rule.name])
                 if key not in cache:
                     cache[key] = rule.fails(values[rule.name], key[1])
@@ -250,7 +261,7 @@ def apply_grid(table: StatisticsTable, grid: Grid) -> AblationResult:
         settings=grid.settings, thresholds=tuple(applied), keep=keep, failed=failed,
         hours=table.column("motion_seconds").astype(np.float64) / 3600.0,
         splits=tuple(splits.tolist()), split_code=split_code, speakers=tuple(speakers.tolist()),
-        speaker_code=speaker_code, seconds=time.perf_counter() - start,
+        speaker_code=speaker_code, seconds=time.perf_counter() - start, filters=names, not_evaluated=missing,
     )
 
 
@@ -281,13 +292,19 @@ def write_markdown(result: AblationResult, path: Path, table: StatisticsTable, g
         f"- baseline configuration: `{table.config.source}` (sha256 `{table.config.sha256[:16]}`)",
         f"- grid: `{grid.source}`, {len(result.settings)} settings; evaluated in {result.seconds * 1e3:.1f} ms",
         "- a clip is dropped when any rule of any filter fails (statistic > threshold); "
-        "`only` counts clips dropped by that filter alone, `several` clips dropped by two or more filters", "",
+        "`only` counts clips dropped by that filter alone, `several` clips dropped by two or more filters",
+    ]
+    if result.not_evaluated:
+        lines.append(f"- not evaluated (the statistics table has no column for them: it was written before they "
+                     f"existed; they drop no clip): {', '.join(f'`{name}`' for name in result.not_evaluated)}")
+    lines += [
+        "",
         "## Kept clips and hours per setting", "",
     ]
     header = ["setting", "kept clips", "kept h", *(f"{s} h" for s in result.splits),
-              *(f"drop {f}" for f in FILTERS), "several"]
+              *(f"drop {f}" for f in result.filters), "several"]
     body = [[r["setting"], r["kept_clips"], r["kept_hours"], *(r[f"kept_hours.split.{s}"] for s in result.splits),
-             *(f"{r[f'dropped_clips.{f}']} ({r[f'only_clips.{f}']} only)" for f in FILTERS),
+             *(f"{r[f'dropped_clips.{f}']} ({r[f'only_clips.{f}']} only)" for f in result.filters),
              r["dropped_by_several_clips"]] for r in rows]
     lines += _md_table(header, body)
     lines += ["", "## Kept hours per speaker", ""]
@@ -295,7 +312,7 @@ def write_markdown(result: AblationResult, path: Path, table: StatisticsTable, g
                        [[r["setting"], *(r[f"kept_hours.speaker.{s}"] for s in result.speakers)] for r in rows])
     lines += ["", "## Filter overlap at the baseline (clips dropped by both)", ""]
     overlap = result.overlap(0)
-    lines += _md_table(["", *FILTERS], [[name, *overlap[i].tolist()] for i, name in enumerate(FILTERS)])
+    lines += _md_table(["", *result.filters], [[name, *overlap[i].tolist()] for i, name in enumerate(result.filters)])
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -339,7 +356,7 @@ def write_plot(result: AblationResult, path: Path) -> Path:
         off = [i for i, s in enumerate(result.settings) if s.key == key and not math.isfinite(s.value)]
         if off:
             ax.axhline(hours[off[0]], color="grey", linestyle="--", linewidth=0.8, label="rule off (inf)")
-        unit = next(rule.unit for rule in ALL_RULES if rule.name == key)
+        unit = next(rule.unit for rule in registry.all_rules() if rule.name == key)
         ax.set_xlabel(f"{key} ({unit})")
         ax.set_ylabel("kept hours")
         ax.set_title(key, fontsize=9)
@@ -389,6 +406,9 @@ def run(args: argparse.Namespace) -> int:
     paths = write_reports(result, out, table, grid, str(stats))
     print(f"{len(table)} clips, {table.hours:.2f} h; {len(result.settings)} settings evaluated in "
           f"{result.seconds * 1e3:.1f} ms")
+    if result.not_evaluated:
+        print(f"not evaluated (no such column in {stats}: written before these rules existed): "
+              + ", ".join(result.not_evaluated))
     for row in result.rows():
         print(f"  {row['setting']:40s} kept {row['kept_clips']:6d} clips {row['kept_hours']:8.2f} h")
     print("wrote " + ", ".join(str(p) for p in paths.values()))

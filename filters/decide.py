@@ -8,6 +8,11 @@ thresholds and statistic parameters applied and the configuration's sha256: JSON
 rules to a whole :class:`~filters.statistics.StatisticsTable` at once (vectorised over clips), for
 ablations.  Neither recomputes statistics; both refuse a configuration whose statistic parameters
 differ from those the statistics were computed with.
+
+A rule whose statistic column is absent (a row or table written before its filter existed) is *not
+evaluated* (:mod:`filters.rules`): it neither keeps nor drops the clip, and :attr:`Decision.not_evaluated`
+(and :func:`missing_rules` for a table) names it, so an ablation over an old table still measures every
+other filter.  The rules applied are those of the configuration's filters (:attr:`FilterConfig.sections`).
 """
 
 from __future__ import annotations
@@ -19,22 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from filters import duration, foot_contact, high_frequency, joint_continuity, joint_limits, self_collision, smoothness
-from filters.config import FILTERS, FilterConfig, json_number
+from filters import registry
+from filters.config import FilterConfig, json_number
 from filters.rules import Rule
 from filters.statistics import StatisticsTable
-
-#: Every rule, grouped by filter in :data:`filters.config.FILTERS` order.
-RULES: dict[str, tuple[Rule, ...]] = {
-    "self_collision": self_collision.RULES,
-    "joint_limits": joint_limits.RULES,
-    "joint_continuity": joint_continuity.RULES,
-    "smoothness": smoothness.RULES,
-    "high_frequency": high_frequency.RULES,
-    "foot_contact": foot_contact.RULES,
-    "duration": duration.RULES,
-}
-ALL_RULES: tuple[Rule, ...] = tuple(rule for name in FILTERS for rule in RULES[name])
 
 
 @dataclass(frozen=True)
@@ -78,6 +71,8 @@ class Decision:
         thresholds: every threshold applied, ``"<filter>.<key>" -> value``.
         parameters: the statistic parameters the statistics were computed with.
         config_version, config_sha256: the configuration (:attr:`FilterConfig.sha256`).
+        not_evaluated: rules whose statistic the row lacks (written before the rule existed), in rule
+            order; they neither keep nor drop the clip (serialised only when not empty).
     """
 
     clip_id: str
@@ -87,16 +82,20 @@ class Decision:
     parameters: dict[str, object] = field(default_factory=dict)
     config_version: int = 0
     config_sha256: str = ""
+    not_evaluated: tuple[str, ...] = ()
 
     @property
     def failed_filters(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(f.filter for f in self.failures))
 
     def to_dict(self) -> dict:
-        return {"clip_id": self.clip_id, "keep": self.keep, "failures": [f.to_dict() for f in self.failures],
-                "thresholds": {k: json_number(v) for k, v in self.thresholds.items()},
-                "parameters": {k: json_number(v) for k, v in self.parameters.items()},
-                "config_version": self.config_version, "config_sha256": self.config_sha256}
+        out = {"clip_id": self.clip_id, "keep": self.keep, "failures": [f.to_dict() for f in self.failures],
+               "thresholds": {k: json_number(v) for k, v in self.thresholds.items()},
+               "parameters": {k: json_number(v) for k, v in self.parameters.items()},
+               "config_version": self.config_version, "config_sha256": self.config_sha256}
+        if self.not_evaluated:
+            out["not_evaluated"] = list(self.not_evaluated)
+        return out
 
     def to_json(self) -> str:
         """Strict JSON (non-finite numbers as the strings ``"inf"``/``"nan"``)."""
@@ -108,7 +107,7 @@ class Decision:
                    failures=tuple(Failure.from_dict(f) for f in data["failures"]),
                    thresholds={k: float(v) for k, v in data["thresholds"].items()},
                    parameters=dict(data["parameters"]), config_version=int(data["config_version"]),
-                   config_sha256=data["config_sha256"])
+                   config_sha256=data["config_sha256"], not_evaluated=tuple(data.get("not_evaluated", ())))
 
     @classmethod
     def from_json(cls, text: str) -> Decision:
@@ -121,9 +120,18 @@ def _same(a: object, b: object) -> bool:
     return a == b
 
 
-def check_parameters(computed_with: Mapping[str, object], config: FilterConfig, where: str) -> None:
-    """Raise ``ValueError`` unless ``config``'s statistic parameters equal those the statistics used."""
+def config_rules(config: FilterConfig) -> tuple[Rule, ...]:
+    """The rules of ``config``'s filters, in filter then section order."""
+    return tuple(rule for name in config.filter_names for rule in registry.get(name).rules)
+
+
+def check_parameters(computed_with: Mapping[str, object], config: FilterConfig, where: str,
+                     skip: tuple[str, ...] = ()) -> None:
+    """Raise ``ValueError`` unless ``config``'s statistic parameters equal those the statistics used
+    (parameters of the filters in ``skip``, whose rules are not evaluated, are not compared)."""
     for key, value in config.statistic_parameters().items():
+        if key.split(".", 1)[0] in skip:
+            continue
         if key not in computed_with:
             raise ValueError(f"{where}: statistic parameter {key!r} is not recorded; statistics must come "
                              "from filters.statistics.clip_statistics")
@@ -135,41 +143,60 @@ def check_parameters(computed_with: Mapping[str, object], config: FilterConfig, 
             )
 
 
+def _unevaluated_filters(rules: tuple[Rule, ...], missing: set[str]) -> tuple[str, ...]:
+    """Filters none of whose rules can be evaluated."""
+    names = dict.fromkeys(rule.filter for rule in rules)
+    return tuple(name for name in names if all(r.name in missing for r in rules if r.filter == name))
+
+
 def decide(stats_row: Mapping[str, object], config: FilterConfig) -> Decision:
     """Judge one clip's statistics row (from :func:`filters.statistics.clip_statistics`/``clip_row``).
 
     Raises:
         ValueError: the row was computed with other statistic parameters than ``config``'s.
-        KeyError: a rule's statistic is missing from the row.
     """
     clip_id = str(stats_row.get("clip_id", ""))
+    rules = config_rules(config)
+    missing = tuple(rule.name for rule in rules if rule.column not in stats_row)
     check_parameters({k: stats_row[k] for k in config.statistic_parameters() if k in stats_row}, config,
-                     f"clip {clip_id!r}" if clip_id else "statistics row")
+                     f"clip {clip_id!r}" if clip_id else "statistics row",
+                     skip=_unevaluated_filters(rules, set(missing)))
     thresholds = config.thresholds()
     failures = []
-    for rule in ALL_RULES:
-        if rule.column not in stats_row:
-            raise KeyError(f"statistics row{f' of clip {clip_id!r}' if clip_id else ''} has no column "
-                           f"{rule.column!r} (needed by rule {rule.name})")
+    for rule in rules:
+        if rule.name in missing:
+            continue
         value, threshold = float(stats_row[rule.column]), float(thresholds[rule.name])
         if rule.fails(value, threshold):
             failures.append(Failure(rule.filter, rule.name, rule.column, value, threshold, rule.unit, rule.meaning))
     return Decision(clip_id=clip_id, keep=not failures, failures=tuple(failures), thresholds=thresholds,
                     parameters=config.statistic_parameters(), config_version=config.version,
-                    config_sha256=config.sha256)
+                    config_sha256=config.sha256, not_evaluated=missing)
+
+
+def missing_rules(table: StatisticsTable, config: FilterConfig) -> tuple[str, ...]:
+    """Rules of ``config`` whose statistic column ``table`` lacks (not evaluated), in rule order."""
+    return tuple(rule.name for rule in config_rules(config) if rule.column not in table.columns)
 
 
 def rule_fail_masks(table: StatisticsTable, config: FilterConfig) -> dict[str, np.ndarray]:
-    """``"<filter>.<key>" -> (N,) bool``: clips failing each rule under ``config``'s thresholds."""
-    check_parameters(table.config.statistic_parameters(), config, "statistics table")
+    """``"<filter>.<key>" -> (N,) bool``: clips failing each rule under ``config``'s thresholds (all False for
+    a rule that is not evaluated, :func:`missing_rules`)."""
+    rules, missing = config_rules(config), set(missing_rules(table, config))
+    check_parameters(table.config.statistic_parameters(), config, "statistics table",
+                     skip=_unevaluated_filters(rules, missing))
     thresholds = config.thresholds()
-    return {rule.name: rule.fails(table.column(rule.column).astype(np.float64, copy=False), thresholds[rule.name])
-            for rule in ALL_RULES}
+    return {rule.name: np.zeros(len(table), dtype=bool) if rule.name in missing
+            else rule.fails(table.column(rule.column).astype(np.float64, copy=False), thresholds[rule.name])
+            for rule in rules}
 
 
 def decide_table(table: StatisticsTable, config: FilterConfig) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Vectorised :func:`decide` over a table: ``(keep (N,), {filter: (N,) failed any of its rules})``."""
     masks = rule_fail_masks(table, config)
-    failed = {name: np.logical_or.reduce([masks[rule.name] for rule in RULES[name]]) for name in FILTERS}
+    rules = config_rules(config)
+    failed = {name: np.logical_or.reduce([masks[rule.name] for rule in rules if rule.filter == name]
+                                         + [np.zeros(len(table), dtype=bool)])
+              for name in config.filter_names}
     keep = ~np.logical_or.reduce(list(failed.values()))
     return keep, failed

@@ -10,20 +10,26 @@ Statistics: ``motion_frames``, ``audio_frames`` (``A fps``, fractional) and ``fr
 from __future__ import annotations
 
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig
+from filters.config import Section
+from filters.registry import Filter
 from filters.rules import Rule
 
-RULES = (
-    Rule("duration", "frame_difference", "duration.frame_difference", "frames",
-         "audio and motion lengths differ"),
-)
 
-
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip duration statistics (module docstring); ``config`` has no parameters for it."""
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip duration statistics (module docstring); the filter has no parameters."""
     audio_frames = clip.audio_seconds * clip.fps
     return {
         "duration.motion_frames": clip.num_frames,
         "duration.audio_frames": float(audio_frames),
         "duration.frame_difference": round(abs(audio_frames - clip.num_frames), 9),
     }
+
+
+FILTER = Filter(
+    name="duration",
+    statistics=statistics,
+    rules=(
+        Rule("frame_difference", 1.0, "frames", "audio and motion lengths differ",
+             why="the paper keeps pairs whose audio and motion durations differ by at most one frame"),
+    ),
+)

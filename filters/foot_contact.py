@@ -17,22 +17,13 @@ from __future__ import annotations
 
 from beat2g1.motion.contact import ContactDetector, foot_heights, runs, sliding_peaks
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig
+from filters.config import Section
+from filters.registry import Filter, Parameter
 from filters.rules import Rule
 
-RULES = (
-    Rule("foot_contact", "penetration_m", "foot_contact.penetration_m", "m",
-         "a sole point goes below the ground"),
-    Rule("foot_contact", "longest_float_s", "foot_contact.longest_float_s", "s",
-         "both feet are off the ground for too long (the robot floats)"),
-    Rule("foot_contact", "slide_mean_m_s", "foot_contact.slide_mean_m_s", "m/s",
-         "planted feet slide over the ground"),
-)
 
-
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip foot-contact statistics (module docstring) under ``config.foot_contact``."""
-    section = config.foot_contact
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip foot-contact statistics (module docstring) under the ``[foot_contact]`` parameters."""
     fps = clip.fps
     soles = clip.poses.sole_points                                 # (T, 2, K, 3)
     lowest = float(soles[..., 2].min())
@@ -44,9 +35,6 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
                                min_frames=section.min_contact_frames)
     peaks_all = sliding_peaks(soles, fps, detector)
     return {
-        "foot_contact.contact_height_m": section.contact_height_m,
-        "foot_contact.contact_speed_m_s": section.contact_speed_m_s,
-        "foot_contact.min_contact_frames": section.min_contact_frames,
         "foot_contact.lowest_sole_z_m": lowest,
         "foot_contact.penetration_m": max(0.0, -lowest),
         "foot_contact.float_frames": int(floating.sum()),
@@ -56,3 +44,27 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
         "foot_contact.slide_mean_m_s": float(peaks_all.mean()) if peaks_all.size else 0.0,
         "foot_contact.slide_max_m_s": float(peaks_all.max(initial=0.0)),
     }
+
+
+FILTER = Filter(
+    name="foot_contact",
+    statistics=statistics,
+    parameters=(
+        Parameter("contact_height_m", 0.02, "m",
+                  why="a foot is on the ground when its lowest sole point is within 2 cm (a planted G1 foot of a "
+                      "canonicalised clip is within a few mm; GMD uses 5 cm for human joints)"),
+        Parameter("contact_speed_m_s", 1.0, "m/s",
+                  why="a foot moving faster than 1 m/s is swinging, not sliding (the detector must not hide "
+                      "sliding)"),
+        Parameter("min_contact_frames", 3, "frames", minimum=1,
+                  why="contact intervals shorter than 3 frames (0.1 s) are touch-downs during a swing"),
+    ),
+    rules=(
+        Rule("penetration_m", 0.01, "m", "a sole point goes below the ground",
+             why="1 cm below the ground; canonicalised clips have their lowest sole point at 0"),
+        Rule("longest_float_s", 0.5, "s", "both feet are off the ground for too long (the robot floats)",
+             why="a co-speech speaker stands; both feet off the ground for 0.5 s is a retargeting error"),
+        Rule("slide_mean_m_s", 0.2, "m/s", "planted feet slide over the ground",
+             why="4x the paper's human-retargeted C-Slide (0.050 m/s), above its generative baselines (0.16)"),
+    ),
+)

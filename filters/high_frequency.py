@@ -22,26 +22,18 @@ import numpy as np
 
 from beat2g1.motion.spectrum import band_energy
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig
+from filters.config import Section
+from filters.registry import Filter, Parameter
 from filters.rules import Rule
 
-RULES = (
-    Rule("high_frequency", "energy_share", "high_frequency.energy_share", "1",
-         "too much of the joint motion is above the cutoff frequency (jitter, tremor, noise)"),
-)
 
-
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip spectral statistics (module docstring) under ``config.high_frequency``."""
-    section = config.high_frequency
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip spectral statistics (module docstring) under the ``[high_frequency]`` parameters."""
     fps, q = clip.fps, clip.motion.q
     if not section.cutoff_hz < fps / 2.0:
         raise ValueError(f"high_frequency.cutoff_hz: expected a cutoff below the Nyquist frequency "
                          f"{fps / 2.0:g} Hz of this {fps:g} fps clip, got {section.cutoff_hz:g} Hz")
     out: dict[str, float | int | str] = {
-        "high_frequency.cutoff_hz": section.cutoff_hz,
-        "high_frequency.signal": section.signal,
-        "high_frequency.window": section.window,
         "high_frequency.energy_share": 0.0,
         "high_frequency.worst_joint": "",
         "high_frequency.worst_joint_share": 0.0,
@@ -57,3 +49,28 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
         out["high_frequency.worst_joint"] = clip.robot.joint_names[worst]
         out["high_frequency.worst_joint_share"] = float(high_j[worst] / total_j[worst])
     return out
+
+
+FILTER = Filter(
+    name="high_frequency",
+    statistics=statistics,
+    parameters=(
+        Parameter("cutoff_hz", 6.0, "Hz", minimum=1e-9,
+                  why="above co-speech gesture strokes (0.5-5 Hz), below physiological tremor (8-12 Hz) and the "
+                      "15 Hz Nyquist frequency of 30 fps motion"),
+        Parameter("signal", "velocity", "", choices=("velocity", "position"),
+                  why="analyse joint velocities (weights the spectrum by f^2; joint angles hide small fast "
+                      "jitter)"),
+        Parameter("window", "hann", "", choices=("hann", "none"),
+                  why="Hann window, so that slow motion does not leak into the high band through the clip's "
+                      "ends"),
+    ),
+    rules=(
+        Rule("energy_share", 0.25, "1",
+             "too much of the joint motion is above the cutoff frequency (jitter, tremor, noise)",
+             why="a share of the energy: synthetic smooth gestures have < 1e-4 of their velocity energy above "
+                 "6 Hz, a 3-5 "
+                 "degree 9-13 Hz tremor on 4-6 arm joints 0.34-0.74 (on one joint alone 0.13-0.17: caught by "
+                 "the jerk rule)"),
+    ),
+)

@@ -18,23 +18,13 @@ from __future__ import annotations
 import numpy as np
 
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig
+from filters.config import Section
+from filters.registry import Filter
 from filters.rules import Rule
 
-RULES = (
-    Rule("joint_continuity", "max_jump_rad", "joint_continuity.max_jump_rad", "rad/frame",
-         "a joint angle jumps between two frames"),
-    Rule("joint_continuity", "max_speed_rad_s", "joint_continuity.max_speed_rad_s", "rad/s",
-         "a joint moves faster than the robot can follow"),
-    Rule("joint_continuity", "root_max_jump_m", "joint_continuity.root_max_jump_m", "m/frame",
-         "the pelvis teleports between two frames"),
-    Rule("joint_continuity", "root_max_turn_rad", "joint_continuity.root_max_turn_rad", "rad/frame",
-         "the pelvis orientation flips between two frames"),
-)
 
-
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip continuity statistics (module docstring); ``config`` has no parameters for it."""
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip continuity statistics (module docstring); the filter has no parameters."""
     motion, names = clip.motion, clip.robot.joint_names
     q = motion.q
     if motion.num_frames < 2:
@@ -58,3 +48,21 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
         "joint_continuity.root_max_jump_m": float(root_jump.max()),
         "joint_continuity.root_max_turn_rad": float(turn.max()),
     }
+
+
+FILTER = Filter(
+    name="joint_continuity",
+    statistics=statistics,
+    rules=(
+        Rule("max_jump_rad", 0.5, "rad/frame", "a joint angle jumps between two frames",
+             why="0.5 rad in one frame (15 rad/s at 30 fps) is a glitch, not a gesture (synthetic gestures: "
+                 "0.14-0.24)"),
+        Rule("max_speed_rad_s", 15.0, "rad/s", "a joint moves faster than the robot can follow",
+             why="75 % of the G1's lowest joint velocity limit (20 rad/s, hip roll and knee; wrists 22 rad/s); "
+                 "synthetic gestures peak at 4-7 rad/s"),
+        Rule("root_max_jump_m", 0.1, "m/frame", "the pelvis teleports between two frames",
+             why="the pelvis of a standing speaker never moves 3 m/s (0.1 m at 30 fps)"),
+        Rule("root_max_turn_rad", 0.5, "rad/frame", "the pelvis orientation flips between two frames",
+             why="0.5 rad of base rotation in one frame (15 rad/s) is an orientation flip"),
+    ),
+)

@@ -13,23 +13,19 @@ per joint, all 29).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig
+from filters.config import Section
+from filters.registry import Filter, Parameter
 from filters.rules import Rule
 
-RULES = (
-    Rule("joint_limits", "max_violation_rad", "joint_limits.max_violation_rad", "rad",
-         "a joint goes past its position limit by more than the tolerance"),
-    Rule("joint_limits", "near_limit_fraction", "joint_limits.near_limit_fraction", "1",
-         "joints sit within the margin of a limit in too large a share of the frames"),
-)
 
-
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip joint-limit statistics (module docstring) under ``config.joint_limits``."""
-    margin = config.joint_limits.margin_rad
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip joint-limit statistics (module docstring) under the ``[joint_limits]`` parameters."""
+    margin = section.margin_rad
     robot, q = clip.robot, clip.motion.q
     lower, upper = robot.joint_lower, robot.joint_upper
     violation = np.maximum(np.maximum(lower - q, q - upper), 0.0)
@@ -37,7 +33,6 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
     near = ((q < lower + margin) | (q > upper - margin)).any(axis=1)
     worst = int(np.argmax(per_joint))
     out: dict[str, float | int | str] = {
-        "joint_limits.margin_rad": margin,
         "joint_limits.max_violation_rad": float(per_joint[worst]),
         "joint_limits.worst_joint": robot.joint_names[worst] if per_joint[worst] > 0.0 else "",
         "joint_limits.violation_frames": int((violation > 0.0).any(axis=1).sum()),
@@ -47,3 +42,19 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
     for name, value in zip(robot.joint_names, per_joint.tolist(), strict=True):
         out[f"joint_limits.violation_rad.{name}"] = value
     return out
+
+
+FILTER = Filter(
+    name="joint_limits",
+    statistics=statistics,
+    parameters=(
+        Parameter("margin_rad", 0.02, "rad", why='"near a limit" margin, about 1 degree'),
+    ),
+    rules=(
+        Rule("max_violation_rad", 0.01, "rad", "a joint goes past its position limit by more than the tolerance",
+             why="0.01 rad (0.6 degree) tolerates IK/solver round-off at a limit; more is an infeasible pose"),
+        Rule("near_limit_fraction", math.inf, "1",
+             "joints sit within the margin of a limit in too large a share of the frames",
+             why="a share of frames; off: resting near a limit is legal (e.g. knees near straight)"),
+    ),
+)

@@ -7,8 +7,15 @@ Every rule has the same form, so that one clip (:func:`filters.decide.decide`) a
 
 i.e. the statistic is an upper-bounded quantity (a depth, a speed, an energy share, a frame count);
 a NaN statistic fails, even under a threshold of ``inf`` (which otherwise disables the rule): a
-statistic that could not be computed is never taken as passing.  Each filter module lists its rules
-in ``RULES``; the threshold's key in the configuration section is :attr:`Rule.key`.
+statistic that could not be computed is never taken as passing.  A rule bounds the statistic of its
+own name: rule ``"<filter>.<key>"`` reads column ``"<filter>.<key>"``.  Each filter module declares its
+rules in its :class:`~filters.registry.Filter`; the threshold's key in the configuration section is
+:attr:`Rule.key`.
+
+A statistic that is *absent* (a table or cached row written before the filter or rule existed) is a
+different case from a NaN one: the rule is **not evaluated** (:attr:`filters.decide.Decision.not_evaluated`
+lists it) and neither keeps nor drops the clip.  That is what an ablation over an old table needs: the
+other filters' effects stay measurable, and every report names the rules it could not apply.
 """
 
 from __future__ import annotations
@@ -23,23 +30,35 @@ class Rule:
     """``statistic <= threshold`` or the clip is dropped.
 
     Attributes:
-        filter: filter (configuration section) name, e.g. ``"self_collision"``.
-        key: threshold key in that section, e.g. ``"max_depth_m"``.
-        column: statistic column it bounds, e.g. ``"self_collision.max_depth_m"``.
+        key: the threshold's key in the filter's section; the rule bounds the statistic of the same key.
+        default: the default threshold (``math.inf`` disables the rule).
         unit: unit shared by the statistic and the threshold.
         meaning: one line saying what a failure means.
+        why: the justification of the default threshold (written into ``filters/defaults.toml``).
+        filter: the filter's name (filled in by :class:`~filters.registry.Filter`).
     """
 
-    filter: str
     key: str
-    column: str
+    default: float
     unit: str
     meaning: str
+    why: str = ""
+    filter: str = ""
+
+    role = "threshold"
+    kind = float
+    choices = None
+    minimum = 0.0
 
     @property
     def name(self) -> str:
-        """``"<filter>.<key>"``: how grids and decisions name the rule."""
+        """``"<filter>.<key>"``: how grids, configurations and decisions name the rule."""
         return f"{self.filter}.{self.key}"
+
+    @property
+    def column(self) -> str:
+        """The statistics column the rule bounds: :attr:`name`."""
+        return self.name
 
     def fails(self, value: float | np.ndarray, threshold: float) -> bool | np.ndarray:
         """True where ``value`` exceeds ``threshold`` (or is NaN); vectorised over arrays of values."""

@@ -70,6 +70,9 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,7 +84,8 @@ import trimesh
 from beat2g1.robot import G1, BodyPoses, RobotAssetError, fk
 from beat2g1.rotations import quat_wxyz_to_matrix
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig, SelfCollisionConfig
+from filters.config import Section
+from filters.registry import Filter, Parameter
 from filters.rules import Rule
 
 GEOMETRIES = ("convex_hull", "mesh")
@@ -90,13 +94,8 @@ PAIR_POLICIES = ("exclude_parent_child_and_standing_contacts", "exclude_parent_c
 CULL_MARGIN_M = 1e-4
 #: Frames per vectorised culling chunk (bounded memory: ~200 kB per frame of temporaries).
 CHUNK_FRAMES = 512
-
-RULES = (
-    Rule("self_collision", "max_depth_m", "self_collision.max_depth_m", "m",
-         "links penetrate deeper than the allowed depth"),
-    Rule("self_collision", "collision_fraction", "self_collision.collision_fraction", "1",
-         "links touch in too large a share of the frames"),
-)
+#: Checkers kept per thread by :meth:`SelfCollisionChecker.for_robot` (robot x geometry x pair policy).
+CHECKERS_PER_THREAD = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +121,7 @@ class LinkMesh:
     hull_faces: np.ndarray
 
 
-@functools.cache
+@functools.lru_cache(maxsize=4)
 def link_meshes(robot: G1) -> tuple[LinkMesh, ...]:
     """Load every mesh geom of ``robot``'s MJCF, placed with its authored geom pose (see module doc).
 
@@ -206,8 +205,9 @@ class SelfCollisionChecker:
             docstring).
         pairs: one of :data:`PAIR_POLICIES`.
 
-    A checker holds mutable fcl objects and a MuJoCo ``MjData``: use one per thread (processes each
-    build their own through :meth:`for_robot`).
+    A checker holds mutable fcl objects and a MuJoCo ``MjData``: it must not be used by two threads at
+    once.  :meth:`for_robot` gives each thread its own (see there); the immutable parts (link meshes,
+    the collidable MuJoCo model) are shared.
     """
 
     def __init__(self, robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]):
@@ -233,7 +233,15 @@ class SelfCollisionChecker:
 
     @staticmethod
     def for_robot(robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]) -> SelfCollisionChecker:
-        """The (cached) checker for ``robot``; building one loads the meshes (about 1 s)."""
+        """This thread's cached checker for ``robot``; building one takes about 1 s (the meshes are loaded
+        once per process).
+
+        The cache is per thread and holds at most :data:`CHECKERS_PER_THREAD` checkers (least recently
+        used dropped first), so every executor that exists is safe: the local process pool and Ray run
+        each task in a worker process (one cache per process, one task at a time), and plain threads
+        (a thread pool, a threaded Ray actor) each get their own checker instead of sharing mutable
+        fcl objects and ``MjData``.
+        """
         return _cached_checker(robot, geometry, pairs)
 
     def _shape(self, mesh: LinkMesh):
@@ -459,7 +467,7 @@ class SelfCollisionChecker:
                                hit_depth_m=depth)
 
 
-@functools.cache
+@functools.lru_cache(maxsize=4)
 def _depth_model(robot: G1) -> mujoco.MjModel:
     """A copy of the robot model whose mesh geoms are collidable, so that MuJoCo builds their hull graphs."""
     spec = mujoco.MjSpec.from_file(str(robot.asset.mjcf_path))
@@ -472,30 +480,36 @@ def _depth_model(robot: G1) -> mujoco.MjModel:
     return model
 
 
-@functools.cache
+_THREAD = threading.local()
+
+
 def _cached_checker(robot: G1, geometry: str, pairs: str) -> SelfCollisionChecker:
-    return SelfCollisionChecker(robot, geometry, pairs)
+    """The calling thread's checker: an LRU of :data:`CHECKERS_PER_THREAD` (see ``for_robot``)."""
+    cache: OrderedDict = _THREAD.__dict__.setdefault("checkers", OrderedDict())
+    key = (robot, geometry, pairs)
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    checker = cache[key] = SelfCollisionChecker(robot, geometry, pairs)
+    while len(cache) > CHECKERS_PER_THREAD:
+        cache.popitem(last=False)
+    return checker
 
 
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip self-collision statistics (module docstring) under ``config.self_collision``."""
-    section = config.self_collision
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip self-collision statistics (module docstring) under the ``[self_collision]`` parameters."""
     checker = SelfCollisionChecker.for_robot(clip.robot, section.geometry, section.pairs)
-    frames = checker.check(clip.poses)
-    return summary(frames, checker, section)
+    return summary(checker.check(clip.poses), checker)
 
 
-def summary(frames: CollisionFrames, checker: SelfCollisionChecker,
-            section: SelfCollisionConfig) -> dict[str, float | int | str]:
-    """The statistics row of a :class:`CollisionFrames` (also used for the brute-force reference)."""
+def summary(frames: CollisionFrames, checker: SelfCollisionChecker) -> dict[str, float | int | str]:
+    """The statistics of a :class:`CollisionFrames` (also used for the brute-force reference)."""
     worst_frame = int(np.argmax(frames.depth_m)) if frames.colliding.any() else -1
     if worst_frame >= 0 and not frames.colliding[worst_frame]:
         worst_frame = int(np.flatnonzero(frames.colliding)[0])
     collisions = int(frames.colliding.sum())
     worst_pair = checker.link_pair_names[frames.worst_pair[worst_frame]] if worst_frame >= 0 else ""
     return {
-        "self_collision.geometry": section.geometry,
-        "self_collision.pairs": section.pairs,
         "self_collision.link_pairs": checker.num_link_pairs,
         "self_collision.max_depth_m": float(frames.depth_m.max(initial=0.0)),
         "self_collision.collision_frames": collisions,
@@ -503,3 +517,24 @@ def summary(frames: CollisionFrames, checker: SelfCollisionChecker,
         "self_collision.worst_pair": worst_pair,
         "self_collision.worst_frame": worst_frame,
     }
+
+
+FILTER = Filter(
+    name="self_collision",
+    statistics=statistics,
+    parameters=(
+        Parameter("geometry", "convex_hull", "", choices=GEOMETRIES,
+                  why="link geometry; convex hulls give a GJK/EPA penetration depth (module docstring: measured "
+                      "choice)"),
+        Parameter("pairs", PAIR_POLICIES[0], "", choices=PAIR_POLICIES,
+                  why="link pairs checked; parent-child pairs overlap at the joint, and pairs whose hulls touch in "
+                      "the standing pose (knee/ankle_roll, waist_yaw/torso) are structural, not defects"),
+    ),
+    rules=(
+        Rule("max_depth_m", 0.02, "m", "links penetrate deeper than the allowed depth",
+             why="deeper than the hulls' over-approximation where the meshes do not touch (measured <= 12.5 mm, "
+                 "p99 10.8 mm, perf/quality_filters.py), well below a hand or forearm through the body (4-10 cm)"),
+        Rule("collision_fraction", math.inf, "1", "links touch in too large a share of the frames",
+             why="a share of frames; off: touching hulls without depth are not a defect by themselves"),
+    ),
+)

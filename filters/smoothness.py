@@ -17,21 +17,15 @@ import numpy as np
 
 from beat2g1.motion.jerk import jerk_magnitudes
 from filters.clip import ClipKinematics
-from filters.config import FilterConfig
+from filters.config import Section
+from filters.registry import Filter
 from filters.rules import Rule
 
 PERCENTILE = 99.0
 
-RULES = (
-    Rule("smoothness", "jerk_mean_m_s3", "smoothness.jerk_mean_m_s3", "m/s^3",
-         "the motion is jerky on average"),
-    Rule("smoothness", "jerk_p99_m_s3", "smoothness.jerk_p99_m_s3", "m/s^3",
-         "the motion has jerky bursts"),
-)
 
-
-def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Per-clip jerk statistics (module docstring); ``config`` has no parameters for it."""
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip jerk statistics (module docstring); the filter has no parameters."""
     frames = clip.num_frames
     if frames < 4:
         return {"smoothness.jerk_mean_m_s3": 0.0, "smoothness.jerk_p99_m_s3": 0.0, "smoothness.jerk_max_m_s3": 0.0}
@@ -41,3 +35,17 @@ def statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | 
         "smoothness.jerk_p99_m_s3": float(np.percentile(jerk, PERCENTILE)),
         "smoothness.jerk_max_m_s3": float(jerk.max()),
     }
+
+
+FILTER = Filter(
+    name="smoothness",
+    statistics=statistics,
+    rules=(
+        Rule("jerk_mean_m_s3", 150.0, "m/s^3", "the motion is jerky on average",
+             why="mean body jerk; synthetic smooth gestures (filters/synthetic.py) measure 10-13, the same with a "
+                 "3-5 degree 9-13 Hz tremor on 4-6 arm joints 240-820"),
+        Rule("jerk_p99_m_s3", 800.0, "m/s^3", "the motion has jerky bursts",
+             why="99th-percentile body jerk; synthetic smooth gestures measure 73-105, the tremors above "
+                 "1,200-4,400, a 3 degree 10 Hz tremor of one shoulder alone 2,400"),
+    ),
+)

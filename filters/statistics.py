@@ -1,4 +1,4 @@
-"""Per-clip statistics of every filter, and the table of many clips' statistics stored as Parquet.
+"""Per-clip statistics of every registered filter, and the table of many clips' statistics stored as Parquet.
 
 A statistics row is a flat ``dict`` of namespaced columns, ``"<filter>.<name>"`` (e.g.
 ``"self_collision.max_depth_m"``), with units in the names.  Besides the measured numbers it holds
@@ -16,33 +16,24 @@ from __future__ import annotations
 import difflib
 import json
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from filters import duration, foot_contact, high_frequency, joint_continuity, joint_limits, self_collision, smoothness
+from beat2g1.motion import RobotMotion
+from beat2g1.robot import G1
+from filters import registry
 from filters.clip import ClipKinematics
-from filters.config import FILTERS, FilterConfig, config_from_dict
+from filters.config import FilterConfig, config_from_dict
 
-#: Version of the statistic definitions; bump when any statistic's meaning changes.
+#: Format version of the statistics table (stored in its metadata).  What the statistics *are* is
+#: identified by :func:`filters.registry.statistics_fingerprint`, which changes with the code itself.
 STATISTICS_VERSION = 1
 METADATA_COLUMNS = ("clip_id", "speaker", "split", "motion_seconds", "audio_seconds")
 _METADATA_TYPES = {"clip_id": str, "speaker": str, "split": str, "motion_seconds": float, "audio_seconds": float}
-
-#: ``filter name -> statistics(clip, config)``, in :data:`filters.config.FILTERS` order.
-STATISTICS: dict[str, Callable[[ClipKinematics, FilterConfig], dict]] = {
-    "self_collision": self_collision.statistics,
-    "joint_limits": joint_limits.statistics,
-    "joint_continuity": joint_continuity.statistics,
-    "smoothness": smoothness.statistics,
-    "high_frequency": high_frequency.statistics,
-    "foot_contact": foot_contact.statistics,
-    "duration": duration.statistics,
-}
-assert tuple(STATISTICS) == FILTERS
 
 _META_KEYS = {
     "config": b"beat2g1.filters.config",
@@ -53,19 +44,47 @@ _META_KEYS = {
 
 
 def clip_statistics(clip: ClipKinematics, config: FilterConfig) -> dict[str, float | int | str]:
-    """Every filter's statistics of one clip, as one flat row (see the module docstring)."""
+    """Every registered filter's statistics of one clip, as one flat row (see the module docstring).
+
+    Per filter, in registry order: its statistic parameters (``"<filter>.<key>"``, the values ``config``
+    gives), then what its ``statistics(clip, section)`` returns.
+
+    Raises:
+        ValueError: a filter returned a column outside its ``"<filter>."`` namespace, or one of its
+            parameter columns.
+    """
     row: dict[str, float | int | str] = {}
-    for compute in STATISTICS.values():
-        row.update(compute(clip, config))
+    for declared in registry.registered():
+        section = config.section(declared.name)
+        row.update({f"{declared.name}.{p.key}": getattr(section, p.key) for p in declared.parameters})
+        values = declared.statistics(clip, section)
+        wrong = next((key for key in values if not key.startswith(f"{declared.name}.") or key in row), None)
+        if wrong is not None:
+            raise ValueError(f"{declared.module}: statistics() returned column {wrong!r}; a filter's columns are "
+                             f"\"{declared.name}.<statistic>\", and its parameters are added for it")
+        row.update(values)
     return row
+
+
+def motion_statistics(motion: RobotMotion, audio_seconds: float, config: FilterConfig,
+                      robot: G1 | None = None) -> dict[str, float | int | str]:
+    """The per-clip statistics stage: forward kinematics once (:meth:`ClipKinematics.from_motion`), then
+    :func:`clip_statistics`.  Used by ``beat2g1 filter`` (:mod:`filters.folder`) and ``beat2g1 build``."""
+    return clip_statistics(ClipKinematics.from_motion(motion, audio_seconds, robot), config)
 
 
 def clip_row(clip_id: str, speaker: str, split: str, clip: ClipKinematics,
              config: FilterConfig) -> dict[str, float | int | str]:
     """Metadata columns plus :func:`clip_statistics`: one row of a :class:`StatisticsTable`."""
-    meta = {"clip_id": str(clip_id), "speaker": str(speaker), "split": str(split),
-            "motion_seconds": clip.motion.duration, "audio_seconds": clip.audio_seconds}
-    return meta | clip_statistics(clip, config)
+    return metadata_row(clip_id, speaker, split, clip.motion.duration, clip.audio_seconds) | clip_statistics(
+        clip, config)
+
+
+def metadata_row(clip_id: str, speaker: str, split: str, motion_seconds: float,
+                 audio_seconds: float) -> dict[str, float | int | str]:
+    """The :data:`METADATA_COLUMNS` of one row."""
+    return {"clip_id": str(clip_id), "speaker": str(speaker), "split": str(split),
+            "motion_seconds": motion_seconds, "audio_seconds": audio_seconds}
 
 
 class StatisticsTable:

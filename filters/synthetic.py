@@ -16,7 +16,7 @@ from scipy.ndimage import gaussian_filter1d
 from beat2g1.motion import FPS, RobotMotion, canonicalize
 from beat2g1.robot import G1, load_g1
 from filters.config import FilterConfig, load_config
-from filters.decide import ALL_RULES
+from filters.registry import all_rules
 from filters.statistics import StatisticsTable
 
 #: Left-arm joint angles (rad) that push the left hand into the torso (found by IK on the hand
@@ -106,7 +106,7 @@ def synthetic_statistics_table(clips: int, seed: int = 0, config: FilterConfig |
         "audio_seconds": seconds + rng.uniform(0.0, 1.5, clips) / FPS,
     }
     thresholds = config.thresholds()
-    for rule in ALL_RULES:
+    for rule in all_rules():
         scale = thresholds[rule.name] if np.isfinite(thresholds[rule.name]) else 1.0
         columns[rule.column] = 0.3 * scale * rng.lognormal(0.0, 0.6, clips)
     for key, value in config.statistic_parameters().items():

@@ -8,14 +8,15 @@ import json
 from pathlib import Path
 from typing import Any
 
-from leaderboard.model import COLUMNS, Result
+from leaderboard.columns import Column
+from leaderboard.model import Result
 from leaderboard.paper import Paper
 from leaderboard.table import Group
 
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 
-def table_rows(groups: list[Group], results: dict[str, Result]) -> list[dict[str, Any]]:
+def table_rows(groups: list[Group], results: dict[str, Result], columns: tuple[Column, ...]) -> list[dict[str, Any]]:
     """One flat record per entry, in display order, with its group keys and every metric's value and interval."""
     records = []
     for group in groups:
@@ -35,10 +36,11 @@ def table_rows(groups: list[Group], results: dict[str, Result]) -> list[dict[str
                 "authors": "; ".join(row.authors),
                 "coverage_fraction": result.raw["coverage"]["fraction"],
             }
-            for column, cell in zip(COLUMNS, row.cells, strict=True):
-                metric = result.metrics[column.key]
-                low, high = metric.interval if metric.interval is not None else (None, None)
-                record[column.key] = metric.value
+            for column, cell in zip(columns, row.cells, strict=True):
+                metric = result.metrics.get(column.key)
+                interval = metric.interval if metric is not None else None
+                low, high = interval if interval is not None else (None, None)
+                record[column.key] = cell.value
                 record[f"{column.key}_low"] = low
                 record[f"{column.key}_high"] = high
                 record[f"{column.key}_mark"] = cell.mark.value if cell.mark else None

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from leaderboard.model import COLUMNS, Metric, Preview, Result
+from leaderboard.model import Metric, Preview, Result
 from leaderboard.schema import validate
 
 #: Entry ids become file names; nothing else is accepted.
@@ -70,14 +70,12 @@ def _is_webp(path: Path) -> bool:
 
 def _metrics(raw: dict[str, Any]) -> dict[str, Metric]:
     metrics = {}
-    for column in COLUMNS:
-        m = raw["metrics"][column.key]
+    for key, m in raw["metrics"].items():
         interval = tuple(m["interval"]) if m["interval"] is not None else None
         if interval is not None and interval[0] > interval[1]:
-            raise _Reject(f"field metrics.{column.key}.interval: low {interval[0]} is above high {interval[1]}")
-        metrics[column.key] = Metric(column.key, m["label"], m["group"], m["direction"], m["unit"], m["value"],
-                                     interval, m["interval_method"], m["n"], m["version"], m["parameters"],
-                                     m["source"], m["note"])
+            raise _Reject(f"field metrics.{key}.interval: low {interval[0]} is above high {interval[1]}")
+        metrics[key] = Metric(key, m["label"], m["group"], m["direction"], m["unit"], m["value"], interval,
+                              m["interval_method"], m["n"], m["version"], m["parameters"], m["source"], m["note"])
     return metrics
 
 

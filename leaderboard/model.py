@@ -1,4 +1,4 @@
-"""Typed, read-only view of one result file (format version 1) and of the metric columns."""
+"""Typed, read-only view of one result file (format version 1); the columns are :mod:`leaderboard.columns`."""
 
 from __future__ import annotations
 
@@ -6,44 +6,6 @@ import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-
-@dataclass(frozen=True)
-class Column:
-    """One metric column of the table, in the paper's layout."""
-
-    key: str
-    label: str
-    group: str
-    direction: str
-    unit: str
-    decimals: int
-
-    @property
-    def arrow(self) -> str:
-        """``↓`` when lower is better, ``↑`` when higher is better."""
-        return "↑" if self.direction == "higher" else "↓"
-
-
-#: The nine metric columns, in the order of the paper's Table I.
-COLUMNS: tuple[Column, ...] = (
-    Column("fgd", "FGD", "co-speech", "lower", "", 3),
-    Column("delta_div", "ΔDiv", "co-speech", "lower", "", 3),
-    Column("mm", "MM", "co-speech", "higher", "", 3),
-    Column("delta_ba", "ΔBA", "co-speech", "lower", "", 3),
-    Column("delta_jerk", "ΔJerk", "robot", "lower", "m/s^3", 3),
-    Column("foot_error", "Foot Err.", "robot", "lower", "m", 3),
-    Column("contact_sliding", "C-Slide", "robot", "lower", "m/s", 3),
-    Column("ms_per_frame", "ms/frame", "efficiency", "lower", "ms/frame", 2),
-    Column("peak_ram_delta_mb", "Peak RAM Δ", "efficiency", "lower", "MB", 0),
-)
-
-#: Column groups (header text, number of columns), in table order.
-COLUMN_GROUPS: tuple[tuple[str, str, int], ...] = (
-    ("co-speech", "Co-speech characteristics", 4),
-    ("robot", "Robot motion quality", 3),
-    ("efficiency", "Efficiency", 2),
-)
 
 #: Entry kinds that are ranked; ``reference`` (ground truth) is listed but never ranked.
 RANKED_KINDS = frozenset({"submission", "baseline"})

@@ -6,7 +6,7 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 
-from leaderboard.model import COLUMNS
+from leaderboard.columns import declared_columns
 
 PAPER_FILE = "paper_results.toml"
 
@@ -54,12 +54,13 @@ class Paper:
 def load_paper() -> Paper:
     """Read ``leaderboard/paper_results.toml``; check every column key and figure."""
     data = tomllib.loads(resources.files("leaderboard").joinpath(PAPER_FILE).read_text(encoding="utf-8"))
-    known = {c.key for c in COLUMNS}
+    known = [c.key for c in declared_columns()]
     tables = []
     for table in data["table"]:
         columns = tuple(table["columns"])
-        if not set(columns) <= known:
-            raise ValueError(f"{PAPER_FILE}: table {table['id']}: unknown columns {sorted(set(columns) - known)}")
+        if not set(columns) <= set(known):
+            raise ValueError(f"{PAPER_FILE}: table {table['id']}: unknown columns {sorted(set(columns) - set(known))}"
+                             " (the columns are the metrics declared in schema/result.schema.json)")
         rows = []
         for row in table["rows"]:
             figures = {key: None for key in known}

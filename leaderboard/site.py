@@ -11,9 +11,10 @@ from pathlib import Path
 
 from markupsafe import Markup
 
+from leaderboard.columns import Column, column_groups, table_columns
 from leaderboard.downloads import table_rows, write_csv, write_json
 from leaderboard.load import ENTRY_ID, Skipped, load_results
-from leaderboard.model import COLUMN_GROUPS, COLUMNS, Result
+from leaderboard.model import Result
 from leaderboard.paper import load_paper
 from leaderboard.plots import plots_for
 from leaderboard.render import render
@@ -58,7 +59,7 @@ def _board_data(groups: list[Group]) -> dict[str, object]:
                                     for r in g.rows} for g in groups}}
 
 
-def _entry_page(result: Result, row: Row, group: Group, out: Path) -> list[Path]:
+def _entry_page(result: Result, row: Row, group: Group, columns: tuple[Column, ...], out: Path) -> list[Path]:
     if not ENTRY_ID.fullmatch(result.id):  # checked on load; checked again before it becomes a file name
         raise ValueError(f"unsafe entry id {result.id!r}")
     written, previews = [], []
@@ -74,7 +75,8 @@ def _entry_page(result: Result, row: Row, group: Group, out: Path) -> list[Path]
     if result.per_clip is not None:
         plots = [(p, Markup(p.svg)) for p in plots_for(result.per_clip, result.raw["per_clip"]["sha256"])]
     page = out / "entries" / f"{result.id}.html"
-    page.write_text(render("entry.html", result=result, group=group.key, status=row.status, columns=COLUMNS,
+    page.write_text(render("entry.html", result=result, group=group.key, status=row.status,
+                           columns=[c for c in columns if c.key in result.metrics],
                            cells={c.key: c for c in row.cells}, warnings=list(result.warnings),
                            plots=[{"title": p.title, "clips": p.clips, "svg": svg} for p, svg in plots],
                            previews=previews, script_hash="'none'"), encoding="utf-8")
@@ -90,7 +92,8 @@ def build_site(results_dir: str | Path, out_dir: str | Path) -> BuildReport:
     """
     out = Path(out_dir)
     loaded = load_results(results_dir)
-    groups = build_groups(loaded.results)
+    columns = table_columns(r.raw["metrics"] for r in loaded.results)
+    groups = build_groups(loaded.results, columns)
     by_id = {r.id: r for r in loaded.results}
     if (out / "entries").is_dir():
         shutil.rmtree(out / "entries")
@@ -99,15 +102,15 @@ def build_site(results_dir: str | Path, out_dir: str | Path) -> BuildReport:
                          list(loaded.skipped), list(loaded.warnings))
     paper = load_paper()
     script, script_hash = _script()
-    report.index.write_text(render("index.html", groups=groups, columns=COLUMNS, column_groups=COLUMN_GROUPS,
+    report.index.write_text(render("index.html", groups=groups, columns=columns, column_groups=column_groups(columns),
                                    entries=len(by_id), skipped=loaded.skipped, paper=paper,
                                    paper_tables=paper.tables, board_data=_board_data(groups), script=script,
                                    script_hash=script_hash), encoding="utf-8")
     report.written.append(report.index)
     for group in groups:
         for row in group.rows:
-            report.written.extend(_entry_page(by_id[row.id], row, group, out))
-    records = table_rows(groups, by_id)
+            report.written.extend(_entry_page(by_id[row.id], row, group, columns, out))
+    records = table_rows(groups, by_id, columns)
     report.written.append(write_json(out / "results.json", records, paper))
     report.written.append(write_csv(out / "results.csv", records))
     return report

@@ -6,7 +6,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from leaderboard.model import COLUMNS, Column, GroupKey, Result
+from leaderboard.columns import Column
+from leaderboard.model import GroupKey, Result
 from leaderboard.ranking import Mark, rank_marks
 
 
@@ -62,7 +63,9 @@ def fmt(value: float | None, decimals: int) -> str:
 
 
 def _cell(result: Result, column: Column, mark: Mark | None) -> Cell:
-    metric = result.metrics[column.key]
+    metric = result.metrics.get(column.key)
+    if metric is None:
+        return Cell(column.key, None, fmt(None, column.decimals), None, None, "not in this result file", False)
     interval = None
     if metric.interval is not None:
         interval = f"{fmt(metric.interval[0], column.decimals)}–{fmt(metric.interval[1], column.decimals)}"
@@ -91,21 +94,27 @@ def _status(result: Result) -> str:
 
 
 def _fgd_order(result: Result) -> tuple[int, float, str, str]:
-    value = result.metrics["fgd"].value
+    value = result.metrics["fgd"].value if "fgd" in result.metrics else None
     return (value is None, value if value is not None else 0.0, result.entry["method"].casefold(), result.id)
 
 
-def _rows(results: list[Result], ranked: bool) -> tuple[Row, ...]:
+def _value(result: Result, key: str) -> float | None:
+    metric = result.metrics.get(key)
+    return None if metric is None else metric.value
+
+
+def _rows(results: list[Result], ranked: bool, columns: tuple[Column, ...]) -> tuple[Row, ...]:
     ordered = sorted(results, key=_fgd_order)
-    marks = {c.key: (rank_marks([r.metrics[c.key].value for r in ordered], c.direction, c.decimals) if ranked
-                     else [None] * len(ordered)) for c in COLUMNS}
+    marks = {c.key: (rank_marks([_value(r, c.key) for r in ordered], c.direction, c.decimals) if ranked
+                     else [None] * len(ordered)) for c in columns}
     return tuple(Row(r.id, r.entry["method"], r.kind, tuple(r.entry["authors"]), f"entries/{r.id}.html", ranked,
-                     _status(r), tuple(_cell(r, c, marks[c.key][k]) for c in COLUMNS))
+                     _status(r), tuple(_cell(r, c, marks[c.key][k]) for c in columns))
                  for k, r in enumerate(ordered))
 
 
-def build_groups(results: list[Result]) -> list[Group]:
-    """Split results into comparability groups (newest benchmark version first) and rank inside each group."""
+def build_groups(results: list[Result], columns: tuple[Column, ...]) -> list[Group]:
+    """Split results into comparability groups (newest benchmark version first) and rank inside each group;
+    every row has one cell per column of ``columns`` (:func:`leaderboard.columns.table_columns`)."""
     by_key: dict[GroupKey, list[Result]] = {}
     for result in results:
         by_key.setdefault(result.group_key, []).append(result)
@@ -115,7 +124,7 @@ def build_groups(results: list[Result]) -> list[Group]:
         members = by_key[key]
         first = members[0].raw
         groups.append(Group(key, first["encoder"], first["dataset"],
-                            _rows([r for r in members if r.kind == "reference"], ranked=False),
-                            _rows([r for r in members if r.ranked], ranked=True),
-                            _rows([r for r in members if r.kind != "reference" and not r.ranked], ranked=False)))
+                            _rows([r for r in members if r.kind == "reference"], False, columns),
+                            _rows([r for r in members if r.ranked], True, columns),
+                            _rows([r for r in members if r.kind != "reference" and not r.ranked], False, columns)))
     return groups

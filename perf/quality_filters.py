@@ -38,7 +38,7 @@ from beat2g1.robot import fk, load_g1  # noqa: E402
 from beat2g1.timing import best_of, pin_to_one_core  # noqa: E402
 from filters import ClipKinematics, SelfCollisionChecker, load_config, load_grid  # noqa: E402
 from filters.ablate import apply_grid, write_reports  # noqa: E402
-from filters.statistics import STATISTICS  # noqa: E402
+from filters.registry import get, registered  # noqa: E402
 from filters.synthetic import HAND_IN_TORSO, gesture_motion, synthetic_statistics_table  # noqa: E402
 
 CLOSE_ARMS = {"shoulder_roll": (0.12, 0.0), "shoulder_pitch": (0.4, -0.2)}
@@ -72,17 +72,19 @@ def throughput(robot, config, groups, repeats: int) -> dict[str, float]:
     out["forward kinematics (shared)"] = frames / best_of(repeats, lambda: [
         ClipKinematics.from_motion(m, m.duration, robot) for m in everything])
     others = 0.0
-    for name, compute in STATISTICS.items():
-        seconds = best_of(repeats, lambda compute=compute: [compute(clip, config) for clip in clips])
-        out[name] = frames / seconds
-        if name != "self_collision":
+    for declared in registered():
+        section = config.section(declared.name)
+        seconds = best_of(repeats, lambda f=declared, section=section: [f.statistics(clip, section) for clip in clips])
+        out[declared.name] = frames / seconds
+        if declared.name != "self_collision":
             others += seconds
     out["all filters except self_collision"] = frames / others
+    collision, section = get("self_collision").statistics, config.self_collision
     for group, members in groups.items():
         sub = [ClipKinematics.from_motion(m, m.duration, robot) for m in members]
         n = sum(c.num_frames for c in sub)
         out[f"self_collision on '{group}' clips"] = n / best_of(repeats, lambda sub=sub: [
-            STATISTICS["self_collision"](c, config) for c in sub])
+            collision(c, section) for c in sub])
     return out
 
 

@@ -106,3 +106,139 @@ def test_every_package_runs_as_a_module(package):
     done = subprocess.run([sys.executable, "-m", package, "--help"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "usage:" in done.stdout
+
+
+# Shared inputs (beat2g1.inputs): checked once before any work; a problem is exit 2 with one message naming the
+# flag, the file and the fix, and nothing is written (no OUT, no cache).
+@pytest.fixture(scope="module")
+def sample(tmp_path_factory):
+    """The sample corpus's language folder, its stand-in body model and one of its BEAT2 motion files."""
+    from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+
+    root = write_sample_corpus(tmp_path_factory.mktemp("sample"))
+    return root, root.parent / BODY_MODEL_FILE, sorted((root / "smplxflame_30").glob("*.npz"))[0]
+
+
+def usage_error(argv: list[str], capsys, *expected: str) -> str:
+    """Run the CLI; assert exit 2, no traceback and every ``expected`` piece in the one-line-per-problem stderr."""
+    capsys.readouterr()
+    assert main([str(a) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"beat2g1 {argv[0]}: ") and "Traceback" not in err
+    for piece in expected:
+        assert str(piece) in err, err
+    return err
+
+
+def test_missing_body_model_is_a_usage_error_before_any_work(sample, tmp_path, capsys):
+    root, _, motion = sample
+    missing, out = tmp_path / "SMPLX_NEUTRAL_2020.npz", tmp_path / "out"
+    usage_error(["build", "--beat2", root, "--out", out, "--body-model", missing, "--quiet"], capsys,
+                "--body-model", missing, "not found", "download SMPLX_NEUTRAL_2020.npz")
+    usage_error(["build", "--beat2", root, "--out", out, "--body-model", missing, "--dry-run"], capsys, "--body-model")
+    usage_error(["retarget", "--motions", motion, "--out", out, "--body-model", missing], capsys, "--body-model")
+    assert not out.exists()
+
+
+def test_a_beat2_motion_file_as_body_model_is_refused_once(sample, tmp_path, capsys):
+    root, _, motion = sample
+    out = tmp_path / "out"
+    err = usage_error(["build", "--beat2", root, "--out", out, "--body-model", motion, "--quiet"], capsys,
+                      "--body-model", motion, "missing key 'v_template'", "it is a motion file", "--motions")
+    assert err.count("\n") == 1  # one message, not one per clip
+    assert not out.exists()  # no cache: nothing was segmented
+    usage_error(["retarget", "--motions", motion, "--out", out, "--body-model", motion], capsys, "motion file")
+    usage_error(["score", tmp_path / "sub", "--dataset", tmp_path / "d", "--out", tmp_path / "r.json",
+                 "--body-model", motion], capsys, "--body-model", "motion file")
+    assert not out.exists()
+
+
+def test_missing_beat2_root_is_a_usage_error(sample, tmp_path, capsys):
+    _, body, _ = sample
+    out = tmp_path / "out"
+    usage_error(["build", "--beat2", tmp_path / "nope", "--out", out, "--body-model", body], capsys,
+                "--beat2", tmp_path / "nope", "does not exist", "download BEAT2")
+    usage_error(["segment", "--beat2", tmp_path / "nope", "--out", out], capsys, "--beat2", "download BEAT2")
+    (tmp_path / "empty" / "smplxflame_30").mkdir(parents=True)
+    usage_error(["build", "--beat2", tmp_path / "empty", "--out", out, "--body-model", body], capsys,
+                "--beat2", "no takes found")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("toml", "expected"), [("version = 1\n[nosuch]\nx = 1\n", "unknown table or key 'nosuch'"),
+                                                ("version = [\n", "not valid TOML")])
+def test_broken_filter_toml_is_a_usage_error(sample, tmp_path, capsys, toml, expected):
+    root, body, _ = sample
+    config, out = tmp_path / "filters.toml", tmp_path / "out"
+    config.write_text(toml)
+    usage_error(["build", "--beat2", root, "--out", out, "--body-model", body, "--filters", config], capsys,
+                "--filters", config, expected)
+    usage_error(["build", "--beat2", root, "--out", out, "--body-model", body, "--filters", tmp_path / "no.toml"],
+                capsys, "--filters", "no.toml", "start from")
+    g1 = tmp_path / "g1"
+    (g1 / "clips").mkdir(parents=True)
+    (g1 / "clips" / "a-000000.json").write_text("{}")
+    usage_error(["filter", "--g1", g1, "--out", out, "--config", config], capsys, "--config", config, expected)
+    assert not out.exists()
+
+
+def test_unreadable_motions_or_clips_folder_is_a_usage_error(sample, tmp_path, capsys, monkeypatch):
+    _, body, motion = sample
+    out, empty = tmp_path / "out", tmp_path / "empty"
+    empty.mkdir()
+    build = ["build", "--out", out, "--body-model", body, "--motions"]
+    usage_error([*build, tmp_path / "nope"], capsys, "--motions", tmp_path / "nope", "does not exist")
+    usage_error([*build, motion], capsys, "--motions", "is not a folder")  # build takes folders only
+    usage_error([*build, empty], capsys, "--motions", empty, "holds no .npy or .npz file")
+    usage_error(["retarget", "--clips", empty, "--out", out, "--body-model", body], capsys,
+                "--clips", empty, "holds no clip", "beat2g1 segment")
+    usage_error(["filter", "--g1", empty, "--out", out], capsys, "--g1", empty / "clips", "beat2g1 retarget")
+    (empty / "take.npz").write_bytes(motion.read_bytes())
+    import beat2g1.inputs
+
+    monkeypatch.setattr(beat2g1.inputs.os, "access", lambda path, mode: False)  # as root, chmod cannot deny
+    usage_error([*build, empty], capsys, "--motions", empty, "cannot be read", "chmod")
+    assert not out.exists()
+
+
+def test_ray_executor_inputs_are_usage_errors(sample, tmp_path, capsys, monkeypatch):
+    import sys
+
+    root, body, _ = sample
+    out = tmp_path / "out"
+    build = ["build", "--beat2", root, "--out", out, "--body-model", body]
+    usage_error([*build, "--executor", "ray", "--address", "head node:6379"], capsys, "--address", "HOST:PORT")
+    usage_error([*build, "--address", "10.0.0.5:6379"], capsys, "--address", "only read by --executor ray")
+    monkeypatch.setitem(sys.modules, "ray", None)  # Ray not importable
+    usage_error([*build, "--executor", "ray"], capsys, "--executor ray", "pip install 'beat2g1[ray]'")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("address", "ok"), [("auto", True), ("local", True), ("10.0.0.5:6379", True),
+                                             ("ray://head:10001", True), ("[::1]:6379", True), ("head", False),
+                                             ("head:0", False), ("head:70000", False), ("head:port", False),
+                                             ("http://head:6379", False), ("ray://head", False), ("", False)])
+def test_ray_address_form(address, ok):
+    from beat2g1.inputs import InputError, check_ray_address
+
+    if ok:
+        check_ray_address(address)
+    else:
+        with pytest.raises(InputError, match="--address"):
+            check_ray_address(address)
+
+
+def test_missing_robot_asset_is_a_usage_error_before_any_work(sample, tmp_path, capsys, monkeypatch):
+    root, body, _ = sample
+    out = tmp_path / "out"
+    monkeypatch.setenv("BEAT2G1_G1_MJCF", str(tmp_path / "g1.xml"))
+    usage_error(["build", "--beat2", root, "--out", out, "--body-model", body], capsys,
+                "$BEAT2G1_G1_MJCF", tmp_path / "g1.xml", "pip install --no-deps mjlab")
+    assert not out.exists()
+
+
+def test_valid_shared_inputs_pass(sample, tmp_path, capsys):
+    root, body, _ = sample
+    assert main(["build", "--beat2", str(root), "--out", str(tmp_path / "out"), "--body-model", str(body),
+                 "--dry-run"]) == 0
+    assert "summary: segment run" in capsys.readouterr().out

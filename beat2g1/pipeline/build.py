@@ -14,6 +14,7 @@ retargeted, filtered and written exactly like BEAT2 clips.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from collections import Counter
@@ -27,20 +28,15 @@ from beat2g1.clip_files import ClipRecord
 from beat2g1.dataset import DatasetClip, build_manifest, write_manifest, write_shards
 from beat2g1.hashing import file_sha256
 from beat2g1.pipeline.cache import StageCache
-from beat2g1.pipeline.executors import EXECUTORS
-from beat2g1.pipeline.motions import (
-    SILENT_AUDIO,
-    MotionsConfig,
-    MotionsCorpus,
-    discover_motions,
-    motion_segment_key,
-    read_motion_splits,
-    run_motion,
-)
-from beat2g1.pipeline.stages import STAGES, Job, TakeResult, load_retargeted, run_take, take_hashes
+from beat2g1.pipeline.clip_rows import read_row
+from beat2g1.pipeline.executors import make_executor
+from beat2g1.pipeline.motions import SILENT_AUDIO, MotionsConfig, MotionsCorpus, discover_motions, read_motion_splits
+from beat2g1.pipeline.retargeting import REPORT_FILE, load_retargeted
+from beat2g1.pipeline.stages import STAGES, ClipEntry, Job, StageTally, TakeResult, make_job, run_motion, run_take
+from beat2g1.quarantine import Quarantined
 from beat2g1.retarget import preset
 from beat2g1.retarget.report import contact_summary
-from beat2g1.robot import load_g1
+from beat2g1.robot import load_g1, resolve_g1_asset
 from beat2g1.segment import SegmentConfig
 from filters import FilterConfig, StatisticsTable, decide, load_config
 
@@ -124,14 +120,16 @@ class BuildReport:
     split: dict
     dropped: dict[str, tuple[str, ...]]  # clip id -> the filters that dropped it
     contacts: dict[str, float] = field(default_factory=dict)  # contact preservation over the kept clips
+    stages: dict[str, dict] = field(default_factory=dict)  # stage -> ran, cached, failed, seconds (run_report.json)
 
 
 def _job(config: BuildConfig, cache: Path, body_model: str,
          motions: MotionsConfig | None = None) -> tuple[Job, FilterConfig]:
     filters = load_config(config.filters_config)
-    return Job(cache_root=str(cache), segment=config.segment, retarget=preset(config.retarget_preset),
-               filters=filters, body_model=str(Path(body_model).resolve()),
-               body_model_sha256=file_sha256(body_model), motions=motions), filters
+    return make_job(cache_root=str(cache), segment=config.segment, retarget=preset(config.retarget_preset),
+                    filters=filters, body_model=str(Path(body_model).resolve()),
+                    body_model_sha256=file_sha256(body_model), robot_asset_sha256=resolve_g1_asset().sha256,
+                    motions=motions), filters
 
 
 def dry_run(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str,
@@ -139,8 +137,7 @@ def dry_run(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_mod
     """Lines saying, per stage, what a build would run and why (no cache entry for its key) or reuse."""
     corpus = discover(beat2)
     job, _ = _job(config, Path(out) / "cache", body_model)
-    return _plan(job, [(str(files.take_id), job.segment_key(take_hashes(files)), "its files + segment config")
-                       for files in corpus.takes])
+    return _plan(job, [run_take(files, job, dry=True) for files in corpus.takes])
 
 
 def dry_run_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str,
@@ -148,32 +145,24 @@ def dry_run_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str]
     """:func:`dry_run` for a folder of SMPL-X parameter files (:func:`build_motions`)."""
     corpus = discover_motions(motions)
     job, _ = _job(config, Path(out) / "cache", body_model, source)
-    return _plan(job, [(f.take, motion_segment_key(job, f), "its file + loader flags + window config")
-                       for f in corpus.files])
+    return _plan(job, [run_motion(file, job, dry=True) for file in corpus.files])
 
 
-def _plan(job: Job, segments: list[tuple[str, str, str]]) -> list[str]:
-    """Dry-run lines for ``(take, segment key, what the key covers)`` of every take."""
-    cache = StageCache(job.cache_root)
-    counts: Counter = Counter()
+def _plan(job: Job, walked: list[TakeResult]) -> list[str]:
+    """Dry-run lines of the takes' dry walks: one per entry to compute, then a summary of the counts."""
+    covers = {stage.name: stage.covers for stage in job.stages}
     lines = []
-    for take, segment_key, covers in segments:
-        if not cache.has("segment", segment_key):
-            counts["segment run"] += 1
-            lines.append(f"segment    {take}: run (no entry for {covers} "
-                         f"{segment_key[:12]}); its clips' retarget and statistics stages run after it")
-            continue
-        counts["segment cached"] += 1
-        index = json.loads((cache.path("segment", segment_key) / "take.json").read_text())
-        for clip_id in index["clips"]:
-            retarget_key = job.retarget_key(segment_key, clip_id)
-            for stage, key in (("retarget", retarget_key), ("statistics", job.statistics_key(retarget_key))):
-                state = "cached" if cache.has(stage, key) else "run"
-                counts[f"{stage} {state}"] += 1
-                if state == "run":
-                    lines.append(f"{stage:10s} {clip_id}: run (no entry for key {key[:12]}: its input or "
-                                 f"{stage} config changed, or it never ran)")
-    lines.append("summary: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) +
+    for result in walked:
+        for step in result.steps:
+            after = "; its clips' later stages run after it" if step.stage == STAGES[0] else ""
+            lines.append(f"{step.stage:10s} {step.item}: run (no entry for key {step.key[:12]} of its code, "
+                         f"config and {covers[step.stage]}: one of them changed, or it never ran){after}")
+    counts: Counter = Counter()
+    for result in walked:
+        for name, tally in result.tallies.items():
+            counts[f"{name} cached"] += tally.cached
+        counts.update(f"{step.stage} run" for step in result.steps)
+    lines.append("summary: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if v) +
                  "; decide, split, shards and manifest always run (they read the cache)")
     return lines
 
@@ -186,7 +175,7 @@ def build(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_model
     corpus = discover(beat2)
     job, filters = _job(config, out / "cache", body_model)
     splits, split_info = config.split.assign(corpus)
-    results = _run(corpus.takes, job, run_take, workers, executor, address, progress)
+    results = _run(corpus.takes, functools.partial(run_take, job=job), workers, executor, address, progress)
     problems = [{"stage": "discover", "item": str(p.path), "error_type": type(p).__name__, "message": str(p)}
                 for p in corpus.problems]
     return _assemble(out, len(corpus.takes), problems, job, filters, config, splits, split_info, results)
@@ -203,21 +192,20 @@ def build_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str], 
     corpus = discover_motions(motions)
     job, filters = _job(config, out / "cache", body_model, source)
     splits, split_info = config.split.assign_motions(corpus)
-    results = _run(corpus.files, job, run_motion, workers, executor, address, progress)
+    results = _run(corpus.files, functools.partial(run_motion, job=job), workers, executor, address, progress)
     problems = [{"stage": "discover", "item": str(p.path), "error_type": type(p).__name__, "message": str(p)}
                 for p in corpus.problems]
     return _assemble(out, len(corpus.files), problems, job, filters, config, splits, split_info, results)
 
 
-def _run(items, job: Job, task, workers: int | None, executor: str, address: str | None,
+def _run(items, task, workers: int | None, executor: str, address: str | None,
          progress: bool) -> list[TakeResult]:
-    """``task(item, job)`` for every take on the executor, with progress bars; results sorted by take."""
+    """``task(item)`` for every take on the executor, with progress bars; results sorted by take."""
     from rich.progress import Progress
 
     workers = workers or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()) or 1
     results: list[TakeResult] = []
-    run = EXECUTORS[executor]
-    stream = run(items, job, workers, task=task) if executor == "local" else run(items, job, address, task=task)
+    stream = make_executor(executor, workers, address).map(task, items)
     with Progress(disable=not progress) as bar:
         tasks = {stage: bar.add_task(stage, total=len(items) if stage == "segment" else 0)
                  for stage in STAGES}
@@ -231,42 +219,61 @@ def _run(items, job: Job, task, workers: int | None, executor: str, address: str
     return results
 
 
+def unique_clips(results: list[TakeResult]) -> tuple[list[ClipEntry], list[Quarantined]]:
+    """The clips of ``results`` (sorted by take) sorted by clip id, each id once: a clip whose id an earlier take
+    already gave is quarantined at stage ``"assemble"`` (a dataset's clip ids are unique), never an abort."""
+    owner: dict[str, str] = {}
+    entries, duplicates = [], []
+    for result in results:
+        for entry in result.clips:
+            if entry.clip_id in owner:
+                duplicates.append(Quarantined(
+                    "assemble", entry.clip_id, "DuplicateClipId",
+                    f"clip id {entry.clip_id!r} of take {result.take!r} is already the id of a clip of take "
+                    f"{owner[entry.clip_id]!r}; the first is kept. Rename or remove the copied take"))
+                continue
+            owner[entry.clip_id] = result.take
+            entries.append(entry)
+    return sorted(entries, key=lambda e: e.clip_id), duplicates
+
+
 def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: FilterConfig, config: BuildConfig,
               splits: dict[str, str], split_info: dict, results: list[TakeResult]) -> BuildReport:
     cache, robot = StageCache(job.cache_root), load_g1()
     rows, keep, dropped, contacts, frames = [], [], {}, [], []
-    entries = sorted((e for r in results for e in r.clips), key=lambda e: e.clip_id)
+    entries, duplicates = unique_clips(results)
     for entry in entries:  # decisions from the small statistics rows first ...
-        raw = json.loads((cache.path("segment", entry.segment_key) / f"{entry.clip_id}.json").read_text())
+        raw = json.loads((cache.path("segment", entry.keys["segment"]) / f"{entry.clip_id}.json").read_text())
         record = ClipRecord.from_dict(raw, entry.clip_id)
-        stats = json.loads((cache.path("statistics", entry.statistics_key) / "row.json").read_text())
+        stats = read_row(cache.path("statistics", entry.keys["statistics"]))
         row = {"clip_id": record.clip_id, "speaker": record.speaker, "split": splits[record.take],
                "motion_seconds": (record.end_frame - record.start_frame) / job.segment.fps,
                "audio_seconds": stats.pop("audio_seconds")} | stats
         rows.append(row)
         decision = decide(row, filters)
         if decision.keep:
-            retargeted = json.loads((cache.path("retarget", entry.retarget_key) / "report.json").read_text())
-            contacts.append(retargeted["contacts"])
-            frames.append(retargeted["frames"])  # a motion-only clip's source record and audio flag join its provenance
+            retargeted = json.loads((cache.path("retarget", entry.keys["retarget"]) / REPORT_FILE).read_text())
+            contacts.append(retargeted["retarget_report"]["contacts"])
+            frames.append(retargeted["retarget_report"]["frames"])
+            # a motion-only clip's source record and audio flag join its provenance
             keep.append((entry, record, stats, {key: raw[key] for key in ("source", "audio") if key in raw}))
         else:
             dropped[record.clip_id] = decision.failed_filters
 
     def kept_clips():  # ... then the kept clips' audio and motion, streamed into the shards in clip-id order
         for entry, record, stats, source in keep:
-            motion, frames, contacts = load_retargeted(cache, entry.retarget_key)
+            motion, frames, contacts = load_retargeted(cache.path("retarget", entry.keys["retarget"]))
             yield DatasetClip(
                 clip_id=record.clip_id, speaker=record.speaker, take=record.take, emotion=record.emotion,
                 split=splits[record.take], start_frame=record.start_frame, end_frame=record.end_frame,
                 transcript=record.transcript, words=record.words,
-                audio=load_audio(cache.path("segment", entry.segment_key) / f"{entry.clip_id}.wav"),
+                audio=load_audio(cache.path("segment", entry.keys["segment"]) / f"{entry.clip_id}.wav"),
                 frames39=frames, qpos=motion.qpos, filter_stats=stats,
-                provenance={"segment_key": entry.segment_key, "retarget_key": entry.retarget_key,
-                            "statistics_key": entry.statistics_key, "code_version": __version__} | source,
+                provenance={f"{name}_key": key for name, key in entry.keys.items()} | {"code_version": __version__}
+                | source,
                 fps=motion.fps, foot_contacts=contacts)
 
-    quarantined = [asdict(q) for r in results for q in r.quarantined] + problems
+    quarantined = [q.to_dict() for r in results for q in r.quarantined] + [q.to_dict() for q in duplicates] + problems
     out.mkdir(parents=True, exist_ok=True)
     shards = write_shards(kept_clips(), out, target_bytes=config.shard_bytes, presorted=True)
     stage_configs = {"build": asdict(config), "segment": asdict(job.segment), "retarget": asdict(job.retarget),
@@ -279,19 +286,20 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
     write_manifest(out, manifest)
     if rows:
         StatisticsTable.from_rows(rows, filters, robot.asset.sha256).write_parquet(out / "statistics.parquet")
-    ran = Counter()
+    tallies = {name: StageTally() for name in STAGES}
     for result in results:
-        ran.update(result.ran)
-    segmented = sum(not any(q.stage == "segment" for q in r.quarantined) for r in results)
-    total = {"segment": segmented, "retarget": len(rows), "statistics": len(rows)}
-    report = BuildReport(out=out, takes=takes, clips=len(rows), kept=len(keep), ran=dict(ran),
-                         cached={s: max(0, total[s] - ran.get(s, 0)) for s in STAGES},
+        for name, tally in result.tallies.items():
+            tallies[name].add(tally)
+    report = BuildReport(out=out, takes=takes, clips=len(rows), kept=len(keep),
+                         ran={name: t.ran for name, t in tallies.items() if t.ran},
+                         cached={name: t.cached for name, t in tallies.items()},
                          quarantined=tuple(quarantined), split=split_info, dropped=dropped,
-                         contacts=contact_summary(contacts, frames) if keep else {})
+                         contacts=contact_summary(contacts, frames) if keep else {},
+                         stages={name: asdict(t) | {"seconds": round(t.seconds, 3)} for name, t in tallies.items()})
     with atomic_path(out / "run_report.json") as tmp:
         tmp.write_text(json.dumps({
             "takes": report.takes, "clips": report.clips, "kept": report.kept, "ran": report.ran,
-            "cached": report.cached, "quarantined": quarantined, "split": split_info,
+            "cached": report.cached, "stages": report.stages, "quarantined": quarantined, "split": split_info,
             "dropped_by_filters": {k: list(v) for k, v in dropped.items()}, "contacts": report.contacts,
             "dropped_words": {r.take: list(r.dropped) for r in results}}, indent=1, sort_keys=True) + "\n")
     return report

@@ -1,6 +1,6 @@
 """Content-addressed stage cache: one directory per (stage, key), published atomically.
 
-A key is the sha256 of the stage name, the stage's code version, its configuration (canonical JSON)
+A key is the sha256 of the stage name, the fingerprint of its code, its configuration (canonical JSON)
 and the keys or content hashes of its inputs.  An entry is filled in a temporary directory and renamed
 into place, so a build killed at any moment leaves either a complete entry or none; a rerun finds the
 complete ones and redoes only the rest.
@@ -18,9 +18,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
-def stage_key(stage: str, version: int, config: object, *inputs: str) -> str:
-    """sha256 of the stage identity, its config (JSON, sorted keys) and its input keys/hashes."""
-    payload = json.dumps({"stage": stage, "version": version, "config": config, "inputs": list(inputs)},
+def stage_key(stage: str, code: str, config: object, *inputs: str) -> str:
+    """sha256 of the stage name, its code fingerprint (:mod:`beat2g1.pipeline.fingerprint`), its config (JSON,
+    sorted keys) and its input keys/hashes."""
+    payload = json.dumps({"stage": stage, "code": code, "config": config, "inputs": list(inputs)},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()
 

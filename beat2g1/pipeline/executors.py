@@ -1,47 +1,86 @@
-"""Executors: the same per-take stage function on a local process pool or on a Ray cluster.
+"""Executors: where the per-take stage walks run.  One small interface, :class:`Executor`.
 
-Both only schedule :func:`beat2g1.pipeline.stages.run_take` calls (one per take; ``task=`` names another
-per-item function, e.g. :func:`beat2g1.pipeline.motions.run_motion` for parameter files) and report
-progress per stage as takes complete; all state is in the content-addressed cache, so neither keeps
-anything a killed run would lose.
+An executor maps a picklable ``task(item) -> TakeResult`` (:func:`beat2g1.pipeline.stages.run_take` or
+:func:`~beat2g1.pipeline.stages.run_motion` with the job bound) over the takes and yields the results in completion
+order.  All state is in the content-addressed cache, so none keeps anything a killed run would lose.  Executors are
+made by name from :data:`EXECUTORS` with the same two options (``workers``, ``address``); each uses what applies to
+it.  A third executor is one class with a ``map`` method and one line in :data:`EXECUTORS`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Protocol, TypeVar
 
-from beat2g1.beat2 import TakeFiles
-from beat2g1.pipeline.stages import Job, TakeResult, run_take
-
-
-def run_local(takes: Sequence[TakeFiles], job: Job, workers: int,
-              task: Callable[[object, Job], TakeResult] = run_take) -> Iterator[TakeResult]:
-    """Results of ``task(take, job)`` in completion order, from ``workers`` processes (1: in this process, no pool)."""
-    if workers <= 1:
-        for files in takes:
-            yield task(files, job)
-        return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for future in as_completed([pool.submit(task, files, job) for files in takes]):
-            yield future.result()
+T = TypeVar("T")
+R = TypeVar("R")
 
 
-def run_ray(takes: Sequence[TakeFiles], job: Job, address: str | None,
-            task: Callable[[object, Job], TakeResult] = run_take) -> Iterator[TakeResult]:
-    """Results of ``task(take, job)`` in completion order from a Ray cluster at ``address`` (None: start a local
-    instance)."""
+class Executor(Protocol):
+    """Runs ``task`` on every item; yields the results in completion order."""
+
+    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]: ...
+
+
+@dataclass(frozen=True)
+class LocalPool:
+    """``workers`` processes on this machine (1: in this process, no pool)."""
+
+    workers: int
+
+    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
+        if self.workers <= 1:
+            for item in items:
+                yield task(item)
+            return
+        with ProcessPoolExecutor(max_workers=self.workers) as pool:
+            for future in as_completed([pool.submit(task, item) for item in items]):
+                yield future.result()
+
+
+@dataclass(frozen=True)
+class RayCluster:
+    """A Ray cluster at ``address`` (None: the one already initialised, else a new local instance); Ray decides the
+    parallelism."""
+
+    address: str | None = None
+
+    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
+        try:
+            import ray
+        except ImportError as error:
+            raise RuntimeError("the Ray executor needs Ray: pip install 'beat2g1[ray]'") from error
+        if not ray.is_initialized():
+            ray.init(address=self.address, include_dashboard=False, log_to_driver=False, configure_logging=False)
+        remote = ray.remote(_apply)
+        pending = [remote.remote(task, item) for item in items]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+
+
+def _apply(task: Callable[[T], R], item: T) -> R:
+    """``task(item)``: a plain function for ``ray.remote`` (which refuses a ``functools.partial``)."""
+    return task(item)
+
+
+#: ``name -> factory(workers, address)`` of every executor (``beat2g1 build --executor NAME``).
+EXECUTORS: dict[str, Callable[[int, str | None], Executor]] = {
+    "local": lambda workers, address: LocalPool(workers),
+    "ray": lambda workers, address: RayCluster(address),
+}
+
+
+def make_executor(name: str, workers: int, address: str | None = None) -> Executor:
+    """The executor called ``name`` with these options.
+
+    Raises:
+        ValueError: no executor has that name (lists the known ones).
+    """
     try:
-        import ray
-    except ImportError as error:
-        raise RuntimeError("the Ray executor needs Ray: pip install 'beat2g1[ray]'") from error
-    if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
-    remote = ray.remote(task)
-    pending = [remote.remote(files, job) for files in takes]
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        yield ray.get(done[0])
-
-
-EXECUTORS: dict[str, Callable] = {"local": run_local, "ray": run_ray}
+        factory = EXECUTORS[name]
+    except KeyError:
+        raise ValueError(f"executor {name!r}: expected one of {', '.join(EXECUTORS)}") from None
+    return factory(workers, address)

@@ -23,9 +23,10 @@ like lengths and passes), flagged as such in every clip's ``provenance.audio`` (
 manifest's ``stage_configs.motions.audio``.  Silent FLAC costs a few bytes per second.  Audio-conditioned models and
 the beat-alignment metric have nothing to learn from such clips: keep motion-only datasets apart from speech.
 
-Cache key of the segment stage: the file's sha256, its take id, speaker and relative path, :class:`MotionsConfig`
-(flags included), the segment configuration, the loader's :data:`~beat2g1.smplx.PARAMS_VERSION` and the body
-model's sha256 (the exact Z-up conversion uses its rest pelvis); the retarget and statistics stages are BEAT2's.
+Cache key of the segment stage (:data:`beat2g1.pipeline.stages.MOTIONS_SEGMENT`): the code fingerprint of this
+module (the loader's included), :class:`MotionsConfig` (flags included), the segment configuration and
+:func:`motion_segment_inputs`: the file's sha256, its take id, speaker and relative path and the body model's sha256
+(the exact Z-up conversion uses its rest pelvis); the retarget and statistics stages are BEAT2's.
 
 Split (:meth:`beat2g1.pipeline.SplitConfig.assign_motions`).  ``speakers``: the ``held_out`` speakers, by default
 the last ``num_held_out`` (3) by name but never all of them, form ``val``; a folder with one speaker (all files
@@ -36,27 +37,23 @@ unlisted files are ``unlisted``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
-from collections import Counter
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from beat2g1.beat2 import AUDIO_SAMPLE_RATE, SPLIT_FILE, SPLITS, Audio, Beat2Error, SplitFileError
 from beat2g1.beat2.corpus import read_split_file
-from beat2g1.clip_files import ClipRecord, write_clip
+from beat2g1.clip_files import UNKNOWN_EMOTION, ClipRecord, write_clip
 from beat2g1.hashing import file_sha256
-from beat2g1.pipeline.cache import StageCache, stage_key
-from beat2g1.pipeline.stages import Job, Quarantined, TakeResult, run_clip_stages, worker_body_model
-from beat2g1.retarget.run import UNKNOWN_EMOTION
-from beat2g1.smplx import PARAMS_VERSION, UP_AXES, ParamsFileError, find_params_files, load_params, speaker_of
+from beat2g1.pipeline.takes import write_take_index
+from beat2g1.segment import SegmentConfig
+from beat2g1.smplx import UP_AXES, BodyModel, ParamsFileError, find_params_files, load_params, speaker_of
 
 MOTIONS_CONFIG_VERSION = 1
-MOTIONS_SEGMENT_VERSION = 1
 #: What every motion-only clip's ``provenance.audio`` (and the manifest) says about its audio column.
 SILENT_AUDIO = ("silent placeholder: the source is motion only (SMPL-X parameter file); the audio column holds "
                 "zeros of the motion's length")
@@ -181,20 +178,20 @@ def silent_audio(frames: int, fps: float = 30.0) -> Audio:
     return Audio(np.zeros(max(1, round(frames / fps * AUDIO_SAMPLE_RATE)), dtype=np.float32), AUDIO_SAMPLE_RATE)
 
 
-def motion_segment_key(job: Job, file: MotionFile) -> str:
-    """Cache key of a file's segment stage (module docstring: everything the clips depend on)."""
-    if job.motions is None:
-        raise ValueError("motion_segment_key: job.motions is None; build the job with a MotionsConfig")
-    config = {"source": "smplx-params", "params_version": PARAMS_VERSION, "motions": asdict(job.motions),
-              "segment": asdict(job.segment)}
-    return stage_key("segment", MOTIONS_SEGMENT_VERSION, config, file_sha256(file.path), file.take, file.speaker,
-                     file.relative, job.body_model_sha256)
+def motion_segment_inputs(file: MotionFile, body_model_sha256: str) -> tuple[str, ...]:
+    """Everything a file's segment entry depends on besides the code and the configuration (module docstring)."""
+    return file_sha256(file.path), file.take, file.speaker, file.relative, body_model_sha256
 
 
-def _segment(file: MotionFile, job: Job, cache: StageCache, key: str) -> None:
-    motions, segment = job.motions, job.segment
-    motion, source = load_params(file.path, up_axis=motions.up_axis, fps=motions.fps,
-                                 body_model=worker_body_model(job))
+def segment_motion_file(file: MotionFile, motions: MotionsConfig, segment: SegmentConfig, body_model: BodyModel,
+                        folder: Path) -> None:
+    """Write the windows of one parameter file as clips, and its ``take.json``, into ``folder``.
+
+    Raises:
+        ParamsFileError: the file is unreadable or of an unknown convention.
+        ClipTooShortError: it has fewer frames than a clip needs.
+    """
+    motion, source = load_params(file.path, up_axis=motions.up_axis, fps=motions.fps, body_model=body_model)
     source = replace(source, path=file.relative)
     frames = motion.num_frames
     shortest = min(segment.min_clip_frames, motions.min_frames)
@@ -203,27 +200,11 @@ def _segment(file: MotionFile, job: Job, cache: StageCache, key: str) -> None:
                                 f"resampling); a clip needs at least {shortest}",
                                 "leave the file out, or lower MotionsConfig.min_frames")
     clips = []
-    with cache.writing("segment", key) as folder:
-        for start, end in plan_windows(frames, segment.max_clip_frames):
-            record = ClipRecord(clip_id=f"{file.take}-{start:06d}", take=file.take, speaker=file.speaker,
-                                emotion=UNKNOWN_EMOTION, split=None, start_frame=start, end_frame=end, words=(),
-                                reasons=())
-            write_clip(folder, record, motion.slice(start, end), silent_audio(end - start, segment.fps),
-                       extra={"source": source.to_dict(), "audio": SILENT_AUDIO})
-            clips.append(record.clip_id)
-        (folder / "take.json").write_text(json.dumps({"clips": clips, "dropped": []}, indent=1) + "\n")
-
-
-def run_motion(file: MotionFile, job: Job) -> TakeResult:
-    """Run (or find in the cache) every stage for one parameter file; failures are quarantined, never raised."""
-    cache, ran = StageCache(job.cache_root), Counter()
-    try:
-        key = motion_segment_key(job, file)
-        if not cache.has("segment", key):
-            _segment(file, job, cache, key)
-            ran["segment"] += 1
-    except (Beat2Error, ValueError, OSError) as error:
-        failure = Quarantined("segment", file.take, type(error).__name__, str(error))
-        return TakeResult(file.take, file.speaker, quarantined=(failure,), ran=dict(ran))
-    entries, quarantined, dropped = run_clip_stages(job, cache, key, ran)
-    return TakeResult(file.take, file.speaker, entries, quarantined, dict(ran), dropped)
+    for start, end in plan_windows(frames, segment.max_clip_frames):
+        record = ClipRecord(clip_id=f"{file.take}-{start:06d}", take=file.take, speaker=file.speaker,
+                            emotion=UNKNOWN_EMOTION, split=None, start_frame=start, end_frame=end, words=(),
+                            reasons=())
+        write_clip(folder, record, motion.slice(start, end), silent_audio(end - start, segment.fps),
+                   extra={"source": source.to_dict(), "audio": SILENT_AUDIO})
+        clips.append(record.clip_id)
+    write_take_index(folder, clips, [])

@@ -2,11 +2,14 @@
 motion files.
 
 Per clip ``<clip_id>.npz`` holds ``qpos (T, 36)`` (root xyz, root quaternion wxyz, 29 joints in the
-official order; canonical: Z-up, initial heading removed, soles grounded), ``fps`` and the subject's foot
-contacts ``contacts (T, 4)`` uint8 (left heel, left toe, right heel, right toe; :mod:`beat2g1.retarget.contacts`);
-``<clip_id>.json`` holds the clip record (with the clip's ``audio_seconds``), the retarget report, the
-configuration and the hashes of the robot asset and body model.  A clip that fails is quarantined in
-``retarget_report.json`` with its error; the run goes on.
+official order; canonical: Z-up, initial heading removed, soles grounded), ``frames39 (T, 39)`` (the benchmark
+encoding), ``fps`` and the subject's foot contacts ``contacts (T, 4)`` uint8 (left heel, left toe, right heel, right
+toe; :mod:`beat2g1.retarget.contacts`); ``<clip_id>.json`` holds the clip record (with the clip's
+``audio_seconds``), the retarget report, the canonicalisation, the configuration and the hashes of the robot asset
+and body model.  This is the retarget stage of ``beat2g1 build`` too (:func:`retarget_item`, :class:`RetargetedClip`,
+:func:`write_retargeted`: the build's cache entry holds the same two files under other names).  A clip that fails
+with one of :data:`~beat2g1.quarantine.ITEM_ERRORS` is quarantined (a :class:`~beat2g1.quarantine.Quarantined`
+record in ``retarget_report.json``'s ``quarantined``, its row's ``error``); the run goes on.
 
 :func:`retarget_motions` takes SMPL-X parameter files instead (:mod:`beat2g1.smplx.params`: PHUMA ``.npy``,
 AMASS / smplx-package / BEAT2 ``.npz``), each file one clip with clip id = file stem and no audio.  Its clip JSON
@@ -21,38 +24,96 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import mink
 import numpy as np
 
 from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import Beat2Motion
-from beat2g1.clip_files import ClipRecord, list_clips, read_clip
+from beat2g1.clip_files import NO_AUDIO, UNKNOWN_EMOTION, ClipRecord, list_clips, read_clip
+from beat2g1.motion import RobotMotion, encode
+from beat2g1.quarantine import ITEM_ERRORS, Quarantined
 from beat2g1.retarget.clip import Retargeter, RetargetResult
 from beat2g1.retarget.config import RetargetConfig
-from beat2g1.smplx import BodyModel, find_params_files, load_body_model, load_params, speaker_of
+from beat2g1.smplx import find_params_files, load_body_model, load_params, speaker_of
 
-#: ``clip.audio`` of a clip made from a motion-only file.
-NO_AUDIO = "none"
-#: ``clip.emotion`` of a clip made from a motion-only file.
-UNKNOWN_EMOTION = "unknown"
+#: Stage name in the quarantine records of this stage (``beat2g1 retarget`` and ``beat2g1 build`` alike).
+STAGE = "retarget"
 
 
-def write_result(folder: Path, record_dict: dict, result: RetargetResult, meta: dict) -> Path:
-    folder.mkdir(parents=True, exist_ok=True)
-    clip_id = record_dict["clip_id"]
-    with atomic_path(folder / f"{clip_id}.npz") as tmp, open(tmp, "wb") as handle:
-        np.savez(handle, qpos=result.motion.qpos, fps=np.float64(result.motion.fps), **result.contacts.to_arrays())
-    path = folder / f"{clip_id}.json"
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps({
-            "clip": record_dict, "retarget_report": result.report.to_dict(),
-            "canonicalization": result.canonicalization.to_dict(),
-            **meta,
-        }, indent=1) + "\n")
-    return path
+@dataclass(frozen=True)
+class RetargetedClip:
+    """The retarget stage's output for one clip, written by :func:`write_retargeted` both as a ``beat2g1 retarget``
+    clip (``clips/<clip_id>.npz/.json``) and as a ``beat2g1 build`` cache entry (``motion.npz``, ``report.json``).
+
+    Attributes:
+        clip: the clip record (:meth:`ClipRecord.to_dict` with ``audio_seconds``; for a parameter file also
+            ``audio`` and ``source``).
+        result: the retargeted canonical motion, its report, canonicalisation and the subject's foot contacts.
+    """
+
+    clip: dict
+    result: RetargetResult
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The ``.npz`` arrays: ``qpos (T, 36)``, ``frames39 (T, 39)`` (:func:`beat2g1.motion.encode`), ``fps`` and
+        the contacts (``contacts (T, 4)`` uint8, :meth:`SubjectContacts.to_arrays`)."""
+        robot = self.result.motion
+        return {"qpos": robot.qpos, "frames39": encode(robot.root_pos, robot.root_quat_wxyz, robot.q, robot.fps),
+                "fps": np.float64(robot.fps), **self.result.contacts.to_arrays()}
+
+    def document(self, meta: dict) -> dict:
+        """The ``.json``: the clip record, the retarget report, the canonicalisation and ``meta``
+        (:func:`retarget_meta`)."""
+        return {"clip": self.clip, "retarget_report": self.result.report.to_dict(),
+                "canonicalization": self.result.canonicalization.to_dict(), **meta}
+
+
+def retarget_meta(retargeter: Retargeter) -> dict:
+    """What every clip of one retargeter records: its configuration, the robot asset's and body model's sha256."""
+    model = retargeter.body_model
+    return {"retarget_config": asdict(retargeter.config), "robot_asset_sha256": retargeter.robot.asset.sha256,
+            "body_model_sha256": model.sha256, "body_model_is_standin": model.is_standin}
+
+
+def write_retargeted(npz: Path, document: Path, clip: RetargetedClip, meta: dict) -> None:
+    """Write ``clip`` as ``npz`` (:meth:`RetargetedClip.arrays`) and ``document`` (JSON, written last), each
+    atomically."""
+    npz.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(npz) as tmp, open(tmp, "wb") as handle:
+        np.savez(handle, **clip.arrays())
+    with atomic_path(document) as tmp:
+        tmp.write_text(json.dumps(clip.document(meta), indent=1) + "\n")
+
+
+def read_retargeted(npz: Path) -> tuple[RobotMotion, np.ndarray, np.ndarray]:
+    """The canonical motion, its 39-D frames and the subject's foot contacts ``(T, 4)`` bool of a ``.npz`` written
+    by :func:`write_retargeted`."""
+    with np.load(npz) as data:
+        return (RobotMotion.from_qpos(data["qpos"], float(data["fps"])), data["frames39"].copy(),
+                data["contacts"].astype(bool))
+
+
+def retarget_item(retargeter: Retargeter, clip_id: str,
+                  load: Callable[[], tuple[dict, Beat2Motion]]) -> RetargetedClip | Quarantined:
+    """The retarget stage for one clip: ``load()`` gives its record and SMPL-X motion, the retargeter solves it.
+    A failure in :data:`~beat2g1.quarantine.ITEM_ERRORS` comes back as a :class:`Quarantined`; anything else is a
+    bug and propagates."""
+    try:
+        record, motion = load()
+        return RetargetedClip(record, retargeter(motion))
+    except ITEM_ERRORS as error:
+        return Quarantined.of(STAGE, clip_id, error)
+
+
+def clip_loader(path: Path) -> Callable[[], tuple[dict, Beat2Motion]]:
+    """``load()`` of a clip written by ``beat2g1 segment`` (or a segment cache entry): its record with
+    ``audio_seconds`` and its motion."""
+    def load() -> tuple[dict, Beat2Motion]:
+        record, motion, audio = read_clip(path)
+        return record.to_dict() | {"audio_seconds": audio.duration}, motion
+    return load
 
 
 def _summary(record: dict, result: RetargetResult) -> dict:
@@ -64,51 +125,35 @@ def _summary(record: dict, result: RetargetResult) -> dict:
             "contacts": report.contacts}
 
 
-def _meta(retargeter: Retargeter, model: BodyModel, config: RetargetConfig) -> dict:
-    return {"retarget_config": asdict(config), "robot_asset_sha256": retargeter.robot.asset.sha256,
-            "body_model_sha256": model.sha256, "body_model_is_standin": model.is_standin}
-
-
-def _write_report(out: Path, meta: dict, rows: list[dict]) -> None:
-    with atomic_path(out / "retarget_report.json") as tmp:
-        tmp.write_text(json.dumps({**meta, "clips": rows}, indent=1) + "\n")
-
-
 def _retarget_each(items: list[tuple[str, dict, Callable[[], tuple[dict, Beat2Motion]]]], out: Path,
-                   retargeter: Retargeter, meta: dict, progress: bool) -> list[dict]:
-    """Retarget ``(clip id, extra summary fields, load)`` items, where ``load()`` gives the clip's record and
-    motion; a load or retarget that fails is quarantined in its row and the run goes on."""
+                   retargeter: Retargeter, extra_meta: dict, progress: bool) -> list[dict]:
+    """Retarget ``(clip id, extra summary fields, load)`` items with :func:`retarget_item`; a quarantined clip's
+    row has ``error = "<type>: <message>"`` and its :class:`Quarantined` record is listed in the report."""
     from rich.progress import track
 
-    rows = []
+    meta = retarget_meta(retargeter) | extra_meta
+    rows, quarantined = [], []
     for clip_id, extra, load in track(items, description=f"retargeting ({retargeter.config.name})") \
             if progress else items:
-        try:
-            record_dict, motion = load()
-            result = retargeter(motion)
-        except (ValueError, OSError, mink.NoSolutionFound) as error:
-            rows.append({"clip_id": clip_id, **extra, "error": f"{type(error).__name__}: {error}"})
+        done = retarget_item(retargeter, clip_id, load)
+        if isinstance(done, Quarantined):
+            quarantined.append(done.to_dict())
+            rows.append({"clip_id": clip_id, **extra, "error": f"{done.error_type}: {done.message}"})
             continue
-        write_result(out / "clips", record_dict, result, meta)
-        rows.append(_summary(record_dict, result) | extra)
-    _write_report(out, meta, rows)
+        clip_id = done.clip["clip_id"]
+        write_retargeted(out / "clips" / f"{clip_id}.npz", out / "clips" / f"{clip_id}.json", done, meta)
+        rows.append(_summary(done.clip, done.result) | extra)
+    with atomic_path(out / "retarget_report.json") as tmp:
+        tmp.write_text(json.dumps({**meta, "clips": rows, "quarantined": quarantined}, indent=1) + "\n")
     return rows
 
 
 def retarget_folder(clips: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str | os.PathLike[str],
                     config: RetargetConfig, progress: bool = True) -> list[dict]:
     """Retarget every clip in ``clips``; returns one summary row per clip (``error`` set if quarantined)."""
-    model = load_body_model(body_model)
-    retargeter = Retargeter(model, config)
-
-    def loader(path: Path) -> Callable[[], tuple[dict, Beat2Motion]]:
-        def load() -> tuple[dict, Beat2Motion]:
-            record, motion, audio = read_clip(path)
-            return record.to_dict() | {"audio_seconds": audio.duration}, motion
-        return load
-
-    items = [(path.stem, {}, loader(path)) for path in list_clips(clips)]
-    return _retarget_each(items, Path(out), retargeter, _meta(retargeter, model, config), progress)
+    retargeter = Retargeter(load_body_model(body_model), config)
+    items = [(path.stem, {}, clip_loader(path)) for path in list_clips(clips)]
+    return _retarget_each(items, Path(out), retargeter, {}, progress)
 
 
 def retarget_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str],
@@ -126,7 +171,7 @@ def retarget_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str
     """
     model = load_body_model(body_model)
     retargeter = Retargeter(model, config)
-    meta = _meta(retargeter, model, config) | {"motions": {"path": str(motions), "up_axis": up_axis, "fps": fps}}
+    meta = {"motions": {"path": str(motions), "up_axis": up_axis, "fps": fps}}
     seen: dict[str, Path] = {}
 
     def loader(path: Path) -> Callable[[], tuple[dict, Beat2Motion]]:

@@ -9,6 +9,7 @@ from benchmark.metrics.beat_alignment import BeatAlignmentConfig, alignment_scor
 from benchmark.metrics.frechet import EPSILON, frechet_distance, gaussian
 from benchmark.metrics.motion_statistics import (
     contact_sliding,
+    contact_sliding_and_intervals,
     diversity,
     foot_ground_error,
     mean_jerk,
@@ -18,6 +19,6 @@ from benchmark.metrics.positions import fixed_base_positions, world_poses
 
 __all__ = [
     "EPSILON", "BeatAlignmentConfig", "alignment_score", "audio_onsets", "beat_alignment", "contact_sliding",
-    "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance", "gaussian", "mean_jerk",
-    "multimodality", "world_poses",
+    "contact_sliding_and_intervals", "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance",
+    "gaussian", "mean_jerk", "multimodality", "world_poses",
 ]

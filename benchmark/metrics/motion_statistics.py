@@ -56,9 +56,19 @@ def foot_ground_error(sole_points: np.ndarray, ground: float = 0.0) -> float:
     return float(np.abs(lowest - ground).mean())
 
 
-def contact_sliding(sole_points: np.ndarray, fps: float, detector: ContactDetector | None = None) -> float:
-    """C-Slide of one clip (m/s): the largest horizontal sole-point speed of each detected contact interval
-    of either foot, averaged over the intervals (:mod:`beat2g1.motion.contact`, the same detector as the
-    dataset's foot-contact filter).  NaN when the clip has no contact interval."""
+def contact_sliding_and_intervals(sole_points: np.ndarray, fps: float,
+                                  detector: ContactDetector | None = None) -> tuple[float, int]:
+    """C-Slide of one clip (m/s) and the number of contact intervals it averages over.
+
+    C-Slide is the largest horizontal sole-point speed of each detected contact interval of either foot,
+    averaged over the intervals (:mod:`beat2g1.motion.contact`, the same detector as the dataset's
+    foot-contact filter); NaN (with 0 intervals) when the clip has no contact interval.  The count is the
+    weight of the clip in the dataset-level mean over all intervals.
+    """
     peaks = sliding_peaks(sole_points, fps, detector or ContactDetector())
-    return float(peaks.mean()) if peaks.size else float("nan")
+    return (float(peaks.mean()) if peaks.size else float("nan")), int(peaks.size)
+
+
+def contact_sliding(sole_points: np.ndarray, fps: float, detector: ContactDetector | None = None) -> float:
+    """C-Slide of one clip (m/s), NaN without a contact interval (:func:`contact_sliding_and_intervals`)."""
+    return contact_sliding_and_intervals(sole_points, fps, detector)[0]

@@ -1,30 +1,22 @@
-"""Per-clip statistics of one prediction against its reference, over their common temporal prefix.
+"""One clip as the metrics see it: prediction and reference over their common temporal prefix.
 
-Every dataset-level metric is a weighted mean of these (frames for Div and foot error, valid frame-body
-pairs for jerk, trimmed frames for BA, contact intervals for C-Slide), so the per-clip table holds each
-value with its weight and the aggregate and its bootstrap intervals are sums over the table.
+Every per-clip metric (:attr:`benchmark.scoring.declaration.Metric.per_clip`) reads a :class:`ClipInput`
+and returns its per-clip columns (a value and its weight); the body positions several metrics share
+(fixed-base and world forward kinematics) are computed once per clip, on first use.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from functools import cached_property
 
 import numpy as np
 
 from beat2g1.motion import RobotMotion
-from beat2g1.motion.contact import ContactDetector, sliding_peaks
-from beat2g1.robot import G1
-from benchmark.metrics import (
-    BeatAlignmentConfig,
-    beat_alignment,
-    diversity,
-    fixed_base_positions,
-    foot_ground_error,
-    mean_jerk,
-    multimodality,
-    world_poses,
-)
-from benchmark.metrics.beat_alignment import body_speeds
+from beat2g1.motion.contact import ContactDetector
+from beat2g1.robot import G1, BodyPoses
+from benchmark.metrics import fixed_base_positions, multimodality, world_poses
+from benchmark.metrics.beat_alignment import BeatAlignmentConfig, body_speeds
 
 
 def prefix(motion: RobotMotion, frames: int) -> RobotMotion:
@@ -46,59 +38,69 @@ def mean_body_speeds(motions: list[RobotMotion], bodies: np.ndarray, robot: G1) 
     return total / frames
 
 
-@dataclass(frozen=True)
-class ClipScores:
-    """Per-clip values (NaN where undefined) and weights, prediction and reference on ``frames`` frames.
-
-    Units: div m, jerk m/s^3, foot_error m, contact_sliding m/s, ba dimensionless in [0, 1].
-    """
-
-    frames: int
-    div: float
-    ref_div: float
-    ba: float
-    ref_ba: float
-    ba_frames: int
-    jerk: float
-    ref_jerk: float
-    jerk_pairs: int
-    foot_error: float
-    contact_sliding: float
-    contact_intervals: int
-
-
-def clip_scores(prediction: RobotMotion, reference: RobotMotion, onsets: np.ndarray, mean_speed: np.ndarray,
-                upper_body: np.ndarray, robot: G1, beat: BeatAlignmentConfig = BeatAlignmentConfig(),
-                contact: ContactDetector = ContactDetector(),
-                fixed: tuple[np.ndarray, np.ndarray] | None = None) -> ClipScores:
-    """Every per-clip metric except MM, on the common prefix of ``prediction`` and ``reference``.
-
-    Args:
-        onsets: speech onset times (s) of the clip's audio.
-        mean_speed: ``(J,)`` BA speed normaliser of the ``upper_body`` body indices (m/s).
-        fixed: the fixed-base body positions ``(T, 30, 3)`` (m) of the prediction's and the reference's common
-            prefix, when the caller already has them (computed when None).
-    """
-    frames = min(prediction.num_frames, reference.num_frames)
-    pred, ref = prefix(prediction, frames), prefix(reference, frames)
-    fixed_pred, fixed_ref = fixed or (fixed_base_positions(pred, robot), fixed_base_positions(ref, robot))
-    world_pred, world_ref = world_poses(pred, robot), world_poses(ref, robot)
-    trim = int(round(beat.trim_s * pred.fps))
-    peaks = sliding_peaks(world_pred.sole_points, pred.fps, contact)
-    return ClipScores(
-        frames=frames,
-        div=diversity(fixed_pred), ref_div=diversity(fixed_ref),
-        ba=beat_alignment(onsets, fixed_pred[:, upper_body], pred.fps, mean_speed, beat),
-        ref_ba=beat_alignment(onsets, fixed_ref[:, upper_body], ref.fps, mean_speed, beat),
-        ba_frames=max(frames - 2 * trim, 0),
-        jerk=mean_jerk(world_pred.positions, pred.fps), ref_jerk=mean_jerk(world_ref.positions, ref.fps),
-        jerk_pairs=max(frames - 3, 0) * world_pred.positions.shape[1],
-        foot_error=foot_ground_error(world_pred.sole_points),
-        contact_sliding=float(peaks.mean()) if peaks.size else float("nan"),
-        contact_intervals=int(peaks.size),
-    )
-
-
 def clip_multimodality(samples: list[RobotMotion], robot: G1) -> float:
     """MM of one input (m): mean pairwise L1 distance of the samples' fixed-base body positions."""
     return multimodality([fixed_base_positions(sample, robot) for sample in samples])
+
+
+class ClipInput:
+    """One scored clip: the primary prediction sample and the reference on their common ``frames`` frames.
+
+    Attributes:
+        clip_id: the clip.
+        frames: length of the common prefix (frames at ``fps``).
+        prediction, reference: the two motions cut to ``frames``.
+        onsets: speech onset times (s) of the clip's audio.
+        mean_speed: ``(J,)`` BA speed normaliser (m/s) of the ``upper_body`` body indices.
+        robot, beat, contact: the robot model and the BA and contact-detector parameters of the protocol.
+
+    Shared quantities are cached properties (fixed-base positions ``(T, 30, 3)`` in metres, world poses);
+    :meth:`release` drops everything but what dataset-level metrics read (the motions and fixed-base
+    positions), so a scoring run does not keep every clip's world poses.
+    """
+
+    def __init__(self, clip_id: str, prediction: RobotMotion, reference: RobotMotion, onsets: np.ndarray,
+                 mean_speed: np.ndarray, upper_body: np.ndarray, robot: G1, beat: BeatAlignmentConfig,
+                 contact: ContactDetector, samples: Callable[[], list[RobotMotion] | None] = lambda: None):
+        self.clip_id = clip_id
+        self.frames = min(prediction.num_frames, reference.num_frames)
+        self.prediction, self.reference = prefix(prediction, self.frames), prefix(reference, self.frames)
+        self.onsets, self.mean_speed, self.upper_body = onsets, mean_speed, upper_body
+        self.robot, self.beat, self.contact = robot, beat, contact
+        self._samples = samples
+
+    @property
+    def fps(self) -> float:
+        """Frame rate of the prediction (Hz)."""
+        return self.prediction.fps
+
+    @cached_property
+    def fixed_prediction(self) -> np.ndarray:
+        """``(T, 30, 3)`` fixed-base body positions (m) of the prediction."""
+        return fixed_base_positions(self.prediction, self.robot)
+
+    @cached_property
+    def fixed_reference(self) -> np.ndarray:
+        """``(T, 30, 3)`` fixed-base body positions (m) of the reference."""
+        return fixed_base_positions(self.reference, self.robot)
+
+    @cached_property
+    def world_prediction(self) -> BodyPoses:
+        """World body poses and sole points of the prediction."""
+        return world_poses(self.prediction, self.robot)
+
+    @cached_property
+    def world_reference(self) -> BodyPoses:
+        """World body poses and sole points of the reference."""
+        return world_poses(self.reference, self.robot)
+
+    def samples(self) -> list[RobotMotion] | None:
+        """The first :attr:`ScoreConfig.mm_samples` samples of this input at full length, or None when the
+        submission has fewer (read for multi-sample metrics only, once per call)."""
+        return self._samples()
+
+    def release(self) -> None:
+        """Drop the cached world poses and the sample loader (kept: motions and fixed-base positions)."""
+        for name in ("world_prediction", "world_reference"):
+            self.__dict__.pop(name, None)
+        self._samples = lambda: None

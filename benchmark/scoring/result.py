@@ -17,7 +17,8 @@ import pyarrow.parquet as pq
 
 from beat2g1.atomic import atomic_path
 from beat2g1.hashing import file_sha256
-from benchmark.scoring.score import METRICS, ScoreResult
+from benchmark.scoring.metric_set import METRIC_SET
+from benchmark.scoring.score import ScoreResult
 
 RESULT_SUFFIX = ".json"
 PER_CLIP_SUFFIX = ".clips.parquet"
@@ -72,17 +73,20 @@ def format_value(metric: dict[str, Any], digits: int = 3, separator: str = " ") 
 
 
 def results_table(records: Sequence[dict[str, Any]], title: str = "beat2g1 benchmark"):
-    """A :class:`rich.table.Table` with one row per result record, the paper's column order, 95% intervals."""
+    """A :class:`rich.table.Table` with one row per result record, one column per registered metric (in
+    registration order, the paper's first), 95% intervals; ``-`` for a metric a record does not have."""
     from rich.table import Table
 
     table = Table(title=title, show_lines=False)
     table.add_column("method")
-    for label, _, direction, unit in METRICS.values():
-        arrow = "↓" if direction == "lower" else "↑"
-        table.add_column(f"{label} {arrow}" + (f"\n{unit}" if unit else ""), justify="right")
+    declared = tuple(METRIC_SET)
+    for metric in declared:
+        arrow = "↓" if metric.direction == "lower" else "↑"
+        table.add_column(f"{metric.label} {arrow}" + (f"\n{metric.unit}" if metric.unit else ""), justify="right")
     for record in records:
         metrics = record["metrics"]
-        table.add_row(record["entry"]["method"], *(format_value(metrics[key], separator="\n") for key in METRICS))
+        table.add_row(record["entry"]["method"],
+                      *(format_value(metrics.get(m.key, {}), separator="\n") for m in declared))
     if records:
         encoder = records[0]["encoder"]["sha256"][:12]
         table.caption = (f"{records[0]['dataset']['split']} split, {records[0]['coverage']['clips_in_split']} clips; "

@@ -9,7 +9,6 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from beat2g1.dataset import open_dataset
 from beat2g1.motion import encode
 from beat2g1.robot import JOINT_NAMES, ROBOT_NAME
 from benchmark.baselines.simple import (
@@ -22,7 +21,7 @@ from benchmark.baselines.simple import (
 )
 from benchmark.metrics import fixed_base_positions
 from benchmark.scoring import (
-    METRICS,
+    METRIC_SET,
     ScoreConfig,
     ScoreError,
     cluster_bootstrap,
@@ -58,11 +57,6 @@ class WindowStatistics:
 
 
 FAST = ScoreConfig(bootstrap_resamples=200, fgd_subset_repeats=20)
-
-
-@pytest.fixture(scope="module")
-def dataset(demo_run):
-    return open_dataset(demo_run[0] / "dataset")
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +106,7 @@ def test_ground_truth_has_every_gap_at_zero(tmp_path, dataset, reference):
     write_ground_truth(dataset, tmp_path / "gt")
     result = score_submission(tmp_path / "gt", reference, WindowStatistics(), FAST, kind="reference")
     metrics = result.record["metrics"]
-    assert list(metrics) == list(METRICS)
+    assert list(metrics) == list(METRIC_SET.keys())
     for key in ("delta_div", "delta_ba", "delta_jerk"):
         assert metrics[key]["value"] == pytest.approx(0.0, abs=1e-12), key
     assert metrics["fgd"]["value"] == pytest.approx(0.0, abs=1e-6)

@@ -4,10 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from filters import ConfigError, decide_table, load_grid, parse_grid
+from filters import ConfigError, decide_table, filter_names, load_grid, parse_grid
 from filters.__main__ import main
 from filters.ablate import apply_grid
-from filters.config import FILTERS
 from filters.synthetic import synthetic_statistics_table
 
 GRID = """version = 1
@@ -55,9 +54,9 @@ def test_cli_writes_reports_whose_numbers_match_a_direct_count(tmp_path, table):
         assert float(row["kept_hours"]) == pytest.approx(hours[keep].sum())
         assert int(row["kept_clips.split.val"]) == (keep & val).sum()
         assert float(row["kept_hours.speaker.7"]) == pytest.approx(hours[keep & speaker7].sum())
-        several = np.sum([failed[f] for f in FILTERS], axis=0) >= 2
+        several = np.sum([failed[f] for f in filter_names()], axis=0) >= 2
         assert int(row["dropped_by_several_clips"]) == several.sum()
-        for f in FILTERS:
+        for f in filter_names():
             assert int(row[f"dropped_clips.{f}"]) == failed[f].sum()
             assert int(row[f"only_clips.{f}"]) == (failed[f] & ~several).sum()
     markdown = (tmp_path / "out" / "ablation.md").read_text()
@@ -68,7 +67,7 @@ def test_overlap_counts_clips_dropped_by_both(table):
     result = apply_grid(table, parse_grid({"version": 1}, table.config))
     overlap = result.overlap(0)
     _, failed = decide_table(table, table.config)
-    i, j = FILTERS.index("foot_contact"), FILTERS.index("joint_continuity")
+    i, j = filter_names().index("foot_contact"), filter_names().index("joint_continuity")
     assert overlap[i, j] == (failed["foot_contact"] & failed["joint_continuity"]).sum()
     assert overlap[i, i] == failed["foot_contact"].sum()
 

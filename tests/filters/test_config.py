@@ -1,12 +1,21 @@
-import dataclasses
 import json
 import math
 import tomllib
 
 import pytest
 
-from filters import ALL_RULES, DEFAULT_CONFIG_PATH, FILTERS, ConfigError, config_from_dict, load_config
-from filters.config import SECTIONS
+from filters import (
+    DEFAULT_CONFIG_PATH,
+    ConfigError,
+    all_rules,
+    config_from_dict,
+    default_config,
+    defaults_toml,
+    filter_names,
+    load_config,
+    registered,
+)
+from filters.registry import BUILTIN
 
 
 def defaults() -> dict:
@@ -29,13 +38,21 @@ def write(tmp_path, data: dict, name: str = "filters.toml"):
 
 
 def test_defaults_load_and_every_threshold_has_exactly_one_rule(config):
-    assert config.version == 1 and tuple(SECTIONS) == FILTERS
-    assert sorted(config.thresholds()) == sorted(rule.name for rule in ALL_RULES)
-    for rule in ALL_RULES:
-        field = next(f for f in dataclasses.fields(SECTIONS[rule.filter]) if f.name == rule.key)
-        assert field.metadata["role"] == "threshold" and field.metadata["unit"] == rule.unit, rule.name
+    assert config.version == 1 and config.filter_names == filter_names() == BUILTIN
+    assert list(config.thresholds()) == [rule.name for rule in all_rules()]
+    assert all(rule.column == rule.name == f"{rule.filter}.{rule.key}" for rule in all_rules())
     assert config.self_collision.collision_fraction == math.inf
     assert config.high_frequency.cutoff_hz == 6.0
+    # The reference configuration's hash (outputs of earlier builds record it): the declarations moved
+    # into the filter modules without changing one value.
+    assert config.sha256 == "3554c44d56ee8a6a630658f94c9e8c5f7985deaa9a71cfbf3655129e15401c7e"
+
+
+def test_defaults_toml_is_generated_from_the_declarations():
+    """filters/defaults.toml is derived: regenerate it with `python -m filters defaults --write`."""
+    assert DEFAULT_CONFIG_PATH.read_text() == defaults_toml()
+    assert load_config(DEFAULT_CONFIG_PATH) == default_config()
+    assert all(item.why for f in registered() for item in f.items)   # every default is justified
 
 
 def test_every_default_key_is_commented_with_its_unit():
@@ -66,12 +83,10 @@ def test_user_file_with_ints_for_floats(tmp_path):
 
 @pytest.mark.parametrize(("edit", "message"), [
     (lambda d: d["smoothness"].update(jerk_median=1.0), r"unknown key smoothness\.jerk_median"),
-    (lambda d: d["foot_contact"].pop("contact_height_m"), r"missing key foot_contact\.contact_height_m"),
     (lambda d: d["high_frequency"].update(cutoff_hz="6 Hz"), r"high_frequency\.cutoff_hz: expected a number"),
     (lambda d: d["foot_contact"].update(min_contact_frames=2.5), r"foot_contact\.min_contact_frames: expected an int"),
     (lambda d: d["self_collision"].update(geometry="spheres"), r"self_collision\.geometry: expected one of"),
     (lambda d: d["joint_limits"].update(max_violation_rad=-1.0), r"joint_limits\.max_violation_rad: expected a value"),
-    (lambda d: d.pop("duration"), r"missing table \[duration\]"),
     (lambda d: d.update(hands={"x": 1}), r"unknown table or key 'hands'"),
     (lambda d: d.update(version=2), r"key 'version': expected 1"),
 ])
@@ -82,6 +97,20 @@ def test_bad_files_name_the_file_and_key(tmp_path, edit, message):
     with pytest.raises(ConfigError, match=message) as error:
         load_config(path)
     assert str(path) in str(error.value)
+
+
+def test_a_file_overrides_only_what_it_names(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text("version = 1\n[smoothness]\njerk_p99_m_s3 = 600\n")
+    config = load_config(path)
+    assert config.smoothness.jerk_p99_m_s3 == 600.0
+    assert config.with_thresholds({"smoothness.jerk_p99_m_s3": 800.0}) == default_config()
+    path.write_text("version = 1\n[smoothness]\njerk_p99 = 600\n")
+    with pytest.raises(ConfigError, match=r"unknown key smoothness\.jerk_p99; \[smoothness\] has: jerk_mean") as error:
+        load_config(path)
+    assert str(path) in str(error.value)
+    with pytest.raises(ConfigError, match=r"mine: 'duration' must be a table"):
+        config_from_dict({"version": 1, "duration": 3}, "mine")
 
 
 def test_missing_and_invalid_files(tmp_path):

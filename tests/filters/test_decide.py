@@ -4,7 +4,16 @@ import json
 import numpy as np
 import pytest
 
-from filters import Decision, StatisticsTable, clip_row, decide, decide_table, rule_fail_masks
+from filters import (
+    Decision,
+    StatisticsTable,
+    all_rules,
+    clip_row,
+    config_from_dict,
+    decide,
+    decide_table,
+    rule_fail_masks,
+)
 from filters.synthetic import HAND_IN_TORSO, gesture_motion, standing_motion, with_joints
 from tests.filters.conftest import clip_of
 
@@ -63,7 +72,7 @@ def test_decision_json_round_trip(rows, config):
 
 
 def test_refuses_statistics_computed_with_other_parameters(rows, config, robot):
-    other = dataclasses.replace(config, high_frequency=dataclasses.replace(config.high_frequency, cutoff_hz=8.0))
+    other = config_from_dict({"version": 1, "high_frequency": {"cutoff_hz": 8.0}}, "other")
     with pytest.raises(ValueError, match=r"computed with high_frequency\.cutoff_hz = 6\.0.*has 8\.0"):
         decide(rows[0], other)
     table = StatisticsTable.from_rows(rows, config, robot.asset.sha256)
@@ -72,9 +81,20 @@ def test_refuses_statistics_computed_with_other_parameters(rows, config, robot):
     partial = {k: v for k, v in rows[0].items() if k != "foot_contact.contact_speed_m_s"}
     with pytest.raises(ValueError, match="not recorded"):
         decide(partial, config)
+
+
+def test_a_missing_statistic_is_not_evaluated_and_said_so(rows, config):
+    """A row cached before a rule existed: the rule neither keeps nor drops the clip, the decision names it."""
     missing = {k: v for k, v in rows[0].items() if k != "smoothness.jerk_p99_m_s3"}
-    with pytest.raises(KeyError, match="smoothness.jerk_p99_m_s3"):
-        decide(missing, config)
+    strict = config.with_thresholds({"smoothness.jerk_p99_m_s3": 0.0})
+    decision = decide(missing, strict)
+    assert decision.not_evaluated == ("smoothness.jerk_p99_m_s3",) and "smoothness" not in decision.failed_filters
+    assert json.loads(decision.to_json())["not_evaluated"] == ["smoothness.jerk_p99_m_s3"]
+    assert Decision.from_json(decision.to_json()) == decision
+    assert "not_evaluated" not in json.loads(decide(rows[0], config).to_json())  # unchanged for complete rows
+    # A whole filter absent (its parameters too): its parameters are not asked for.
+    without = {k: v for k, v in rows[0].items() if not k.startswith("foot_contact.")}
+    assert decide(without, config).not_evaluated == tuple(r.name for r in all_rules() if r.filter == "foot_contact")
 
 
 def test_nan_statistic_fails(rows, config):

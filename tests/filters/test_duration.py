@@ -10,7 +10,7 @@ from tests.filters.conftest import clip_of, standing_with
     (300, 10.0, 0.0), (300, 301 / 30, 1.0), (300, 299 / 30, 1.0), (300, 10.1, 3.0), (90, 2.5, 15.0),
 ])
 def test_known_lengths(robot, config, frames, audio, difference):
-    stats = statistics(clip_of(standing_with(robot, frames), robot, audio), config)
+    stats = statistics(clip_of(standing_with(robot, frames), robot, audio), config.duration)
     assert stats["duration.motion_frames"] == frames
     assert stats["duration.frame_difference"] == pytest.approx(difference, abs=1e-9)
 

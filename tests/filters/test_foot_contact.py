@@ -11,7 +11,7 @@ def test_sliding_planted_foot_reports_its_speed(robot, config):
     root = np.tile(robot.standing_root_position, (frames, 1))
     root[:, 0] += speed * np.arange(frames) / 30.0
     clip = clip_of(standing_with(robot, frames, root_pos=root), robot)
-    stats = statistics(clip, config)
+    stats = statistics(clip, config.foot_contact)
     assert stats["foot_contact.contact_intervals"] == 2            # one per foot, the whole clip
     assert abs(stats["foot_contact.slide_mean_m_s"] - speed) < 1e-9
     assert abs(stats["foot_contact.slide_max_m_s"] - speed) < 1e-9
@@ -20,7 +20,7 @@ def test_sliding_planted_foot_reports_its_speed(robot, config):
 
 
 def test_standing_still_is_clean(robot, config):
-    stats = statistics(clip_of(standing_with(robot, 30), robot), config)
+    stats = statistics(clip_of(standing_with(robot, 30), robot), config.foot_contact)
     assert stats["foot_contact.slide_mean_m_s"] < 1e-12
     assert abs(stats["foot_contact.lowest_sole_z_m"]) < 1e-12 and stats["foot_contact.penetration_m"] < 1e-12
 
@@ -30,7 +30,7 @@ def test_one_sliding_foot_among_two_intervals(robot, config):
     frames = 60
     q = np.tile(robot.standing_joint_positions, (frames, 1))
     q[:, robot.joint_index("left_hip_yaw_joint")] = np.linspace(0.0, 0.3, frames)
-    stats = statistics(clip_of(standing_with(robot, frames, q), robot), config)
+    stats = statistics(clip_of(standing_with(robot, frames, q), robot), config.foot_contact)
     assert stats["foot_contact.contact_intervals"] == 2
     assert 0.0 < stats["foot_contact.slide_mean_m_s"] < stats["foot_contact.slide_max_m_s"]
     assert abs(stats["foot_contact.slide_mean_m_s"] - stats["foot_contact.slide_max_m_s"] / 2) < 1e-9
@@ -40,12 +40,12 @@ def test_floating_and_penetration(robot, config):
     frames = 60
     root = np.tile(robot.standing_root_position, (frames, 1))
     root[20:50, 2] += 0.05                                         # 30 frames with both feet 5 cm up
-    stats = statistics(clip_of(standing_with(robot, frames, root_pos=root), robot), config)
+    stats = statistics(clip_of(standing_with(robot, frames, root_pos=root), robot), config.foot_contact)
     assert stats["foot_contact.float_frames"] == 30 and stats["foot_contact.longest_float_frames"] == 30
     assert abs(stats["foot_contact.longest_float_s"] - 1.0) < 1e-12
     root = np.tile(robot.standing_root_position, (frames, 1))
     root[:, 2] -= 0.03
-    stats = statistics(clip_of(standing_with(robot, frames, root_pos=root), robot), config)
+    stats = statistics(clip_of(standing_with(robot, frames, root_pos=root), robot), config.foot_contact)
     assert abs(stats["foot_contact.penetration_m"] - 0.03) < 1e-9
 
 

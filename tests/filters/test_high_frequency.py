@@ -1,5 +1,3 @@
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -30,21 +28,19 @@ def test_12_hz_oscillation_trips_the_rule_and_2_hz_does_not(robot, config):
 def test_tremor_on_gestures_is_detected(robot, config):
     from filters.synthetic import gesture_motion
     motion = gesture_motion(300, seed=3, robot=robot)
-    clean = statistics(clip_of(motion, robot), config)["high_frequency.energy_share"]
+    clean = statistics(clip_of(motion, robot), config.high_frequency)["high_frequency.energy_share"]
     q = motion.q.copy()
     t = np.arange(300) / 30.0
     q[:, robot.joint_index("left_shoulder_pitch_joint")] += np.radians(4.0) * np.sin(2 * np.pi * 10.0 * t)
-    shaky = statistics(clip_of(standing_with(robot, 300, q, motion.root_pos), robot), config)
+    shaky = statistics(clip_of(standing_with(robot, 300, q, motion.root_pos), robot), config.high_frequency)
     assert clean < 0.01 < config.high_frequency.energy_share < shaky["high_frequency.energy_share"]
 
 
 def test_still_clip_and_parameters(robot, config):
-    still = statistics(clip_of(standing_with(robot, 50), robot), config)
+    still = statistics(clip_of(standing_with(robot, 50), robot), config.high_frequency)
     assert still["high_frequency.energy_share"] == 0.0 and still["high_frequency.worst_joint"] == ""
-    assert still["high_frequency.cutoff_hz"] == config.high_frequency.cutoff_hz
-    position = dataclasses.replace(config, high_frequency=dataclasses.replace(config.high_frequency,
-                                                                               signal="position", window="none"))
+    assert clip_statistics(clip_of(standing_with(robot, 50), robot), config)["high_frequency.cutoff_hz"] == 6.0
+    position = config.high_frequency.replace(signal="position", window="none")
     assert statistics(oscillating(robot, 12.0), position)["high_frequency.energy_share"] > 0.9
-    nyquist = dataclasses.replace(config, high_frequency=dataclasses.replace(config.high_frequency, cutoff_hz=15.0))
     with pytest.raises(ValueError, match="Nyquist"):
-        statistics(oscillating(robot, 2.0), nyquist)
+        statistics(oscillating(robot, 2.0), config.high_frequency.replace(cutoff_hz=15.0))

@@ -10,7 +10,7 @@ def test_joint_driven_past_its_limit_reports_the_excess(robot, config):
     q = np.tile(robot.standing_joint_positions, (40, 1))
     j = robot.joint_index("left_elbow_joint")
     q[10:20, j] = robot.joint_upper[j] + np.linspace(0.0, 0.1, 10)   # peaks 0.1 rad past the upper limit
-    stats = statistics(clip_of(standing_with(robot, 40, q), robot), config)
+    stats = statistics(clip_of(standing_with(robot, 40, q), robot), config.joint_limits)
     assert abs(stats["joint_limits.max_violation_rad"] - 0.1) < 1e-12
     assert stats["joint_limits.worst_joint"] == "left_elbow_joint"
     assert stats["joint_limits.violation_frames"] == 9                # the first ramp frame is exactly at the limit
@@ -23,9 +23,9 @@ def test_lower_limit_and_inside_limits(robot, config):
     q = np.tile(robot.standing_joint_positions, (10, 1))
     j = robot.joint_index("waist_roll_joint")
     q[3, j] = robot.joint_lower[j] - 0.05
-    stats = statistics(clip_of(standing_with(robot, 10, q), robot), config)
+    stats = statistics(clip_of(standing_with(robot, 10, q), robot), config.joint_limits)
     assert abs(stats["joint_limits.max_violation_rad"] - 0.05) < 1e-12
-    inside = statistics(clip_of(standing_with(robot, 10), robot), config)
+    inside = statistics(clip_of(standing_with(robot, 10), robot), config.joint_limits)
     assert inside["joint_limits.max_violation_rad"] == 0.0 and inside["joint_limits.worst_joint"] == ""
     assert inside["joint_limits.near_limit_fraction"] == 0.0
 

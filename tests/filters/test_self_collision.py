@@ -48,7 +48,7 @@ def test_mesh_vertices_coincide_with_mujoco_at_a_random_pose(robot):
 
 
 def test_standing_pose_collides_with_nothing_and_excludes_structural_contacts(robot, checker, config):
-    stats = statistics(clip_of(standing_motion(3, robot), robot), config)
+    stats = statistics(clip_of(standing_motion(3, robot), robot), config.self_collision)
     assert stats["self_collision.collision_frames"] == 0 and stats["self_collision.max_depth_m"] == 0.0
     assert stats["self_collision.worst_pair"] == "" and stats["self_collision.worst_frame"] == -1
     assert set(checker.excluded_link_pairs) == {"left_knee_link|left_ankle_roll_link",
@@ -76,7 +76,7 @@ def world_hull(mesh, poses, t):
 def test_hand_through_torso_has_the_right_pair_and_depth(robot, checker, config):
     motion = with_joints(standing_motion(5, robot), HAND_IN_TORSO, robot=robot)
     clip = clip_of(motion, robot)
-    stats = statistics(clip, config)
+    stats = statistics(clip, config.self_collision)
     depth = stats["self_collision.max_depth_m"]
     assert stats["self_collision.worst_pair"] == "torso_link|left_wrist_yaw_link"
     assert stats["self_collision.collision_frames"] == 5 and 0.03 < depth < 0.06
@@ -147,3 +147,25 @@ def test_triangle_mesh_geometry_sees_the_hand_in_the_torso(robot):
     assert {meshes.link_pair_names[k] for k in frames.worst_pair} == {"torso_link|left_wrist_yaw_link"}
     standing = standing_motion(2, robot)
     assert not meshes.check(fk(standing.root_pos, standing.root_quat_wxyz, standing.q, robot)).colliding.any()
+
+
+def test_cached_checkers_are_per_thread_and_bounded(robot, checker, monkeypatch):
+    """A checker's fcl objects and MjData are mutable: threads never share one, and the cache is bounded."""
+    import threading
+
+    from filters import self_collision
+
+    for_robot = self_collision.SelfCollisionChecker.for_robot
+    assert for_robot(robot) is checker                                        # same thread: cached
+    other = []
+    thread = threading.Thread(target=lambda: other.append(for_robot(robot)))
+    thread.start()
+    thread.join()
+    assert other[0] is not checker and other[0].meshes is checker.meshes    # its own mutable parts, shared meshes
+    monkeypatch.setattr(self_collision, "CHECKERS_PER_THREAD", 1)
+    thread = threading.Thread(target=lambda: other.extend(
+        [for_robot(robot), for_robot(robot, pairs=self_collision.PAIR_POLICIES[1]), for_robot(robot),
+         len(self_collision._THREAD.checkers)]))
+    thread.start()
+    thread.join()
+    assert other[1] is not other[3] and other[4] == 1                       # the oldest was dropped

@@ -2,15 +2,14 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from filters import METADATA_COLUMNS, STATISTICS_VERSION, StatisticsTable, clip_row, clip_statistics
-from filters.config import FILTERS
+from filters import METADATA_COLUMNS, STATISTICS_VERSION, StatisticsTable, clip_row, clip_statistics, filter_names
 from filters.synthetic import gesture_motion, standing_motion
 from tests.filters.conftest import clip_of
 
 
 def test_clip_statistics_is_a_flat_namespaced_row(robot, config):
     row = clip_statistics(clip_of(standing_motion(20, robot), robot), config)
-    assert all(key.split(".")[0] in FILTERS for key in row)
+    assert all(key.split(".")[0] in filter_names() for key in row)
     assert all(isinstance(v, int | float | str) for v in row.values())
     for key in config.statistic_parameters():                      # every parameter is recorded
         assert row[key] == config.statistic_parameters()[key]

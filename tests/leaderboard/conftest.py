@@ -13,30 +13,29 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from leaderboard.columns import declared_columns
+
 ENCODER_A = "a" * 64
 ENCODER_B = "b" * 64
 MANIFEST = "c" * 64
 CLIPS = "d" * 64
 
-#: (key, label, group, direction, unit)
-METRICS = (("fgd", "FGD", "co-speech", "lower", ""), ("delta_div", "ΔDiv", "co-speech", "lower", ""),
-           ("mm", "MM", "co-speech", "higher", ""), ("delta_ba", "ΔBA", "co-speech", "lower", ""),
-           ("delta_jerk", "ΔJerk", "robot", "lower", "m/s^3"), ("foot_error", "Foot Err.", "robot", "lower", "m"),
-           ("contact_sliding", "C-Slide", "robot", "lower", "m/s"),
-           ("ms_per_frame", "ms/frame", "efficiency", "lower", "ms/frame"),
-           ("peak_ram_delta_mb", "Peak RAM Δ", "efficiency", "lower", "MB"))
+#: The declared metrics, from the checked-in schema (generated from the benchmark's declarations).
+METRICS = declared_columns()
+#: Fixture values of the paper's metrics (a metric declared later gets 1.0).
 DEFAULT_VALUES = {"fgd": 2.5, "delta_div": 0.3, "mm": 1.5, "delta_ba": 0.1, "delta_jerk": 9.0, "foot_error": 0.008,
                   "contact_sliding": 0.05, "ms_per_frame": 6.0, "peak_ram_delta_mb": 1800.0}
 
 
 def metric(key: str, value: float | None) -> dict[str, Any]:
     """A valid metric object for ``key``."""
-    _, label, group, direction, unit = next(m for m in METRICS if m[0] == key)
-    return {"label": label, "group": group, "direction": direction, "unit": unit, "value": value,
+    column = next(c for c in METRICS if c.key == key)
+    return {"label": column.label, "group": column.group, "direction": column.direction, "unit": column.unit,
+            "value": value,
             "interval": None if value is None else [value * 0.9, value * 1.1],
             "interval_method": None if value is None else "cluster bootstrap over takes, 1000 resamples, seed 0",
             "n": None if value is None else 8, "version": 1, "parameters": {"fps": 30},
-            "source": "self-reported" if group == "efficiency" else "measured",
+            "source": "self-reported" if column.group == "efficiency" else "measured",
             "note": "not computed" if value is None else None}
 
 
@@ -84,7 +83,7 @@ def result_document(entry_id: str, *, kind: str = "submission", method: str | No
         "coverage": {"clips_scored": 8 if complete else 4, "clips_in_split": 8,
                      "frames_scored": 1600 if complete else 800, "fraction": 1.0 if complete else 0.5,
                      "complete": complete},
-        "metrics": {key: metric(key, vals[key]) for key, *_ in METRICS},
+        "metrics": {c.key: metric(c.key, vals.get(c.key, 1.0)) for c in METRICS},
         "statistics": {"prediction": {"div": 0.41, "ba": 0.23, "jerk": 12.0},
                        "reference": {"div": 0.40, "ba": 0.25, "jerk": 8.0}},
         "code": {"beat2g1_version": "0.1.0", "git_commit": None, "python": "3.11.7", "numpy": "2.1",

@@ -12,7 +12,7 @@ import pytest
 from leaderboard import build_site
 from leaderboard.schema import result_schema
 
-from .conftest import result_document, webp, write_result
+from .conftest import metric, result_document, webp, write_result
 
 SCRIPT = "<script>alert(1)</script>"
 IMG = '"><img src=x onerror=alert(2)>'
@@ -27,9 +27,9 @@ def hostile_document() -> dict:
     doc["encoder"]["recipe"] = {HOSTILE: HOSTILE}
     doc["dataset"]["split"] = HOSTILE[:64]
     doc["code"]["platform"] = HOSTILE
-    for metric in doc["metrics"].values():
-        metric["parameters"] = {"x": HOSTILE, HOSTILE: [HOSTILE]}
-        metric["interval_method"] = HOSTILE
+    for entry in doc["metrics"].values():
+        entry["parameters"] = {"x": HOSTILE, HOSTILE: [HOSTILE]}
+        entry["interval_method"] = HOSTILE
     doc["metrics"]["mm"].update(value=None, interval=None, note=HOSTILE)
     return doc
 
@@ -95,7 +95,12 @@ def _set(doc: dict, dotted: str, value) -> dict:
     ("entry.id", "-dash", "field entry.id:"),
     ("metrics.fgd.label", "FID", "field metrics.fgd.label:"),
     ("metrics.fgd.interval", [3.0, 1.0], "field metrics.fgd.interval: low 3.0 is above high 1.0"),
-    ("metrics.extra", {}, "field metrics.extra: unknown property"),
+    ("metrics.extra", {}, "field metrics.extra.label: required property is missing"),
+    ("metrics.=cmd", metric("fgd", 1.0), "field metrics: '=cmd' does not match"),
+    ("metrics.fgd", KeyError, "field metrics.fgd: required property is missing"),
+    ("metrics.delta_div.unit", "", "field metrics.delta_div.unit:"),
+    ("metrics.mm.group", "robot", "field metrics.mm.group:"),
+    ("statistics.prediction.div", "0.4", "field statistics.prediction.div:"),
     ("encoder.sha256", "abc", "field encoder.sha256:"),
     ("per_clip.file", "../x.parquet", "field per_clip.file:"),
     ("previews", [{"clip_id": "c", "file": "../outside.webp", "caption": ""}], "field previews.0.file:"),

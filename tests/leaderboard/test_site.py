@@ -156,3 +156,38 @@ def test_rebuild_removes_stale_entries(results_dir, tmp_path):
     (results_dir / "two.json").unlink()
     report = build_site(results_dir, tmp_path / "site")
     assert report.entries == ["one"] and not Path(tmp_path / "site" / "entries" / "two.html").exists()
+
+
+def test_columns_come_from_the_schema_with_their_units(site):
+    html = site.index.read_text()
+    head = html.split('<table class="board" data-group="')[1].split("</thead>")[0]
+    assert 'ΔDiv <span class="arrow">↓</span></button><span class="unit">m</span>' in head
+    assert 'MM <span class="arrow">↑</span></button><span class="unit">m</span>' in head
+    assert '<th colspan="4" class="sep" scope="colgroup">Co-speech characteristics</th>' in head
+
+
+def test_an_extension_metric_in_a_result_file_gets_a_column_in_its_group(results_dir, tmp_path):
+    """A metric the schema does not declare (registered by a scorer extension) is shown from the result file
+    alone: after the last column of its group; rows without it show "not in this result file"."""
+    from .conftest import metric, result_document
+
+    doc = result_document("with-extra")
+    doc["metrics"]["root_height"] = {**metric("foot_error", 0.75), "label": "Root z", "direction": "higher"}
+    write_result(results_dir, "with-extra", document=doc)
+    write_result(results_dir, "plain", values={"fgd": 3.0})
+    report = build_site(results_dir, tmp_path / "site")
+    assert not report.skipped
+    html = report.index.read_text()
+    head = html.split("</thead>")[0]
+    keys = [k.split('"')[0] for k in head.split('data-key="')[1:]]
+    assert keys == ["method", "fgd", "delta_div", "mm", "delta_ba", "delta_jerk", "foot_error", "contact_sliding",
+                    "root_height", "ms_per_frame", "peak_ram_delta_mb"]
+    assert '<th colspan="4" class="sep" scope="colgroup">Robot motion quality</th>' in head
+    (rows,) = boards(report.index).values()
+    assert marks(rows, "root_height") == {"with-extra": "best", "plain": None}
+    assert 'data-key="root_height" title="not in this result file">—' in html
+    with (tmp_path / "site" / "results.csv").open(encoding="utf-8") as handle:
+        by_id = {r["entry_id"]: r for r in csv.DictReader(handle)}
+    assert by_id["with-extra"]["root_height"] == "0.75" and by_id["plain"]["root_height"] == ""
+    page = (tmp_path / "site" / "entries" / "with-extra.html").read_text(encoding="utf-8")
+    assert "<b>Root z</b>" in page and "Root z" not in (tmp_path / "site" / "entries" / "plain.html").read_text()

@@ -1,4 +1,5 @@
-"""beat2g1 build: caching per stage, quarantine, determinism, kill-and-resume, the Ray executor."""
+"""beat2g1 build: caching per stage, code fingerprints in the keys, quarantine, copied takes, determinism,
+kill-and-resume, the executors, one retarget stage for ``beat2g1 retarget`` and the build."""
 
 import json
 import os
@@ -9,11 +10,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from beat2g1.dataset import open_dataset, verify
-from beat2g1.pipeline import BuildConfig, SplitConfig, build, dry_run
+from beat2g1.fingerprint import module_closure
+from beat2g1.pipeline import EXECUTORS, BuildConfig, LocalPool, SplitConfig, build, dry_run, make_executor, stages
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+from filters import load_config
 from tests.pipeline.helpers import digests
 
 TAKES = ("1_ada_0_1_1", "2_bram_0_73_73", "3_cleo_0_3_3")  # two clean takes and one with a broken WAV
@@ -54,6 +58,9 @@ def test_build_writes_a_verified_dataset_and_quarantines_the_broken_take(corpus,
     assert manifest["stage_configs"]["retarget"]["name"] == "default"
     run = json.loads((out / "run_report.json").read_text())
     assert run["quarantined"][0]["message"].startswith(str(corpus[0] / "wave16k" / "3_cleo_0_3_3.wav"))
+    # Per stage: entries computed, found cached, failed, and the seconds spent computing them (summed over workers).
+    assert run["stages"]["segment"] | {"seconds": 0} == {"ran": 2, "cached": 0, "failed": 1, "seconds": 0}
+    assert run["stages"]["retarget"]["ran"] == report.clips and run["stages"]["statistics"]["seconds"] > 0
 
 
 def test_rebuild_is_cached_and_byte_identical(corpus, reference, tmp_path):
@@ -62,6 +69,7 @@ def test_rebuild_is_cached_and_byte_identical(corpus, reference, tmp_path):
     before = digests(out)
     again = build(root, out, str(body), CONFIG, workers=1, progress=False)
     assert again.ran == {} and digests(out) == before
+    assert again.cached == {"segment": 2, "retarget": again.clips, "statistics": again.clips}
     elsewhere = tmp_path / "other"
     build(root, elsewhere, str(body), CONFIG, workers=1, progress=False)
     assert digests(elsewhere) == before  # same inputs and config, same bytes
@@ -139,3 +147,106 @@ def test_shards_are_plain_parquet_for_duckdb(reference):
     query = f"select split, count(*) from '{out}/shard-*.parquet' group by split order by split"
     assert duckdb.sql(query).fetchall() == [("train", sum(1 for c in open_dataset(out) if c.split == "train")),
                                             ("val", sum(1 for c in open_dataset(out) if c.split == "val"))]
+
+
+def test_each_stage_fingerprints_its_own_code_and_never_a_later_stage(corpus):
+    segment, retarget = module_closure(*stages.BEAT2_SEGMENT.code), module_closure(*stages.RETARGET.code)
+    assert "beat2g1.segment" in segment and "beat2g1.beat2.textgrid" in segment
+    assert not any(m.startswith(("beat2g1.retarget", "filters")) for m in segment)
+    assert "beat2g1.retarget.solver" in retarget and "beat2g1.smplx.kinematics" in retarget
+    assert not any(m.startswith("filters") for m in retarget)
+    job = stages.make_job("cache", CONFIG.segment, stages.RetargetConfig(), load_config(), str(corpus[1]),
+                          "body", "robot")
+    assert len(set(job.fingerprints.values())) == 3 and all(len(f) >= 64 for f in job.fingerprints.values())
+
+
+def test_a_new_statistic_reruns_only_the_statistics_stage(corpus, reference, tmp_path):
+    from filters.registry import Filter, register, unregister
+
+    root, body = corpus
+    out, report = reference
+    shutil.copytree(out / "cache", tmp_path / "cache")
+    register(Filter(name="toy_statistic", statistics=toy_statistics))
+    try:
+        plan = dry_run(root, tmp_path, str(body), CONFIG)[-1]
+        assert f"statistics run {report.clips}" in plan and "retarget run" not in plan and "segment run 1" in plan
+        rebuilt = build(root, tmp_path, str(body), CONFIG, workers=1, progress=False)
+    finally:
+        unregister("toy_statistic")
+    assert rebuilt.ran == {"statistics": report.clips}  # segment and retarget entries found in the cache
+    assert rebuilt.cached == {"segment": 2, "retarget": report.clips, "statistics": 0}
+
+
+def toy_statistics(clip, section) -> dict:
+    """A statistic registered at run time: the clip's audio length in seconds."""
+    return {"toy_statistic.audio_s": float(clip.audio_seconds)}
+
+
+def test_a_copied_take_gets_its_own_clips_and_a_duplicate_id_is_quarantined(corpus, reference, tmp_path,
+                                                                              monkeypatch):
+    root, body = corpus
+    copied = tmp_path / "corpus" / root.name  # take 1_ada_0_1_1 and a byte-identical copy named 1_ada_0_99_99
+    for folder, suffix in (("smplxflame_30", ".npz"), ("wave16k", ".wav"), ("textgrid", ".TextGrid")):
+        (copied / folder).mkdir(parents=True)
+        for name in ("1_ada_0_1_1", "1_ada_0_99_99"):
+            shutil.copy(root / folder / f"1_ada_0_1_1{suffix}", copied / folder / f"{name}{suffix}")
+    out = tmp_path / "out"
+    shutil.copytree(reference[0] / "cache", out / "cache")
+    config = BuildConfig(split=SplitConfig(held_out=("1_ada",)))
+    built = build(copied, out, str(body), config, workers=1, progress=False)
+    clips = [c.clip_id for c in open_dataset(out)]
+    assert built.quarantined == () and built.ran["segment"] == 1  # the copy has its own entry, the original cached
+    assert len(clips) == len(set(clips)) == built.kept and {c.split("-")[0] for c in clips} == {"1_ada_0_1_1",
+                                                                                              "1_ada_0_99_99"}
+    # The old key (file contents only) shared one entry: the copy's clips came back named after the original and the
+    # build died in write_shards with "duplicate clip id".  A duplicate id is now quarantined; the build completes.
+    monkeypatch.setattr(stages, "segment_inputs", _contents_only)
+    shared = build(copied, tmp_path / "shared", str(body), config, workers=1, progress=False)
+    assert shared.ran["segment"] == 1 and {q["error_type"] for q in shared.quarantined} == {"DuplicateClipId"}
+    assert len(shared.quarantined) == built.clips // 2 and "1_ada_0_99_99" in shared.quarantined[0]["message"]
+    assert verify(tmp_path / "shared") == []
+
+
+def _contents_only(files) -> tuple[str, ...]:
+    from beat2g1.hashing import file_sha256
+
+    return tuple(file_sha256(path) for path in (files.motion, files.audio, files.textgrid))
+
+
+def test_executors_share_one_interface_and_a_third_is_one_class(corpus, reference, tmp_path, monkeypatch):
+    class Reversed:  # a third executor: runs the takes in this process, last first
+        def __init__(self, workers, address):
+            pass
+
+        def map(self, task, items):
+            return (task(item) for item in reversed(items))
+
+    root, body = corpus
+    assert list(LocalPool(2).map(abs, [-1, -2])) in ([1, 2], [2, 1]) and list(LocalPool(1).map(abs, [-3])) == [3]
+    with pytest.raises(ValueError, match="executor 'spark': expected one of local, ray"):
+        make_executor("spark", 1)
+    monkeypatch.setitem(EXECUTORS, "reversed", Reversed)
+    shutil.copytree(reference[0] / "cache", tmp_path / "cache")
+    build(root, tmp_path, str(body), CONFIG, executor="reversed", progress=False)
+    assert digests(tmp_path) == digests(reference[0])
+
+
+def test_build_and_beat2g1_retarget_write_the_same_record(corpus, reference, tmp_path):
+    from beat2g1.retarget import preset
+    from beat2g1.retarget.run import retarget_folder
+
+    out, _ = reference
+    clip = next(iter(open_dataset(out)))
+    segment = out / "cache" / "segment" / clip.provenance["segment_key"][:2] / clip.provenance["segment_key"]
+    entry = out / "cache" / "retarget" / clip.provenance["retarget_key"][:2] / clip.provenance["retarget_key"]
+    for suffix in (".json", ".npz", ".wav"):
+        shutil.copy(segment / f"{clip.clip_id}{suffix}", tmp_path / f"{clip.clip_id}{suffix}")
+    cached = json.loads((entry / "report.json").read_text())
+    assert cached["canonicalization"]["ground_method"] and cached["clip"]["clip_id"] == clip.clip_id
+    rows = retarget_folder(tmp_path, tmp_path / "g1", corpus[1], preset("default"), progress=False)
+    assert rows[0]["error"] is None
+    assert json.loads((tmp_path / "g1" / "clips" / f"{clip.clip_id}.json").read_text()) == cached
+    with np.load(tmp_path / "g1" / "clips" / f"{clip.clip_id}.npz") as folder, np.load(entry / "motion.npz") as cached:
+        assert sorted(folder.files) == sorted(cached.files)
+        for name in cached.files:
+            np.testing.assert_array_equal(folder[name], cached[name])

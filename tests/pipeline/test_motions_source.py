@@ -151,5 +151,5 @@ def test_build_cli_takes_motions(folder, built, capsys):
     out, _ = built
     assert main(["build", "--motions", str(root), "--out", str(out), "--body-model", str(body), "--dry-run"]) == 0
     assert "summary: " in capsys.readouterr().out
-    with pytest.raises(SystemExit, match="--fps describe SMPL-X parameter files"):
-        main(["build", "--beat2", str(root), "--fps", "60", "--out", str(out), "--body-model", str(body)])
+    assert main(["build", "--beat2", str(root), "--fps", "60", "--out", str(out), "--body-model", str(body)]) == 2
+    assert "--fps: describe SMPL-X parameter files: use them with --motions, not --beat2" in capsys.readouterr().err

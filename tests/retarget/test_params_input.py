@@ -108,9 +108,9 @@ def test_flags_describe_parameter_files_only(tmp_path, body_path, capsys):
     source = json.loads((out / "clips" / "s.json").read_text())["clip"]["source"]
     assert (source["up_axis_from"], source["fps_from"], source["source_frames"], source["frames"]) == ("flag", "flag",
                                                                                                        60, 30)
-    with pytest.raises(SystemExit, match="--up-axis describe SMPL-X parameter files"):
-        main(["retarget", "--clips", str(tmp_path), "--up-axis", "z", "--out", str(out), "--body-model",
-              str(body_path)])
+    assert main(["retarget", "--clips", str(tmp_path), "--up-axis", "z", "--out", str(out), "--body-model",
+                 str(body_path)]) == 2
+    assert "--up-axis: describe SMPL-X parameter files: use them with --motions" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["retarget", "--clips", str(tmp_path), "--motions", str(smplx), "--out", str(out), "--body-model",
               str(body_path)])

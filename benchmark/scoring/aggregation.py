@@ -1,0 +1,232 @@
+"""How per-clip values become one dataset-level value with its 95% interval.
+
+* :class:`WeightedMean`: ``sum_clips (value x weight) / sum_clips weight`` over the clips where the value is
+  finite (weight 1 per clip when none is named); interval: cluster bootstrap over takes of the two sums.
+* :class:`Gap`: ``|P - R|``, the absolute gap between the prediction's and the reference's weighted means
+  over the clips where both are finite (the same weights for both); interval: the paired cluster bootstrap.
+  The two means are the result's ``statistics``.
+* :class:`DatasetLevel`: a function of the whole run (FGD pools every window of every clip; efficiency is
+  read from a timing record), with the interval method it states.
+
+Every aggregation returns a :class:`Measured`; the metric's declaration (label, unit, ...) turns it into the
+result file's metric object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+
+import numpy as np
+
+from benchmark.scoring.intervals import cluster_bootstrap
+
+if TYPE_CHECKING:
+    from beat2g1.robot import G1
+    from benchmark.scoring.clip_scores import ClipInput
+    from benchmark.scoring.score import ReferenceData, ScoreConfig
+    from benchmark.submission import Submission
+
+#: What an interval computed by :func:`benchmark.scoring.cluster_bootstrap` is called in the declarations.
+CLUSTER_BOOTSTRAP = "cluster bootstrap over takes"
+
+
+@dataclass(frozen=True)
+class Measured:
+    """A metric's outcome before it is labelled: value (None = not computed), 95% interval, how it was
+    computed, ``n`` units it is computed from, the constants that change the number, and a note."""
+
+    value: float | None
+    interval: tuple[float, float] | None = None
+    interval_method: str | None = None
+    n: int | None = None
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    source: str = "measured"
+    note: str | None = None
+
+
+@dataclass(frozen=True)
+class ScoringRun:
+    """Everything a dataset-level aggregation may read about one scored submission.
+
+    Attributes:
+        config: the scoring protocol; ``reference`` the split's reference data.
+        clips: the scored clips in order (released: motions and fixed-base positions only).
+        takes: ``(N,)`` take id per clip (the bootstrap's clusters).
+        columns: per-clip columns ``name -> (N,)`` float64: ``frames`` and every per-clip metric's columns.
+        encoder: the FGD encoder; ``robot`` the robot model; ``submission`` the opened submission.
+        efficiency: a ``beat2g1 timed-run --json`` record of the method's run, or None.
+    """
+
+    config: ScoreConfig
+    reference: ReferenceData
+    clips: Sequence[ClipInput]
+    takes: np.ndarray
+    columns: Mapping[str, np.ndarray]
+    encoder: Any
+    robot: G1
+    submission: Submission
+    efficiency: Mapping[str, Any] | None = None
+
+    @property
+    def samples_per_input(self) -> int:
+        """Samples the submission has per input."""
+        return self.submission.info.samples_per_input
+
+    @property
+    def bootstrap_method(self) -> str:
+        """The interval method text of every cluster-bootstrap interval of this run."""
+        c = self.config
+        return (f"{CLUSTER_BOOTSTRAP} ({len(np.unique(self.takes))} takes), {c.bootstrap_resamples} resamples, "
+                f"seed {c.seed}, percentile {int(c.level * 100)}%")
+
+    def bootstrap(self, sums: Mapping[str, np.ndarray],
+                  statistic: Callable[[Mapping[str, np.ndarray]], np.ndarray]) -> tuple[float, float] | None:
+        """Cluster-bootstrap interval of ``statistic`` over per-clip additive ``sums`` (see ``intervals``)."""
+        c = self.config
+        return cluster_bootstrap(self.takes, sums, statistic, c.bootstrap_resamples, c.seed, c.level)
+
+    def note(self, template: str | None) -> str | None:
+        """``template`` with ``{mm_samples}`` and ``{samples_per_input}`` filled in."""
+        if template is None:
+            return None
+        return template.format(mm_samples=self.config.mm_samples, samples_per_input=self.samples_per_input)
+
+
+def _no_parameters(run: ScoringRun) -> dict[str, Any]:
+    return {}
+
+
+class Aggregation(Protocol):
+    """The aggregation part of a metric declaration."""
+
+    #: How the interval is computed (:data:`CLUSTER_BOOTSTRAP`, ..., or ``"none"``).
+    interval: str
+
+    def value_columns(self) -> tuple[str, ...]:
+        """Per-clip float columns the metric's ``per_clip`` returns (empty for dataset-level metrics)."""
+        ...
+
+    def weight_columns(self) -> tuple[str, ...]:
+        """Per-clip integer weight columns the metric's ``per_clip`` returns (``frames`` is always there)."""
+        ...
+
+    def score(self, run: ScoringRun) -> Measured:
+        """The dataset-level outcome."""
+        ...
+
+
+#: The per-clip column every run has: the common-prefix length of each clip (frames).
+FRAMES = "frames"
+
+
+def _weights(run: ScoringRun, name: str | None, valid: np.ndarray) -> np.ndarray:
+    weight = np.ones(valid.size) if name is None else run.columns[name]
+    return np.where(valid, weight, 0.0)
+
+
+def _ratio_or_none(num: float, den: float) -> float | None:
+    return num / den if den > 0 else None
+
+
+@dataclass(frozen=True)
+class WeightedMean:
+    """``sum (value x weight) / sum weight`` over the clips with a finite value.
+
+    Attributes:
+        value: the per-clip value column; ``weight`` its weight column (None: 1 per clip).
+        counts: what ``n`` reports: ``"clips"`` (clips with a positive weight) or ``"weight"`` (the summed
+            weight, when the weight counts units such as contact intervals).
+        empty_note: the note when no clip has a value (``{mm_samples}``, ``{samples_per_input}`` filled in).
+        parameters: the recorded constants, from the run.
+    """
+
+    value: str
+    weight: str | None = None
+    counts: str = "clips"
+    empty_note: str | None = None
+    parameters: Callable[[ScoringRun], Mapping[str, Any]] = _no_parameters
+    interval: ClassVar[str] = CLUSTER_BOOTSTRAP
+
+    def value_columns(self) -> tuple[str, ...]:
+        return (self.value,)
+
+    def weight_columns(self) -> tuple[str, ...]:
+        return () if self.weight is None else (self.weight,)
+
+    def score(self, run: ScoringRun) -> Measured:
+        values = run.columns[self.value]
+        valid = np.isfinite(values)
+        weight = _weights(run, self.weight, valid)
+        sums = {"num": np.where(valid, values, 0.0) * weight, "den": weight}
+        value = _ratio_or_none(float(sums["num"].sum()), float(sums["den"].sum()))
+        n = int(np.count_nonzero(weight)) if self.counts == "clips" else int(weight.sum())
+        if value is None:
+            return Measured(None, n=n, parameters=self.parameters(run), note=run.note(self.empty_note))
+        interval = run.bootstrap(sums, lambda s: s["num"] / s["den"])
+        return Measured(value, interval, run.bootstrap_method, n, self.parameters(run))
+
+
+@dataclass(frozen=True)
+class Gap:
+    """``|P - R|``: the gap between the prediction's and the reference's weighted means of a statistic.
+
+    Attributes:
+        prediction, reference: the per-clip columns of the statistic; ``weight`` their shared weight column.
+        statistic: the name of the two means in the result's ``statistics`` block.
+        empty_note, parameters: as in :class:`WeightedMean`; ``n`` counts clips with a positive weight.
+    """
+
+    prediction: str
+    reference: str
+    weight: str
+    statistic: str
+    empty_note: str | None = "no clip where both prediction and reference are defined"
+    parameters: Callable[[ScoringRun], Mapping[str, Any]] = _no_parameters
+    interval: ClassVar[str] = f"paired {CLUSTER_BOOTSTRAP}"
+
+    def value_columns(self) -> tuple[str, ...]:
+        return (self.prediction, self.reference)
+
+    def weight_columns(self) -> tuple[str, ...]:
+        return (self.weight,)
+
+    def _sums(self, run: ScoringRun) -> dict[str, np.ndarray]:
+        pred, ref = run.columns[self.prediction], run.columns[self.reference]
+        valid = np.isfinite(pred) & np.isfinite(ref)
+        weight = _weights(run, self.weight, valid)
+        return {"pred": np.where(valid, pred, 0.0) * weight, "ref": np.where(valid, ref, 0.0) * weight,
+                "den": weight}
+
+    def statistics(self, run: ScoringRun) -> tuple[float | None, float | None]:
+        """The prediction's and the reference's weighted means (None without a weight)."""
+        sums = self._sums(run)
+        den = float(sums["den"].sum())
+        return _ratio_or_none(float(sums["pred"].sum()), den), _ratio_or_none(float(sums["ref"].sum()), den)
+
+    def score(self, run: ScoringRun) -> Measured:
+        sums = self._sums(run)
+        p, r = self.statistics(run)
+        n = int(np.count_nonzero(sums["den"]))
+        if p is None or r is None:
+            return Measured(None, n=n, parameters=self.parameters(run), note=run.note(self.empty_note))
+        interval = run.bootstrap(sums, lambda s: np.abs(s["pred"] / s["den"] - s["ref"] / s["den"]))
+        return Measured(abs(p - r), interval, run.bootstrap_method, n, self.parameters(run))
+
+
+@dataclass(frozen=True)
+class DatasetLevel:
+    """A metric computed from the whole run at once (no per-clip columns): ``function(run) -> Measured``."""
+
+    function: Callable[[ScoringRun], Measured]
+    interval: str = "none"
+
+    def value_columns(self) -> tuple[str, ...]:
+        return ()
+
+    def weight_columns(self) -> tuple[str, ...]:
+        return ()
+
+    def score(self, run: ScoringRun) -> Measured:
+        return self.function(run)

@@ -1,0 +1,140 @@
+"""Metric declarations: one per metric, and everything derives from them (scorer, schema, leaderboard, table)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from benchmark.baselines.simple import write_ground_truth, write_mean_pose
+from benchmark.scoring import (
+    METRIC_SET,
+    Metric,
+    ScoreConfig,
+    WeightedMean,
+    prepare_reference,
+    register_metric,
+    results_table,
+    score_to_file,
+    unregister_metric,
+)
+from benchmark.scoring.schema import SCHEMA_PATH, main, result_schema, schema_text
+
+from .test_scoring import WindowStatistics
+
+FAST = ScoreConfig(bootstrap_resamples=50, fgd_subset_repeats=5)
+
+
+def _root_height(clip) -> dict[str, float]:
+    return {"root_height": float(clip.prediction.root_pos[:, 2].mean())}
+
+
+#: A toy metric: the frame-weighted mean base height (m) of the prediction.
+TOY = Metric("root_height", "Root z", "robot", "higher", "m", 3, "frame-weighted mean base height (m)",
+             WeightedMean("root_height", "frames"), _root_height)
+
+
+@pytest.fixture(scope="module")
+def reference(dataset):
+    return prepare_reference(dataset, FAST)
+
+
+@pytest.fixture
+def toy():
+    register_metric(TOY)
+    try:
+        yield TOY
+    finally:
+        unregister_metric(TOY.key)
+
+
+def test_checked_in_schema_is_generated_from_the_declarations():
+    text = SCHEMA_PATH.read_text(encoding="utf-8")
+    assert schema_text(result_schema(json.loads(text))) == text, "run `python -m benchmark.scoring.schema`"
+    assert main(["--check"]) == 0
+
+
+def test_leaderboard_columns_are_the_declarations():
+    from leaderboard.columns import column_groups, declared_columns
+
+    assert [(c.key, c.label, c.group, c.direction, c.unit, c.decimals) for c in declared_columns()] == [
+        (m.key, m.label, m.group, m.direction, m.unit, m.decimals) for m in METRIC_SET]
+    assert [(g.key, g.title) for g in column_groups(declared_columns())] == [
+        (g.key, g.title) for g in METRIC_SET.groups]
+    units = {c.key: c.unit for c in declared_columns()}
+    assert units["delta_div"] == units["mm"] == "m"  # L1 distances of positions in metres (was "" on the page)
+
+
+def test_registry_refuses_bad_declarations(toy):
+    with pytest.raises(ValueError, match="already registered"):
+        register_metric(TOY)
+    with pytest.raises(ValueError, match="group 'nope'"):
+        register_metric(dataclasses.replace(TOY, key="other", group="nope"))
+    with pytest.raises(ValueError, match="column 'root_height' is already declared by root_height"):
+        register_metric(dataclasses.replace(TOY, key="other"))
+    with pytest.raises(ValueError, match="column 'frames' is already declared by every run"):
+        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean("frames")))
+    with pytest.raises(ValueError, match="key must match"):
+        register_metric(dataclasses.replace(TOY, key="Bad-Key"))
+    with pytest.raises(ValueError, match="per_clip must be given"):
+        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean("x"), per_clip=None))
+    with pytest.raises(KeyError, match="not registered"):
+        unregister_metric("other")
+
+
+def test_a_registered_metric_is_scored_validated_and_shown(toy, dataset, reference, tmp_path):
+    """The toy metric, registered and nothing else: in the result file and its per-clip table, accepted by the
+    checked-in schema, a column of the built leaderboard and of its downloads, and of the terminal table."""
+    from rich.console import Console
+
+    from leaderboard import build_site
+    from leaderboard.schema import validate
+
+    write_ground_truth(dataset, tmp_path / "gt")
+    write_mean_pose(dataset, tmp_path / "mean")
+    records = []
+    for name in ("gt", "mean"):
+        result = score_to_file(tmp_path / name, reference, WindowStatistics(), tmp_path / "results" / f"{name}.json",
+                               FAST, previews=0, entry_id=name, kind="baseline")
+        records.append(json.loads((tmp_path / "results" / f"{name}.json").read_text()))
+        assert result.per_clip.column_names[-1] == "contact_intervals"  # values before weights, as before
+    gt = records[0]
+    assert list(gt["metrics"]) == list(METRIC_SET.keys()) and list(gt["metrics"])[-1] == "root_height"
+    entry = gt["metrics"]["root_height"]
+    assert (entry["label"], entry["unit"], entry["group"], entry["direction"]) == ("Root z", "m", "robot", "higher")
+    frames = np.array([c.num_frames for c in dataset.split("val")], dtype=float)
+    heights = np.array([c.qpos[:, 2].mean() for c in dataset.split("val")])
+    assert entry["value"] == pytest.approx((heights * frames).sum() / frames.sum(), rel=1e-6)
+    assert entry["interval"][0] <= entry["value"] <= entry["interval"][1] and entry["n"] == frames.size
+    table = pq.read_table(tmp_path / "results" / gt["per_clip"]["file"])
+    assert "root_height" in table.column_names
+    assert validate(gt) == [] and validate(records[1]) == []
+
+    report = build_site(tmp_path / "results", tmp_path / "site")
+    assert not report.skipped
+    index = report.index.read_text(encoding="utf-8")
+    assert 'data-key="root_height" data-dir="higher"' in index and "Root z" in index
+    assert index.count('data-key="root_height"') == 1 + 2  # the header and one cell per row
+    with (tmp_path / "site" / "results.csv").open(encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    assert float(rows[0]["root_height"]) > 0.0 and "root_height_low" in rows[0]
+
+    console = Console(width=400, record=True)
+    console.print(results_table(records))
+    assert "Root z ↑" in console.export_text()
+
+
+def test_a_metric_whose_per_clip_returns_other_columns_is_named(dataset, reference, tmp_path):
+    broken = dataclasses.replace(TOY, per_clip=lambda clip: {"height": 1.0})
+    register_metric(broken)
+    try:
+        write_mean_pose(dataset, tmp_path / "mean")
+        with pytest.raises(ValueError, match="metric 'root_height': per_clip returned columns"):
+            score_to_file(tmp_path / "mean", reference, WindowStatistics(),
+                          tmp_path / "r.json", FAST, previews=0)
+    finally:
+        unregister_metric(broken.key)
