@@ -26,6 +26,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     _print_build_summary(result.build)
     print("(the quarantined takes are the sample corpus's deliberately broken files)")
     print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
+    for line in result.exports:
+        print(line)
     print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
           f"reports in {args.out}/dataset/ablation")
     if result.benchmark is not None:
@@ -293,6 +295,67 @@ def _print_build_summary(report) -> None:
     console.print(f"dataset in {report.out} (manifest.json, shard-*.parquet, statistics.parquet, run_report.json)")
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    """``beat2g1 export``: a dataset's clips or a submission's motions to a tracker's format, speech beside."""
+    from pathlib import Path
+
+    from beat2g1.dataset import open_dataset
+    from beat2g1.export import (
+        ExportConfig,
+        ExportError,
+        check_output,
+        dataset_clips,
+        dataset_source_record,
+        export_clips,
+        select_clip_ids,
+    )
+    from beat2g1.robot import load_g1
+
+    try:
+        samples = "all" if args.samples == "all" else int(args.samples)
+    except ValueError:
+        samples = args.samples
+    clip_ids = [c for c in (args.clips or "").split(",") if c] or None
+    try:
+        config = ExportConfig(args.format, args.fps, samples)
+        check_output(args.out, args.overwrite)
+        source = Path(args.source)
+        if (source / "manifest.json").is_file():
+            if args.dataset is not None or samples != 1:
+                raise ExportError("--dataset/--samples: SOURCE is a dataset (one motion per clip); they apply to a "
+                                  "submission")
+            dataset = open_dataset(source)
+            clips = dataset_clips(dataset, select_clip_ids(dataset, args.split, clip_ids))
+            record = dataset_source_record(dataset)
+        elif (source / "submission.json").is_file():
+            from benchmark.export_source import (
+                open_for_export,
+                select_submission_clips,
+                submission_clips,
+                submission_samples,
+                submission_source_record,
+            )
+
+            if args.dataset is None:
+                raise ExportError("--dataset: SOURCE is a submission; name the dataset it was made for (its speech "
+                                  "and reference clips), e.g. --dataset demo_out/dataset")
+            dataset, submission = open_dataset(args.dataset), open_for_export(source)
+            count = submission_samples(submission, config.samples)
+            chosen = select_submission_clips(submission, dataset, args.split, clip_ids, count)
+            clips = submission_clips(submission, dataset, chosen, count)
+            record = submission_source_record(submission, dataset)
+        else:
+            raise ExportError(f"SOURCE: {source} holds neither manifest.json (a dataset) nor submission.json (a "
+                              "benchmark submission)")
+        report = export_clips(clips, args.out, config, load_g1(), record, overwrite=args.overwrite)
+    except (ExportError, FileNotFoundError) as error:
+        print(f"beat2g1 export: {error}", file=sys.stderr)
+        return 2
+    print(f"exported {len(report.clips)} clips as {config.format} ({len(report.files)} files) to {report.out} in "
+          f"{report.seconds:.1f} s; list in {report.out}/export_manifest.json")
+    return 0
+
+
 def _cmd_verify(args: argparse.Namespace) -> int:
     from beat2g1.dataset import verify
 
@@ -470,6 +533,27 @@ def build_parser() -> argparse.ArgumentParser:
     make.add_argument("--dry-run", action="store_true", help="print what would run and why, run nothing")
     make.add_argument("--quiet", action="store_true", help="no progress bars")
     make.set_defaults(run=_cmd_build, check_inputs=_inputs_build)
+
+    from beat2g1.export.formats import FORMATS
+
+    export = commands.add_parser("export", help="export clips to a G1 tracker's format (mjlab, csv, gmr) with speech",
+                                 description="Write a dataset's clips (by --split / --clips) or a benchmark "
+                                             "submission's motions to a tracker's format, each with <clip>.wav (16 "
+                                             "kHz) and <clip>.json (words, transcript, source, robot hash, config), "
+                                             "and export_manifest.json. Formats: " + "; ".join(
+                                                 f"{f.name}: {f.reader}" for f in FORMATS.values()) + ".")
+    export.add_argument("source", metavar="SOURCE", help="a dataset folder or a benchmark submission folder")
+    export.add_argument("--format", required=True, choices=list(FORMATS), help="output format")
+    export.add_argument("--out", required=True, help="output folder (new or empty, else --overwrite)")
+    export.add_argument("--fps", type=float, default=None,
+                        help="output frame rate (default: 50 for mjlab as its converter, else the native 30)")
+    export.add_argument("--split", default=None, help="only the clips of this split")
+    export.add_argument("--clips", default=None, metavar="ID,ID", help="only these clip ids")
+    export.add_argument("--dataset", default=None, metavar="DIR", help="the dataset a submission SOURCE belongs to")
+    export.add_argument("--samples", default="1", metavar="N|all",
+                        help="samples per input from a submission (default 1: sample 0)")
+    export.add_argument("--overwrite", action="store_true", help="replace the contents of a non-empty --out")
+    export.set_defaults(run=_cmd_export)
 
     import benchmark.cli
 

@@ -6,7 +6,8 @@
    stage in ``dataset/cache``; decisions, speaker-held-out split, Parquet shards, ``manifest.json``,
    ``statistics.parquet`` of every clip, ``run_report.json``), then verify the shards.
 4. Draw six frames of the first kept clip (``g1_clip.png``) and run the example threshold ablation on the
-   stored statistics (``dataset/ablation/``).
+   stored statistics (``dataset/ablation/``); export three val clips in every export format with their speech
+   (``export/<format>/``) and replay the first mjlab file in MuJoCo (``export/replay.webp``).
 5. The benchmark (:func:`run_benchmark_demo`): train the FGD encoder on the training split
    (``dataset/fgd_encoder.safetensors``), write the reference rows (ground truth and the simple baselines,
    ``submissions/``), train a small SGDiT for a few minutes, predict the val split with 20 samples per input
@@ -133,6 +134,7 @@ class DemoResult:
     problems: list[str]  # from verify(); empty when the shards match the manifest
     ablation: AblationResult
     benchmark: BenchmarkDemoResult | None = None
+    exports: tuple[str, ...] = ()  # one line per export format and the replay: what was written where
 
 
 def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLike[str],
@@ -177,13 +179,34 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     report = build(root, dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers, progress=progress)
     first = next(iter(open_dataset(dataset)))
     written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot))
+    exports = export_demo(out / "export", dataset, robot)
     table = StatisticsTable.read_parquet(dataset / "statistics.parquet")
     grid = load_grid(EXAMPLE_GRID, table.config)
     ablation = apply_grid(table, grid)
     written += list(write_reports(ablation, dataset / "ablation", table, grid,
                                   str(dataset / "statistics.parquet")).values())
     scored = None if benchmark is None else run_benchmark_demo(out, dataset, benchmark, progress)
-    return DemoResult(written, report, verify(dataset), ablation, scored)
+    return DemoResult(written, report, verify(dataset), ablation, scored, exports)
+
+
+def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3) -> tuple[str, ...]:
+    """Export the first ``clips`` val clips in every format (``out/<format>/``), then replay the first mjlab file
+    kinematically in MuJoCo into ``out/replay.webp``; returns one line per step saying where."""
+    from beat2g1.export import FORMATS, ExportConfig, dataset_clips, dataset_source_record, export_clips
+    from beat2g1.export.replay import replay_mjlab, write_replay_animation
+
+    data = open_dataset(dataset)
+    ids = data.split("val").clip_ids[:clips]
+    lines = []
+    for name in FORMATS:
+        report = export_clips(dataset_clips(data, ids), out / name, ExportConfig(name), robot,
+                              dataset_source_record(data), overwrite=True)
+        lines.append(f"export {name}: {len(report.clips)} clips with speech in {report.out} ({FORMATS[name].reader})")
+    replay = replay_mjlab(out / "mjlab" / f"{ids[0]}.npz", robot)
+    webp = write_replay_animation(replay, robot, out / "replay.webp", ids[0])
+    lines.append(f"replay: {ids[0]} ({len(replay.poses.positions)} frames at {replay.fps:g} fps) replayed in MuJoCo, "
+                 f"bodies within {replay.max_deviation_m * 1e3:.4f} mm of the file's body_pos_w; {webp}")
+    return tuple(lines)
 
 
 def _train_sgdit_demo(out: Path, dataset: Path, config: BenchmarkDemoConfig, progress: bool) -> Path:

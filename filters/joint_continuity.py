@@ -8,12 +8,16 @@ With ``T`` frames at ``fps`` frames per second:
     root turn_t = 2 acos(|<quat_t, quat_{t+1}>|)                     rad/frame (pelvis rotation angle)
 
 A single-frame glitch shows in ``max_jump_rad`` at full size (the central speed halves it); sustained
-fast motion shows in ``max_speed_rad_s``.  Statistics: ``max_jump_rad``, ``jump_joint``,
+fast motion shows in ``max_speed_rad_s``, which no rule bounds by default: whether a joint is too fast for
+the robot is the torque filter's question (each joint against its own motor's velocity limit), this
+filter's is whether the configuration is continuous at all.  Statistics: ``max_jump_rad``, ``jump_joint``,
 ``jump_frame`` (the frame the jump lands on), ``max_speed_rad_s``, ``speed_joint``,
 ``root_max_jump_m``, ``root_max_turn_rad``.  A one-frame clip has all zeros.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -54,12 +58,17 @@ FILTER = Filter(
     name="joint_continuity",
     statistics=statistics,
     rules=(
-        Rule("max_jump_rad", 0.5, "rad/frame", "a joint angle jumps between two frames",
-             why="0.5 rad in one frame (15 rad/s at 30 fps) is a glitch, not a gesture (synthetic gestures: "
-                 "0.14-0.24)"),
-        Rule("max_speed_rad_s", 15.0, "rad/s", "a joint moves faster than the robot can follow",
-             why="75 % of the G1's lowest joint velocity limit (20 rad/s, hip roll and knee; wrists 22 rad/s); "
-                 "synthetic gestures peak at 4-7 rad/s"),
+        Rule("max_jump_rad", 1.25, "rad/frame", "a joint angle jumps between two frames (a glitch)",
+             why="a discontinuity, not a motion: no G1 motor turns a joint this far in one frame (the fastest, "
+                 "37 rad/s, turns 1.23 rad at 30 fps); the sample's retargeting flips (beyond_reach) jump "
+                 "1.6-1.9, its clean takes at most 0.31, its too-fast hand flaps (fast_wrists) 0.92-0.96 and a "
+                 "real kick (PHUMA) 0.86: "
+                 "continuous motion that is only too fast for its joint's motor is the torque filter's "
+                 "(velocity_peak_ratio, each joint against its own motor)"),
+        Rule("max_speed_rad_s", math.inf, "rad/s", "a joint moves faster than this (any joint, central difference)",
+             why="off (inf): speed against the robot's motors is the torque filter's velocity_peak_ratio, each "
+                 "joint against its own motor's limit (one motor table); a single-frame glitch shows at full "
+                 "size in max_jump_rad and only halved here.  The statistic stays for ablations"),
         Rule("root_max_jump_m", 0.1, "m/frame", "the pelvis teleports between two frames",
              why="the pelvis of a standing speaker never moves 3 m/s (0.1 m at 30 fps)"),
         Rule("root_max_turn_rad", 0.5, "rad/frame", "the pelvis orientation flips between two frames",

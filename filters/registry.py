@@ -41,7 +41,7 @@ from filters.rules import Rule
 
 #: Built-in filter modules (``filters.<name>``, each with a ``FILTER``), in report and column order.
 BUILTIN: tuple[str, ...] = ("self_collision", "joint_limits", "joint_continuity", "smoothness", "high_frequency",
-                            "foot_contact", "duration")
+                            "foot_contact", "duration", "balance", "torque")
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,13 @@ def group_titles() -> dict[str, str]:
     return {g["const"]: g["title"] for g in result_schema()["$defs"]["metric"]["properties"]["group"]["oneOf"]}
 
 
+@cache
+def statistic_titles() -> dict[str, str]:
+    """Statistic name (a key of a result's ``statistics.prediction``) -> header text, from the schema."""
+    properties = result_schema()["$defs"]["statistics"]["properties"]
+    return {name: rule.get("title", name) for name, rule in properties.items()}
+
+
 def table_columns(metric_sets: Iterable[dict[str, Any]]) -> tuple[Column, ...]:
     """The declared columns plus every other metric key found in ``metric_sets`` (each a result's
     ``metrics`` object, in file order): the first object that has the key gives its label, group,

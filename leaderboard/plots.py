@@ -39,6 +39,10 @@ PLOTS: tuple[PlotSpec, ...] = (
     PlotSpec("delta_jerk", "Mean jerk per clip (ΔJerk is the gap)", "jerk", "ref_jerk", "jerk (m/s³)"),
     PlotSpec("foot_error", "Foot-ground error per clip", "foot_error", None, "m"),
     PlotSpec("contact_sliding", "Contact sliding per clip", "contact_sliding", None, "m/s"),
+    PlotSpec("zmp_outside", "Share of frames with the ZMP outside the support polygon, per clip", "zmp_outside",
+             "ref_zmp_outside", "share of frames"),
+    PlotSpec("over_limit", "Share of frames over a torque or speed limit, per clip", "over_limit",
+             "ref_over_limit", "share of frames"),
 )
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from markupsafe import Markup
 
-from leaderboard.columns import Column, column_groups, table_columns
+from leaderboard.columns import Column, column_groups, statistic_titles, table_columns
 from leaderboard.downloads import table_rows, write_csv, write_json
 from leaderboard.load import ENTRY_ID, Skipped, load_results
 from leaderboard.model import Result
@@ -79,7 +79,8 @@ def _entry_page(result: Result, row: Row, group: Group, columns: tuple[Column, .
                            columns=[c for c in columns if c.key in result.metrics],
                            cells={c.key: c for c in row.cells}, warnings=list(result.warnings),
                            plots=[{"title": p.title, "clips": p.clips, "svg": svg} for p, svg in plots],
-                           previews=previews, script_hash="'none'"), encoding="utf-8")
+                           previews=previews, statistic_labels=statistic_titles(), script_hash="'none'"),
+                    encoding="utf-8")
     return [page, *written]
 
 

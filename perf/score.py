@@ -3,7 +3,9 @@
 Builds a scoring dataset by repeating the sample dataset's val clips (as new takes) until it holds
 ``--hours`` of motion, writes a random-training-clip submission with 20 samples per input, and times
 
-* every metric on its own (frames/s over the prediction frames; FK included where the metric needs it),
+* every metric on its own (frames/s over the prediction frames; FK included where the metric needs it), the
+  physical-feasibility metrics as the physical series of the predictions (inverse dynamics, ZMP, the contact
+  QP and the torques; the references' series are computed once per reference and shared by every entry),
 * ``score_submission`` end to end without MM (target: <= 20 s for one hour) and MM alone (<= 60 s),
 * the one-off parts outside a score (loading the references and their onsets, validation).
 
@@ -19,6 +21,7 @@ import time
 from pathlib import Path
 
 from beat2g1.dataset import build_manifest, load_manifest, open_dataset, write_manifest, write_shards
+from beat2g1.dynamics import physical_series
 from beat2g1.robot import load_g1
 from benchmark.baselines.simple import BaselineConfig, write_random_clip
 from benchmark.metrics import (
@@ -116,6 +119,8 @@ def main() -> None:
     timed("jerk", frames, lambda: [mean_jerk(w.positions, 30.0) for w in world], results)
     timed("foot-ground error", frames, lambda: [foot_ground_error(w.sole_points) for w in world], results)
     timed("contact sliding", frames, lambda: [contact_sliding(w.sole_points, 30.0) for w in world], results)
+    timed("physical series (ZMP, QP, torques)", frames,
+          lambda: [physical_series(m, config.dynamics, robot) for m in preds], results)
     timed("FGD features (prediction + reference)", 2 * frames,
           lambda: (encoder.features(preds, robot), encoder.features(refs, robot)), results)
 
@@ -127,8 +132,10 @@ def main() -> None:
           lambda: [clip_multimodality([load_prediction(submission, reference, c, k) for k in range(20)], robot)
                    for c in ids], results)
     scale = 108000 / frames
-    print(f"one hour: score without MM {results['score_submission without MM'] * scale:.1f} s (target <= 20 s), "
-          f"MM {results['MM (20 samples: load, FK, 190 pairs)'] * scale:.1f} s (target <= 60 s)")
+    print(f"one hour: score without MM {results['score_submission without MM'] * scale:.1f} s (target <= 20 s "
+          f"without the physical metrics; their prediction series alone "
+          f"{results['physical series (ZMP, QP, torques)'] * scale:.1f} s, the references' as much once per "
+          f"reference), MM {results['MM (20 samples: load, FK, 190 pairs)'] * scale:.1f} s (target <= 60 s)")
 
 
 if __name__ == "__main__":

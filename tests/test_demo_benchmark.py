@@ -78,3 +78,17 @@ def test_the_smoothed_sgdit_row_is_named_and_smoother(demo_benchmark):
     assert "smooth" not in sampled["entry"]["method"]
     assert smoothed["entry"]["method"].endswith(", smoothed (sigma 1 frames)")
     assert smoothed["statistics"]["prediction"]["jerk"] < sampled["statistics"]["prediction"]["jerk"]
+
+
+def test_physical_feasibility_columns_beside_the_papers(demo_benchmark):
+    """Every demo row has the two physical metrics (benchmark v2) with the reference's share beside them, and
+    the ground truth scores its own reference share; the paper's columns come first, unchanged."""
+    _, result = demo_benchmark
+    rows = _by_id(result.records)
+    for record in rows.values():
+        assert record["benchmark_version"] == 2 and list(record["metrics"])[-2:] == ["zmp_outside", "over_limit"]
+        for key in ("zmp_outside", "over_limit"):
+            assert 0.0 <= record["metrics"][key]["value"] <= 1.0
+            assert record["statistics"]["reference"][key] == rows["ground-truth"]["metrics"][key]["value"]
+    index = result.site_index.read_text()
+    assert "Physical feasibility" in index and 'data-key="zmp_outside"' in index

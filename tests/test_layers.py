@@ -8,7 +8,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ["beat2g1/robot", "beat2g1/motion", "beat2g1/smplx", "beat2g1/beat2", "beat2g1/segment.py", "beat2g1/retarget",
         "beat2g1/clip_files.py", "beat2g1/rotations.py", "beat2g1/arrays.py", "beat2g1/atomic.py",
-        "beat2g1/hashing.py", "beat2g1/quarantine.py", "beat2g1/fingerprint.py"]
+        "beat2g1/hashing.py", "beat2g1/quarantine.py", "beat2g1/fingerprint.py", "beat2g1/dynamics"]
 FORBIDDEN = {
     "core": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo"}, CORE),
     "filters": ({"benchmark", "leaderboard", "beat2g1.cli"}, ["filters"]),
@@ -17,6 +17,9 @@ FORBIDDEN = {
     "benchmark": ({"leaderboard", "beat2g1.cli", "filters", "beat2g1.pipeline", "beat2g1.demo"},
                   ["benchmark"]),
     "leaderboard": ({"beat2g1", "filters", "benchmark"}, ["leaderboard"]),
+    # export: core + the dataset reader; a submission is adapted on the benchmark side (benchmark/export_source.py)
+    "export": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo", "beat2g1.pipeline"},
+               ["beat2g1/export"]),
 }
 
 

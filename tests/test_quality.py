@@ -1,9 +1,10 @@
-"""The quality filters on the sample corpus: every deliberately bad take is dropped for its reason."""
+"""The quality filters on the sample corpus: every deliberately bad take is dropped for its reason, and the
+kinematically clean but physically infeasible ones (a sustained lean, too-fast wrists) by their filter alone."""
 
 from collections import defaultdict
 
 from beat2g1.dataset import open_dataset
-from beat2g1.sample import MOTION_DEFECTS
+from beat2g1.sample import MOTION_DEFECTS, PHYSICAL_DEFECTS
 from filters import StatisticsTable, decide
 
 
@@ -23,6 +24,8 @@ def test_bad_takes_dropped_for_the_right_reason_and_clean_takes_kept(demo_run):
         if kind == "length_mismatch":  # only the clip that straddles the motion's early end
             dropped = [d for d in decisions if not d.keep]
             assert len(dropped) == 1 and dropped[0].failed_filters == ("duration",)
+        elif kind in PHYSICAL_DEFECTS:  # kinematically clean: no other filter may see anything
+            assert all(d.failed_filters == (expected,) for d in decisions), (take, kind)
         else:
             assert all(not d.keep and expected in d.failed_filters for d in decisions), (take, kind)
     kept = {clip.clip_id for clip in open_dataset(out / "dataset")}

@@ -48,15 +48,36 @@ def foot_speeds(sole_points: np.ndarray, fps: float) -> np.ndarray:
     return np.sqrt(np.einsum("tfki,tfki->tfk", velocity, velocity)).max(axis=2)
 
 
-def sliding_peaks(sole_points: np.ndarray, fps: float, detector: ContactDetector = ContactDetector()) -> np.ndarray:
-    """Largest foot speed (m/s) of every detected contact interval of both feet (module docstring)."""
+def contact_intervals(sole_points: np.ndarray, fps: float, detector: ContactDetector = ContactDetector()
+                      ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+    """Foot speeds ``(T, 2)`` and, per foot, the (start, stop) indices of its detected contact intervals."""
     height, speed = foot_heights(sole_points), foot_speeds(sole_points, fps)
     contact = (height <= detector.height_m) & (speed <= detector.speed_m_s)
-    peaks = []
-    for foot in range(2):
+    intervals = []
+    for foot in range(contact.shape[1]):
         start, stop = runs(contact[:, foot])
         long_enough = stop - start >= detector.min_frames
-        start, stop = start[long_enough], stop[long_enough]
+        intervals.append((start[long_enough], stop[long_enough]))
+    return speed, intervals
+
+
+def contact_mask(sole_points: np.ndarray, fps: float, detector: ContactDetector = ContactDetector()) -> np.ndarray:
+    """``(T, 2)`` bool: frame ``t`` lies in a detected contact interval of foot ``f`` (module docstring)."""
+    speed, intervals = contact_intervals(sole_points, fps, detector)
+    mask = np.zeros(speed.shape, dtype=bool)
+    for foot, (start, stop) in enumerate(intervals):
+        edges = np.zeros(speed.shape[0] + 1, dtype=np.int64)
+        np.add.at(edges, start, 1)
+        np.add.at(edges, stop, -1)
+        mask[:, foot] = np.cumsum(edges[:-1]) > 0
+    return mask
+
+
+def sliding_peaks(sole_points: np.ndarray, fps: float, detector: ContactDetector = ContactDetector()) -> np.ndarray:
+    """Largest foot speed (m/s) of every detected contact interval of both feet (module docstring)."""
+    speed, intervals = contact_intervals(sole_points, fps, detector)
+    peaks = []
+    for foot, (start, stop) in enumerate(intervals):
         if start.size:
             # Max of each interval: reduceat over [start_i, stop_i) with the boundaries interleaved.
             bounds = np.column_stack([start, stop]).ravel()

@@ -6,11 +6,13 @@ from beat2g1.sample.corpus import (
     FLOOR_OFFSETS,
     LANGUAGE_DIR,
     MOTION_DEFECTS,
+    PHYSICAL_DEFECTS,
     SAMPLE_VERSION,
     TRAIT_EXPECTATIONS,
     SampleConfig,
     write_sample_corpus,
 )
 
-__all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "FLOOR_OFFSETS", "LANGUAGE_DIR", "MOTION_DEFECTS", "SAMPLE_VERSION",
+__all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "FLOOR_OFFSETS", "LANGUAGE_DIR", "MOTION_DEFECTS", "PHYSICAL_DEFECTS",
+           "SAMPLE_VERSION",
            "TRAIT_EXPECTATIONS", "SampleConfig", "write_sample_corpus"]

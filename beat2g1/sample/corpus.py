@@ -8,13 +8,19 @@ It is synthetic data for offline runs and tests: six invented speakers, three ta
 audio, MFA-style alignments, and SMPL-X poses for the stand-in body model (``standin_body_model.npz``,
 written beside the tree).  It is not BEAT2 and not SMPL-X.
 
-Motion (version 2) behaves like real BEAT2 motion measured through the stand-in (shared notes,
+Motion (version 2, unchanged in version 3) behaves like real BEAT2 motion measured through the stand-in (shared notes,
 contacts.md §1): near-straight knees, 1-3 real steps per take with the other foot planted, about a metre
 of pelvis travel, one crouch-like dip of about 10 cm, 1-3 mm of smoothed mocap jitter, one glitch frame,
 and two clean takes whose floor is not at y = 0 (:data:`FLOOR_OFFSETS`).  A take's motion is the upper
 body of :mod:`beat2g1.sample.gestures`, the pelvis and legs of :mod:`beat2g1.sample.stance` (two-bone IK on
 the subject's rest skeleton) and the artefacts of :mod:`beat2g1.sample.mocap`; ``beat2g1_sample.json``
 records each take's traits and, under ``trait_expectations``, what they must and must not trigger.
+
+Version 3 adds two defect takes whose motion is kinematically clean but physically infeasible for the G1
+(:data:`PHYSICAL_DEFECTS`): a sustained forward lean that keeps the centre of mass ahead of the toes
+(:class:`beat2g1.sample.stance.Lean`; the balance filter's) and hand flaps too fast for the wrist motors
+(:data:`beat2g1.sample.gestures.FLAP_HZ`; the torque filter's).  Each must be dropped by that filter alone;
+every other take is byte-identical to version 2's.
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from beat2g1.sample.speech import SAMPLE_RATE, Voice, synthesize
 from beat2g1.sample.stance import STANCE_JOINTS, LegGeometry, plan_stance, sliding_offset, stance_motion
 from beat2g1.smplx import BodyModel, StandinConfig, joint_fk, load_body_model, rest_joints, write_standin_body_model
 
-SAMPLE_VERSION = 2
+SAMPLE_VERSION = 3
 LANGUAGE_DIR = "beat_english_v2.0.0"
 BODY_MODEL_FILE = "standin_body_model.npz"
 
@@ -48,7 +54,8 @@ SPEAKERS = (
     (5, "eun", True, 218.0, (1, 2, 95)),
     (6, "farid", False, 104.0, (1, 2, 87)),
 )
-#: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, why).
+#: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, why).  The two
+#: physical defects replace clean test-split takes (the train and val splits keep their takes).
 MOTION_DEFECTS = {
     "3_cleo_0_73_73": ("arms_through_torso", "self_collision", "the forearms fold into the chest"),
     "4_dario_0_2_2": ("beyond_reach", "joint_continuity",
@@ -56,7 +63,15 @@ MOTION_DEFECTS = {
     "5_eun_0_2_2": ("jitter", "high_frequency", "a 9-13 Hz tremor of both arms"),
     "6_farid_0_87_87": ("feet_sliding", "foot_contact", "the body glides while the legs stay still"),
     "2_bram_0_2_2": ("length_mismatch", "duration", "the motion stops 6 s before the speech does"),
+    "2_bram_0_1_1": ("sustained_lean", "balance",
+                     "the speaker leans forward from the ankles for the whole take, feet planted, joints smooth: "
+                     "the centre of mass stays ahead of the toes"),
+    "6_farid_0_1_1": ("fast_wrists", "torque",
+                      "every stroke ends in a 0.4 s hand flap at 3.5 Hz, 1.3 rad (28.6 rad/s): too fast for the "
+                      "wrist motors, yet smooth, in range and below 6 Hz"),
 }
+#: Defects of motion that is kinematically clean: their clips are dropped by their expected filter *alone*.
+PHYSICAL_DEFECTS = frozenset({"sustained_lean", "fast_wrists"})
 #: Clean takes recorded with the floor away from y = 0 (m, Y-up, the whole take shifted), like PHUMA's floor
 #: at y = 1.35 - pelvis height: per-clip grounding must remove it.
 FLOOR_OFFSETS = {"3_cleo_0_1_1": 0.30, "6_farid_0_2_2": -0.20}
@@ -89,7 +104,8 @@ MOTION_RECORD = (
     "Times in s from the take's start, lengths in m, angles in rad, positions in BEAT2's Y-up world as (x, z) "
     "ankle ground positions (Z-up after FK: (x, -z)), floor at y = 0 before floor_offset_m. steps: foot, lift "
     "and land times, peak ankle lift (height), start/end ground positions, foot headings, peak toe-up pitch, "
-    "length_m. dip: deepest from time to time + hold, depth, down/up durations, forward pelvis pitch. glitch: "
+    "length_m. dip: deepest from time to time + hold, depth, down/up durations, forward pelvis pitch. lean (the "
+    "sustained_lean take only): start and rise time of the minimum-jerk ramp and the forward pelvis offset. glitch: "
     "frame index and depth_m of the one-frame drop of the whole body. noise: MocapNoise settings and the "
     "measured joint-position jitter RMS over body joints 0-21 (joint_rms_m). pelvis_path_clean_m: horizontal "
     "pelvis path without jitter. knee_flexion_standing_deg: planned flexion of the straighter standing knee.")
@@ -103,7 +119,7 @@ BROKEN_FILES = {
 
 @dataclass(frozen=True)
 class SampleConfig:
-    """Generator settings (version 2).  ``mocap_artefacts = False`` writes the same takes without the jitter
+    """Generator settings (version 3).  ``mocap_artefacts = False`` writes the same takes without the jitter
     and the glitch frame (for measuring them); everything else is identical."""
 
     version: int = SAMPLE_VERSION
@@ -137,7 +153,8 @@ def _take_motion(poses: np.ndarray, betas: np.ndarray, take_id: str, duration: f
     rest = rest_joints(model, betas)
     legs = LegGeometry.from_rest(rest, _floor_y(model, betas))
     stance_rng, noise_rng = (np.random.default_rng([*seeds, k]) for k in (1, 2))
-    plan = plan_stance(stance_rng, duration, style.facing, legs, moving=style.defect != "feet_sliding")
+    plan = plan_stance(stance_rng, duration, style.facing, legs, moving=style.defect != "feet_sliding",
+                       lean=style.defect == "sustained_lean")
     lower = stance_motion(plan, legs, frames, FPS)
     rotvec = poses.reshape(frames, 55, 3).astype(np.float64)
     rotvec[:, list(STANCE_JOINTS)] = lower.rotvecs
@@ -151,6 +168,7 @@ def _take_motion(poses: np.ndarray, betas: np.ndarray, take_id: str, duration: f
     glitch = Glitch(frame=glitch_frame(script, frames, noise_rng, FPS), depth_m=float(noise_rng.uniform(0.02, 0.03)))
     record = {"steps": [{**asdict(s), "length_m": s.length} for s in plan.steps],
               "dip": asdict(plan.dip) if plan.dip else None,
+              **({"lean": asdict(plan.lean)} if plan.lean else {}),
               "knee_flexion_standing_deg": float(np.degrees(plan.knee_flexion)),
               "pelvis_path_clean_m": float(np.linalg.norm(np.diff(lower.trans[:, [0, 2]], axis=0), axis=1).sum())}
     if config.mocap_artefacts:
@@ -242,7 +260,8 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
                 record["broken"] = {"file": broken[0], "what": broken[1], "expected_error": broken[2]}
             if defect:
                 _, expected, why = MOTION_DEFECTS[take_id]
-                record["defect"] = {"kind": defect, "expected_filter": expected, "what": why}
+                record["defect"] = {"kind": defect, "expected_filter": expected, "what": why,
+                                    "only_that_filter": defect in PHYSICAL_DEFECTS}
             takes.append(record)
             split_rows.append((take_id, "test" if take == 1 else "val" if take == numbers[2] else "train"))
     with open(root / "train_test_split.csv", "w", newline="") as handle:

@@ -8,7 +8,10 @@ subject's left = +x.  A take is built from:
 * beat gestures on stressed words: the upper arm swings from its rest direction towards a
   stroke direction while the elbow flexes, peaking just after the stressed syllable's onset
   (preparation 0.35 s, hold 0.1 s, retraction 0.5 s); overlapping strokes blend continuously;
-* head nods (10 degrees of head pitch) on some stressed words, jaw opening on voiced syllables.
+* head nods (10 degrees of head pitch) on some stressed words, jaw opening on voiced syllables;
+* only in the ``fast_wrists`` defect: a hand flap at the end of every stroke (:func:`_flaps`: the wrist about
+  its rest frame's z axis, which the retargeter maps onto the G1's wrist yaw, at :data:`FLAP_HZ`), smooth and
+  in range but faster than the robot's wrist motors.
 
 The pelvis, legs and root translation (feet, steps, weight shifts, the dip) come from
 :mod:`beat2g1.sample.stance`; :class:`MotionStyle` carries the per-speaker choices and the deliberate
@@ -26,7 +29,12 @@ from beat2g1.smplx import JOINT_NAMES
 
 FPS = 30
 J = {name: JOINT_NAMES.index(name) for name in JOINT_NAMES[:25]}
-DEFECTS = ("arms_through_torso", "beyond_reach", "jitter", "feet_sliding", "length_mismatch")
+DEFECTS = ("arms_through_torso", "beyond_reach", "jitter", "feet_sliding", "length_mismatch", "sustained_lean",
+           "fast_wrists")
+#: The ``fast_wrists`` defect: on every stroke the hand flaps (wrist about z) at this frequency (Hz) and amplitude
+#: (rad) for :data:`FLAP_CYCLES` cycles, peak speed ``2 pi f A`` = 28.6 rad/s, past the G1 wrist pitch/yaw motors'
+#: 22 rad/s but below 6 Hz (the high-frequency filter's band) and at most 0.94 rad per frame.
+FLAP_HZ, FLAP_RAD, FLAP_CYCLES = 3.5, 1.3, 1.5
 
 
 @dataclass(frozen=True)
@@ -96,6 +104,20 @@ def _arm(t, strokes, side: str, style: MotionStyle, rng: np.random.Generator):
     return _swing(np.array([sign, 0.0, 0.0]), direction), _about("y", -sign * flexion), total
 
 
+def _flaps(t: np.ndarray, peaks: list[float]) -> np.ndarray:
+    """Wrist angle about z (T,) rad of the ``fast_wrists`` defect: from each stroke peak ``p``, over ``FLAP_CYCLES``
+    cycles, ``FLAP_RAD sin(2 pi FLAP_HZ tau) e(tau)`` with ``tau = t - p`` and an envelope ``e`` that ramps
+    (smoothstep) over the first and the last quarter cycle: angle and speed start and end at 0, and the
+    middle zero crossings reach the full speed ``2 pi FLAP_HZ FLAP_RAD``."""
+    angle = np.zeros(t.size)
+    span, ramp = FLAP_CYCLES / FLAP_HZ, 0.25 / FLAP_HZ
+    for peak in peaks:
+        tau = t - peak
+        envelope = _smoothstep(tau / ramp) * _smoothstep((span - tau) / ramp)
+        angle += FLAP_RAD * np.sin(2 * np.pi * FLAP_HZ * tau) * envelope
+    return angle
+
+
 def gesture_motion(script: Script, frames: int, style: MotionStyle, rng: np.random.Generator):
     """Return ``poses (T, 165)`` axis-angle of the upper body (pelvis and legs zero) and ``voiced (T,)``,
     the 0-1 voicing envelope (it drives the jaw and the jaw-drop expression)."""
@@ -117,6 +139,8 @@ def gesture_motion(script: Script, frames: int, style: MotionStyle, rng: np.rand
         rotvec[:, J[f"{side}_shoulder"]] = shoulder
         rotvec[:, J[f"{side}_elbow"]] = elbow
         rotvec[:, J[f"{side}_wrist"]] = _about("x", -0.2 * weight)
+        if style.defect == "fast_wrists":
+            rotvec[:, J[f"{side}_wrist"]] += _about("z", _flaps(t, strokes[side]))
         rotvec[:, J[f"{side}_collar"]] = _about("z", (0.08 if side == "left" else -0.08) * weight)
         activity = np.maximum(activity, weight)
     if style.defect == "jitter":  # 9-13 Hz tremor of 3-5 degrees on both arms

@@ -15,6 +15,9 @@ on every frame at once (:func:`stance_motion`, vectorised):
   idle shifts between 0.3 and 0.7; onto the stance foot, 0.72-0.82, before a step; back to 0.4-0.6 over
   the new support after it).  The pelvis joint stands over ``w L(t) + (1 - w) R(t)`` (the two ankles'
   ground positions) plus postural sway (two sinusoids per horizontal axis, body frame, 3-6 mm each);
+* **lean** (the ``sustained_lean`` defect only, :class:`Lean`): the pelvis target moves ``forward`` m along
+  the body's forward axis by a minimum-jerk ramp and stays there; the legs' IK follows with the feet planted
+  and flat, so the whole body tilts forward from the ankles and its centre of mass passes the toes;
 * **pelvis orientation**: ``R_p = R_y(psi) R_z(gamma) R_x(theta)``: heading ``psi`` = mean of the feet's
   headings; roll ``gamma`` lowers the hip of the leg that has farther to reach, taking up 75 % of the two
   legs' difference (so both knees stay near straight when the weight is on one foot, the loaded one a
@@ -155,6 +158,22 @@ class Dip:
 
 
 @dataclass(frozen=True)
+class Lean:
+    """A sustained forward lean from the ankles (the ``sustained_lean`` defect): the pelvis moves ``forward`` m
+    ahead of where the weight shifts put it (along the body's forward axis), over ``rise`` s from ``start`` s
+    (minimum-jerk), and stays there to the end of the take; the feet stay planted and the chest upright, so the
+    centre of mass ends up ahead of the toes while every joint stays smooth and in range."""
+
+    start: float
+    rise: float
+    forward: float
+
+    def profile(self, t: np.ndarray) -> np.ndarray:
+        """0 -> 1 share of the lean at times ``t`` (s)."""
+        return _quintic((t - self.start) / self.rise)
+
+
+@dataclass(frozen=True)
 class Shift:
     """A weight shift: the left foot's share of the weight moves to ``left_share`` from ``start`` s over
     ``duration`` s (minimum-jerk)."""
@@ -178,6 +197,7 @@ class StancePlan:
     knee_wander: tuple[float, float, float]                # (amplitude rad, period s, phase rad)
     sway: tuple[tuple[float, float, float], ...]           # (lateral m, forward m, frequency Hz) per component
     sway_phases: tuple[tuple[float, float], ...]
+    lean: Lean | None = None                               # the ``sustained_lean`` defect only
 
 
 def _body_axes(heading: float) -> tuple[np.ndarray, np.ndarray]:
@@ -227,10 +247,13 @@ def _plan_steps(rng, count: int, duration: float, blocked: list[tuple[float, flo
 
 
 def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: LegGeometry,
-                moving: bool = True) -> StancePlan:
+                moving: bool = True, lean: bool = False) -> StancePlan:
     """Draw a take's stance: feet about hip width apart, turned out 3-8 degrees; with ``moving``, 1-3 steps
     (at most 2 under 40 s), one dip of 8-12 cm, idle weight shifts and postural sway; without, a still
-    stance (the ``feet_sliding`` defect holds the legs still relative to the pelvis)."""
+    stance (the ``feet_sliding`` defect holds the legs still relative to the pelvis).  With ``lean`` (the
+    ``sustained_lean`` defect) a :class:`Lean` of 30-34 cm reached within the first 1.2-1.6 s and no steps: on
+    one foot with the centre of pressure at the toe edge the ankle needs about its motor's full 50 N·m (0.99 of
+    it, measured with this take's steps), and the lean must be the balance filter's alone."""
     lateral, _ = _body_axes(facing)
     half = float(np.abs(legs.hip_offsets[:, 0]).mean()) + float(rng.uniform(0.0, 0.03))
     turnout = float(rng.uniform(0.05, 0.14))
@@ -245,7 +268,7 @@ def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: 
     dip_time = float(rng.uniform(0.25, 0.7) * duration)
     dip = Dip(time=dip_time, depth=float(rng.uniform(0.08, 0.12)), down=float(rng.uniform(0.5, 0.7)),
               hold=float(rng.uniform(0.1, 0.25)), up=float(rng.uniform(0.6, 0.8)), pitch=float(rng.uniform(0.05, 0.1)))
-    count = min(int(rng.integers(1, 4)), 2 if duration < 40.0 else 3)
+    count = 0 if lean else min(int(rng.integers(1, 4)), 2 if duration < 40.0 else 3)
     steps = _plan_steps(rng, count, duration, [dip.window()], feet, headings)
     # Weight: onto the stance foot before each step, back over the new support after it.
     shifts = []
@@ -266,9 +289,12 @@ def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: 
     sway = tuple((float(rng.uniform(0.003, 0.006)), float(rng.uniform(0.003, 0.006)), float(rng.uniform(0.08, 0.3)))
                  for _ in range(2))
     phases = tuple((float(rng.uniform(0, 2 * np.pi)), float(rng.uniform(0, 2 * np.pi))) for _ in range(2))
-    return StancePlan(feet=feet, headings=headings, steps=steps, dip=dip, initial_share=float(rng.uniform(0.4, 0.6)),
+    initial_share = float(rng.uniform(0.4, 0.6))
+    leaning = Lean(start=0.1, rise=float(rng.uniform(1.1, 1.5)), forward=float(rng.uniform(0.30, 0.34))) if lean \
+        else None
+    return StancePlan(feet=feet, headings=headings, steps=steps, dip=dip, initial_share=initial_share,
                       shifts=tuple(sorted(shifts, key=lambda s: s.start)), knee_flexion=flexion, knee_wander=wander,
-                      sway=sway, sway_phases=phases)
+                      sway=sway, sway_phases=phases, lean=leaning)
 
 
 @dataclass(frozen=True)
@@ -342,6 +368,8 @@ def stance_motion(plan: StancePlan, legs: LegGeometry, frames: int, fps: float =
     for (a_lat, a_fwd, frequency), (p_lat, p_fwd) in zip(plan.sway, plan.sway_phases, strict=True):
         P_xz += a_lat * np.sin(2 * np.pi * frequency * t + p_lat)[:, None] * lateral
         P_xz += a_fwd * np.sin(2 * np.pi * frequency * 1.3 * t + p_fwd)[:, None] * forward
+    if plan.lean is not None:
+        P_xz += plan.lean.forward * plan.lean.profile(t)[:, None] * forward
     amplitude, period, phase = plan.knee_wander
     flexion_s = plan.knee_flexion + amplitude * 0.5 * (1.0 + np.sin(2 * np.pi * t / period + phase))
     l1, l2 = legs.thigh[None], legs.shin[None]

@@ -18,6 +18,10 @@ skeleton convolutions) reconstructs the window; training minimises L1 reconstruc
 File format: one safetensors file (weights, normalisation statistics, skeleton) with a single JSON metadata entry
 (format version, config, recipe, training manifest sha256 and split, losses) plus a ``.json`` sidecar with the
 file's sha256; see :mod:`benchmark.fgd.encoder`.  Train with ``beat2g1 fgd-train --dataset DIR``.
+
+Comparability rests on the encoder file, not on the recipe: training is byte-reproducible on one machine but
+not across CPUs, so a dataset release names its official encoder's sha256 in ``manifest.json`` and
+``beat2g1 score`` warns when it scores with another file (:mod:`benchmark.fgd.official`).
 """
 
 import importlib
@@ -32,6 +36,7 @@ _EXPORTS = {
                               "load_encoder", "pooling_groups", "train_encoder", "training_windows"),
     "benchmark.fgd.features": ("NODE_CHANNELS", "node_features", "num_windows", "windows"),
     "benchmark.fgd.model": ("SkeletonAutoencoder", "SkeletonConv", "neighbourhood_mask", "tree_distances"),
+    "benchmark.fgd.official": ("OFFICIAL_ENCODER_KEY", "encoder_warning", "official_encoder_sha256"),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 __all__ = sorted([*_MODULE_OF, "ENCODER_FILE"])

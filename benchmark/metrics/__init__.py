@@ -5,7 +5,14 @@ contact sliding and the Fréchet distance.  The FGD encoder is :mod:`benchmark.f
 gaps to the reference statistics and the confidence intervals are :mod:`benchmark.scoring`.
 """
 
-from benchmark.metrics.beat_alignment import BeatAlignmentConfig, alignment_score, audio_onsets, beat_alignment
+from benchmark.metrics.beat_alignment import (
+    TRIM_POLICY,
+    BeatAlignmentConfig,
+    alignment_score,
+    audio_onsets,
+    beat_alignment,
+    clip_onsets,
+)
 from benchmark.metrics.frechet import EPSILON, frechet_distance, gaussian
 from benchmark.metrics.motion_statistics import (
     contact_sliding,
@@ -18,7 +25,8 @@ from benchmark.metrics.motion_statistics import (
 from benchmark.metrics.positions import fixed_base_positions, world_poses
 
 __all__ = [
-    "EPSILON", "BeatAlignmentConfig", "alignment_score", "audio_onsets", "beat_alignment", "contact_sliding",
+    "EPSILON", "TRIM_POLICY", "BeatAlignmentConfig", "alignment_score", "audio_onsets", "beat_alignment",
+    "clip_onsets", "contact_sliding",
     "contact_sliding_and_intervals", "diversity", "fixed_base_positions", "foot_ground_error", "frechet_distance",
     "gaussian", "mean_jerk", "multimodality", "world_poses",
 ]

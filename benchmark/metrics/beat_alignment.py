@@ -9,8 +9,15 @@ Constants follow EMAGE's current evaluation code (metrics.md §2.1) unless state
    speed exceeds 0.1 (a pause inside motion, not stillness);
 4. score of body ``j``: mean over onsets ``b`` of ``exp(-min_a (a - b)^2 / (2 sigma^2))``, sigma = 0.3 s,
    0 if the body has no beat; BA is the mean over the bodies;
-5. the first and last 2 s are ignored (motion frames and onsets); EMAGE's 60-frame offset between its
-   mask and its minima is a bug and is not reproduced.
+5. the first and last 2 s of each scored clip are cut off before anything is detected (trim policy
+   :data:`TRIM_POLICY`): onsets are detected on the audio cut to ``[trim_s, T / fps - trim_s)`` (librosa
+   rescales the onset envelope to the audio it is given, so detecting on the whole clip and dropping onsets
+   afterwards gives another onset set), motion beats on the frames ``[trim, T - trim)``, ``trim = round(trim_s
+   fps)``; a clip needs :meth:`BeatAlignmentConfig.min_frames` frames (135 at 30 fps) to have a minimum
+   inside its window, shorter clips have no BA.  EMAGE's 60-frame offset between its mask and its minima
+   is a bug and is not reproduced.
+
+Version 2 (benchmark v2): onsets on the trimmed audio (version 1 detected them on the whole clip's audio).
 
 Upper body of the G1: the torso, and per arm the shoulder (roll link), elbow and wrist (yaw link).
 """
@@ -26,11 +33,15 @@ UPPER_BODY: tuple[str, ...] = ("torso_link", "left_shoulder_roll_link", "right_s
                                "left_elbow_link", "right_elbow_link", "left_wrist_yaw_link", "right_wrist_yaw_link")
 
 
+#: How the trim is applied, recorded with every BA score: each scored clip (segment) is cut on its own.
+TRIM_POLICY = "per clip"
+
+
 @dataclass(frozen=True)
 class BeatAlignmentConfig:
-    """BA parameters (version 1), recorded with every score."""
+    """BA parameters (version 2), recorded with every score."""
 
-    version: int = 1
+    version: int = 2
     sigma_s: float = 0.3
     minima_order: int = 7
     speed_threshold: float = 0.1
@@ -38,13 +49,37 @@ class BeatAlignmentConfig:
     hop_length: int = 512
     bodies: tuple[str, ...] = UPPER_BODY
 
+    def trim_frames(self, fps: float) -> int:
+        """Frames cut at each end of a clip: ``round(trim_s x fps)`` (60 at 30 fps)."""
+        return int(round(self.trim_s * fps))
+
+    def min_frames(self, fps: float) -> int:
+        """The shortest clip with a BA under the per-clip trim: ``2 trim + 2 order + 1`` frames (135 at 30 fps),
+        so that the trimmed window holds one frame with ``order`` neighbours on each side."""
+        return 2 * self.trim_frames(fps) + 2 * self.minima_order + 1
+
 
 def audio_onsets(samples: np.ndarray, sample_rate: int, config: BeatAlignmentConfig = BeatAlignmentConfig()):
-    """Onset times (s) of speech audio."""
+    """Onset times (s) of speech audio, from its first sample."""
     import librosa
 
     return librosa.onset.onset_detect(y=np.asarray(samples, dtype=np.float32), sr=sample_rate,
                                       hop_length=config.hop_length, units="time")
+
+
+def clip_onsets(samples: np.ndarray, sample_rate: int, frames: int, fps: float,
+                config: BeatAlignmentConfig = BeatAlignmentConfig()) -> np.ndarray:
+    """Onset times (s, clip time) of a clip of ``frames`` motion frames, detected on its audio cut to
+    ``[trim_s, frames / fps - trim_s)`` (sample ``round(t x sample_rate)`` for each bound), as EMAGE does;
+    empty when the clip is shorter than :meth:`BeatAlignmentConfig.min_frames`."""
+    if frames < config.min_frames(fps):
+        return np.zeros(0)
+    trim = config.trim_frames(fps)
+    start, stop = round(trim / fps * sample_rate), round((frames - trim) / fps * sample_rate)
+    cut = np.asarray(samples)[start:stop]
+    if cut.size == 0:
+        return np.zeros(0)
+    return np.asarray(audio_onsets(cut, sample_rate, config), dtype=np.float64) + start / sample_rate
 
 
 def body_speeds(positions: np.ndarray, fps: float) -> np.ndarray:
@@ -81,14 +116,16 @@ def alignment_score(onsets: np.ndarray, beats: list, sigma: float) -> float:
 
 def beat_alignment(onsets: np.ndarray, positions: np.ndarray, fps: float, mean_speed: np.ndarray,
                    config: BeatAlignmentConfig = BeatAlignmentConfig()) -> float:
-    """BA of one clip from its audio ``onsets`` (s) and upper-body fixed-base ``positions (T, J, 3)``.
+    """BA of one clip from its audio ``onsets`` (s, from :func:`clip_onsets` for the same ``T``) and upper-body
+    fixed-base ``positions (T, J, 3)``.
 
     ``mean_speed (J,)`` normalises each body's speed (the reference data's mean speed per body, m/s).
-    Motion frames and onsets within ``trim_s`` of either end are ignored; NaN if nothing is left.
+    Motion frames and onsets within ``trim_s`` of either end are ignored; NaN when the clip is shorter than
+    :meth:`BeatAlignmentConfig.min_frames` or has no onset in its window.
     """
     frames = positions.shape[0]
-    trim = int(round(config.trim_s * fps))
-    if frames <= 2 * trim + 2 * config.minima_order:
+    trim = config.trim_frames(fps)
+    if frames < config.min_frames(fps):
         return float("nan")
     speed = body_speeds(positions, fps) / np.maximum(np.asarray(mean_speed, dtype=np.float64), 1e-9)
     window = speed[trim:frames - trim]

@@ -2,6 +2,8 @@
 
 * :class:`WeightedMean`: ``sum_clips (value x weight) / sum_clips weight`` over the clips where the value is
   finite (weight 1 per clip when none is named); interval: cluster bootstrap over takes of the two sums.
+  With a ``reference`` column, the reference's mean on the same clips and weights is recorded beside it
+  (the result's ``statistics``), as for a gap.
 * :class:`Gap`: ``|P - R|``, the absolute gap between the prediction's and the reference's weighted means
   over the clips where both are finite (the same weights for both); interval: the paired cluster bootstrap.
   The two means are the result's ``statistics``.
@@ -98,6 +100,10 @@ def _no_parameters(run: ScoringRun) -> dict[str, Any]:
     return {}
 
 
+def _no_note(run: ScoringRun) -> str | None:
+    return None
+
+
 class Aggregation(Protocol):
     """The aggregation part of a metric declaration."""
 
@@ -140,6 +146,9 @@ class WeightedMean:
             weight, when the weight counts units such as contact intervals).
         empty_note: the note when no clip has a value (``{mm_samples}``, ``{samples_per_input}`` filled in).
         parameters: the recorded constants, from the run.
+        reference: the reference's per-clip column of the same quantity (None: none); then the value is
+            taken over the clips where both are finite, and ``statistic`` names the two means in the
+            result's ``statistics`` block.
     """
 
     value: str
@@ -147,17 +156,37 @@ class WeightedMean:
     counts: str = "clips"
     empty_note: str | None = None
     parameters: Callable[[ScoringRun], Mapping[str, Any]] = _no_parameters
+    reference: str | None = None
+    statistic: str | None = None
     interval: ClassVar[str] = CLUSTER_BOOTSTRAP
 
+    def __post_init__(self) -> None:
+        if (self.reference is None) != (self.statistic is None):
+            raise ValueError(f"WeightedMean({self.value!r}): give reference and statistic together (the "
+                             "reference's mean is recorded under the statistic's name) or neither")
+
     def value_columns(self) -> tuple[str, ...]:
-        return (self.value,)
+        return (self.value,) if self.reference is None else (self.value, self.reference)
 
     def weight_columns(self) -> tuple[str, ...]:
         return () if self.weight is None else (self.weight,)
 
+    def _valid(self, run: ScoringRun) -> np.ndarray:
+        valid = np.isfinite(run.columns[self.value])
+        return valid if self.reference is None else valid & np.isfinite(run.columns[self.reference])
+
+    def statistics(self, run: ScoringRun) -> tuple[float | None, float | None]:
+        """The prediction's and the reference's weighted means on the same clips (None without a weight)."""
+        valid = self._valid(run)
+        weight = _weights(run, self.weight, valid)
+        den = float(weight.sum())
+        pred = float((np.where(valid, run.columns[self.value], 0.0) * weight).sum())
+        ref = float((np.where(valid, run.columns[self.reference], 0.0) * weight).sum()) if self.reference else 0.0
+        return _ratio_or_none(pred, den), (_ratio_or_none(ref, den) if self.reference else None)
+
     def score(self, run: ScoringRun) -> Measured:
         values = run.columns[self.value]
-        valid = np.isfinite(values)
+        valid = self._valid(run)
         weight = _weights(run, self.weight, valid)
         sums = {"num": np.where(valid, values, 0.0) * weight, "den": weight}
         value = _ratio_or_none(float(sums["num"].sum()), float(sums["den"].sum()))
@@ -176,6 +205,7 @@ class Gap:
         prediction, reference: the per-clip columns of the statistic; ``weight`` their shared weight column.
         statistic: the name of the two means in the result's ``statistics`` block.
         empty_note, parameters: as in :class:`WeightedMean`; ``n`` counts clips with a positive weight.
+        note: the note written with a computed value (e.g. what the value leaves out), from the run.
     """
 
     prediction: str
@@ -184,6 +214,7 @@ class Gap:
     statistic: str
     empty_note: str | None = "no clip where both prediction and reference are defined"
     parameters: Callable[[ScoringRun], Mapping[str, Any]] = _no_parameters
+    note: Callable[[ScoringRun], str | None] = _no_note
     interval: ClassVar[str] = f"paired {CLUSTER_BOOTSTRAP}"
 
     def value_columns(self) -> tuple[str, ...]:
@@ -212,7 +243,13 @@ class Gap:
         if p is None or r is None:
             return Measured(None, n=n, parameters=self.parameters(run), note=run.note(self.empty_note))
         interval = run.bootstrap(sums, lambda s: np.abs(s["pred"] / s["den"] - s["ref"] / s["den"]))
-        return Measured(abs(p - r), interval, run.bootstrap_method, n, self.parameters(run))
+        return Measured(abs(p - r), interval, run.bootstrap_method, n, self.parameters(run), note=self.note(run))
+
+
+def recorded_statistic(aggregate: Aggregation) -> str | None:
+    """The name under which ``aggregate`` records the prediction's and the reference's means in the result's
+    ``statistics`` block (every :class:`Gap`; a :class:`WeightedMean` with a reference), else None."""
+    return getattr(aggregate, "statistic", None)
 
 
 @dataclass(frozen=True)

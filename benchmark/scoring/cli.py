@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -14,16 +15,21 @@ from benchmark.scoring.score import ScoreConfig, ScoreError, prepare_reference
 
 
 def _encoder(args: argparse.Namespace):
-    from benchmark.fgd import load_encoder
+    """Load the FGD encoder; warn on stderr when it is not the one the dataset's manifest names as official."""
+    from benchmark.fgd import encoder_warning, load_encoder
 
     path = Path(args.encoder) if args.encoder else Path(args.dataset) / ENCODER_FILE
     if not path.is_file():
         raise ScoreError(f"{path}: no FGD encoder; train one with `beat2g1 fgd-train --dataset {args.dataset}` or pass "
                          "--encoder PATH (scores with different encoders are never comparable)")
     try:
-        return load_encoder(path)
+        encoder = load_encoder(path)
+        warning = encoder_warning(args.dataset, path, encoder.sha256)
     except ValueError as error:
         raise ScoreError(str(error)) from error
+    if warning:
+        print(f"warning: {warning}", file=sys.stderr)
+    return encoder
 
 
 def _print(records: list[dict]) -> None:

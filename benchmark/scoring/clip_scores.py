@@ -7,11 +7,12 @@ and returns its per-clip columns (a value and its weight); the body positions se
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, MutableMapping
 from functools import cached_property
 
 import numpy as np
 
+from beat2g1.dynamics import DynamicsConfig, PhysicalSeries, physical_series
 from beat2g1.motion import RobotMotion
 from beat2g1.motion.contact import ContactDetector
 from beat2g1.robot import G1, BodyPoses
@@ -53,20 +54,25 @@ class ClipInput:
         onsets: speech onset times (s) of the clip's audio.
         mean_speed: ``(J,)`` BA speed normaliser (m/s) of the ``upper_body`` body indices.
         robot, beat, contact: the robot model and the BA and contact-detector parameters of the protocol.
+        dynamics: the inverse-dynamics parameters of the physical-feasibility metrics.
 
-    Shared quantities are cached properties (fixed-base positions ``(T, 30, 3)`` in metres, world poses);
+    Shared quantities are cached properties (fixed-base positions ``(T, 30, 3)`` in metres, world poses,
+    physical series; the reference's physical series is also kept in ``physical_cache`` across entries);
     :meth:`release` drops everything but what dataset-level metrics read (the motions and fixed-base
     positions), so a scoring run does not keep every clip's world poses.
     """
 
     def __init__(self, clip_id: str, prediction: RobotMotion, reference: RobotMotion, onsets: np.ndarray,
                  mean_speed: np.ndarray, upper_body: np.ndarray, robot: G1, beat: BeatAlignmentConfig,
-                 contact: ContactDetector, samples: Callable[[], list[RobotMotion] | None] = lambda: None):
+                 contact: ContactDetector, samples: Callable[[], list[RobotMotion] | None] = lambda: None,
+                 dynamics: DynamicsConfig | None = None, physical_cache: MutableMapping | None = None):
         self.clip_id = clip_id
         self.frames = min(prediction.num_frames, reference.num_frames)
         self.prediction, self.reference = prefix(prediction, self.frames), prefix(reference, self.frames)
         self.onsets, self.mean_speed, self.upper_body = onsets, mean_speed, upper_body
         self.robot, self.beat, self.contact = robot, beat, contact
+        self.dynamics = dynamics if dynamics is not None else DynamicsConfig()
+        self._physical_cache = {} if physical_cache is None else physical_cache
         self._samples = samples
 
     @property
@@ -94,13 +100,27 @@ class ClipInput:
         """World body poses and sole points of the reference."""
         return world_poses(self.reference, self.robot)
 
+    @cached_property
+    def physical_prediction(self) -> PhysicalSeries:
+        """Per-frame ZMP margin and joint torque/speed ratios of the prediction (:mod:`beat2g1.dynamics`)."""
+        return physical_series(self.prediction, self.dynamics, self.robot)
+
+    @property
+    def physical_reference(self) -> PhysicalSeries:
+        """The same of the reference, computed once per ``(clip, frames, config)`` and kept in the shared cache."""
+        key = (self.clip_id, self.frames, self.dynamics)
+        if key not in self._physical_cache:
+            self._physical_cache[key] = physical_series(self.reference, self.dynamics, self.robot)
+        return self._physical_cache[key]
+
     def samples(self) -> list[RobotMotion] | None:
         """The first :attr:`ScoreConfig.mm_samples` samples of this input at full length, or None when the
         submission has fewer (read for multi-sample metrics only, once per call)."""
         return self._samples()
 
     def release(self) -> None:
-        """Drop the cached world poses and the sample loader (kept: motions and fixed-base positions)."""
-        for name in ("world_prediction", "world_reference"):
+        """Drop the cached world poses, physical series and the sample loader (kept: motions and fixed-base
+        positions)."""
+        for name in ("world_prediction", "world_reference", "physical_prediction"):
             self.__dict__.pop(name, None)
         self._samples = lambda: None

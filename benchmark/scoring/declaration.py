@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from benchmark.scoring.aggregation import FRAMES, Aggregation, Gap, Measured
+from benchmark.scoring.aggregation import FRAMES, Aggregation, Measured, recorded_statistic
 from benchmark.scoring.clip_scores import ClipInput
 
 #: Metric keys: result-file keys, per-clip column prefixes, CSV headers and HTML attributes.
@@ -50,6 +50,8 @@ class Metric:
             as integers; ``frames`` is given); None for dataset-level metrics.
         multi_sample: ``per_clip`` reads :meth:`ClipInput.samples` (several samples per input) instead of the
             primary sample only; such columns follow the others in the per-clip table.
+        since: the benchmark version that introduced the metric; result files of older versions do not have
+            it and still validate (the result schema requires it from this version on).
     """
 
     key: str
@@ -62,6 +64,7 @@ class Metric:
     aggregate: Aggregation
     per_clip: Callable[[ClipInput], Mapping[str, float]] | None = None
     multi_sample: bool = False
+    since: int = 1
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -119,6 +122,8 @@ class MetricRegistry:
                              f"{[g.key for g in self.groups]}")
         if metric.direction not in DIRECTIONS:
             raise ValueError(f"{where}: direction must be one of {DIRECTIONS}, got {metric.direction!r}")
+        if metric.since < 1:
+            raise ValueError(f"{where}: since must be a benchmark version >= 1, got {metric.since}")
         if metric.decimals < 0:
             raise ValueError(f"{where}: decimals must be >= 0, got {metric.decimals}")
         if (metric.per_clip is None) != (not metric.columns):
@@ -129,10 +134,11 @@ class MetricRegistry:
             if column in RESERVED_COLUMNS or column in taken:
                 owner = taken.get(column, "every run")
                 raise ValueError(f"{where}: per-clip column {column!r} is already declared by {owner}; rename it")
-        statistics = {m.aggregate.statistic: m.key for m in self._metrics.values() if isinstance(m.aggregate, Gap)}
-        if isinstance(metric.aggregate, Gap) and metric.aggregate.statistic in statistics:
-            raise ValueError(f"{where}: statistic {metric.aggregate.statistic!r} is already declared by "
-                             f"{statistics[metric.aggregate.statistic]!r}; rename it")
+        statistics = {recorded_statistic(m.aggregate): m.key for m in self._metrics.values()}
+        statistic = recorded_statistic(metric.aggregate)
+        if statistic is not None and statistic in statistics:
+            raise ValueError(f"{where}: statistic {statistic!r} is already declared by "
+                             f"{statistics[statistic]!r}; rename it")
         self._metrics[metric.key] = metric
         return metric
 

@@ -1,6 +1,12 @@
-"""The paper's nine metrics (Table I of ECHO-G), declared once each, and the registry scoring reads.
+"""The paper's nine metrics (Table I of ECHO-G) and two physical-feasibility metrics, declared once each, and the
+registry scoring reads.
 
-:data:`METRIC_SET` holds them in the paper's column order; :func:`register_metric` is the public extension
+:data:`METRIC_SET` holds the paper's in its column order, then the group "Physical feasibility" (benchmark
+v2, beside the paper's columns, which are unchanged): the share of frames whose zero-moment point is outside
+the support polygon of the feet in contact, and the share of frames where some joint needs more torque or
+speed than its motor gives (:mod:`beat2g1.dynamics`, ``shared/notes/physical-feasibility.md``); each is a
+frame-weighted share with its cluster-bootstrap interval, the reference's share recorded beside it in the
+result's ``statistics``.  :func:`register_metric` is the public extension
 point (a registered metric is scored, written to result files, accepted by the result schema and shown on
 the leaderboard and in the terminal table).  Definitions: ``shared/notes/metrics.md`` §1.
 
@@ -16,9 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from beat2g1.dynamics import PhysicalSeries
 from benchmark.fgd.features import num_windows
 from benchmark.metrics import (
     EPSILON,
+    TRIM_POLICY,
     beat_alignment,
     contact_sliding_and_intervals,
     diversity,
@@ -35,7 +43,7 @@ from benchmark.scoring.intervals import subset_interval
 MIB_TO_MB = 2**20 / 1e6
 
 GROUPS = (MetricGroup("co-speech", "Co-speech characteristics"), MetricGroup("robot", "Robot motion quality"),
-          MetricGroup("efficiency", "Efficiency"))
+          MetricGroup("efficiency", "Efficiency"), MetricGroup("physical", "Physical feasibility"))
 
 _FIXED_BASE = {"bodies": "all 30 G1 bodies", "positions": "fixed base (root at the origin, unrotated)"}
 
@@ -86,11 +94,44 @@ def _mm(clip: ClipInput) -> dict[str, float]:
 
 
 def _ba(clip: ClipInput) -> dict[str, float]:
-    upper, trim = clip.upper_body, int(round(clip.beat.trim_s * clip.fps))
+    upper, trim = clip.upper_body, clip.beat.trim_frames(clip.fps)
     return {"ba": beat_alignment(clip.onsets, clip.fixed_prediction[:, upper], clip.fps, clip.mean_speed, clip.beat),
             "ref_ba": beat_alignment(clip.onsets, clip.fixed_reference[:, upper], clip.reference.fps,
                                      clip.mean_speed, clip.beat),
             "ba_frames": max(clip.frames - 2 * trim, 0)}
+
+
+def _ba_exclusion(run: ScoringRun) -> dict[str, Any]:
+    """Scored frames BA leaves out: the trimmed ends of every clip, and every frame of a clip without a BA
+    (shorter than the minimum length, or no onset in its window) on either side."""
+    frames, used = run.columns["frames"], run.columns["ba_frames"]
+    valid = np.isfinite(run.columns["ba"]) & np.isfinite(run.columns["ref_ba"])
+    total = int(frames.sum())
+    excluded = total - int(np.where(valid, used, 0).sum())
+    fps = run.clips[0].fps if run.clips else 30.0
+    return {"trim_policy": TRIM_POLICY, "min_frames": run.config.beat.min_frames(fps),
+            "frames_scored": total, "frames_excluded": excluded,
+            "share_excluded": round(excluded / total, 6) if total else None,
+            "clips_without_ba": int(np.count_nonzero(~valid)),
+            "clips_shorter_than_min": int(np.count_nonzero(frames < run.config.beat.min_frames(fps)))}
+
+
+def _ba_parameters(run: ScoringRun) -> dict[str, Any]:
+    return {**asdict(run.config.beat),
+            "onsets": "librosa.onset.onset_detect on the reference audio cut to each clip's BA window "
+                      "[trim_s, T/fps - trim_s)",
+            "normaliser": "training-split mean speed per body",
+            "mean_speed_m_s": [round(float(v), 6) for v in run.reference.mean_speed],
+            "weighting": "trimmed frames", **_ba_exclusion(run)}
+
+
+def _ba_note(run: ScoringRun) -> str:
+    e = _ba_exclusion(run)
+    share = 100.0 * (e["share_excluded"] or 0.0)
+    return (f"BA leaves out {e['frames_excluded']} of {e['frames_scored']} scored frames ({share:.1f}%): "
+            f"{run.config.beat.trim_s:g} s at each end of every clip ({e['trim_policy']}), and "
+            f"{e['clips_without_ba']} clips without a BA ({e['clips_shorter_than_min']} shorter than "
+            f"{e['min_frames']} frames)")
 
 
 def _jerk(clip: ClipInput) -> dict[str, float]:
@@ -106,6 +147,47 @@ def _foot(clip: ClipInput) -> dict[str, float]:
 def _slide(clip: ClipInput) -> dict[str, float]:
     value, intervals = contact_sliding_and_intervals(clip.world_prediction.sole_points, clip.fps, clip.contact)
     return {"contact_sliding": value, "contact_intervals": intervals}
+
+
+# --- physical feasibility ---------------------------------------------------------------------------------
+
+def _frame_share(flags: np.ndarray, defined: np.ndarray) -> float:
+    count = int(np.count_nonzero(defined))
+    return float(np.count_nonzero(flags & defined)) / count if count else float("nan")
+
+
+def _zmp_outside(series: PhysicalSeries) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame: ZMP outside the support polygon (margin < 0; no support or a pulling floor is -inf, so
+    outside), and whether the margin is defined (not NaN)."""
+    margin = np.asarray(series.zmp_margin_m, dtype=np.float64)
+    return margin < 0.0, ~np.isnan(margin)
+
+
+def _over_limit(series: PhysicalSeries) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame: some joint above its motor's torque or speed limit (ratio > 1), and whether every ratio of
+    the frame is finite (a joint without a motor in the table, NaN throughout, is left out of both)."""
+    ratios = np.concatenate([np.asarray(series.torque_ratio, np.float64),
+                             np.asarray(series.velocity_ratio, np.float64)], axis=1)
+    ratios = ratios[:, ~np.all(np.isnan(ratios), axis=0)]
+    return np.any(ratios > 1.0, axis=1), np.all(np.isfinite(ratios), axis=1)
+
+
+def _physical(flag, name: str, weight: str):
+    """Per-clip share of frames flagged by ``flag`` for prediction and reference, over the frames where both
+    are defined (their count is the weight)."""
+
+    def per_clip(clip: ClipInput) -> dict[str, float]:
+        pred, pred_defined = flag(clip.physical_prediction)
+        ref, ref_defined = flag(clip.physical_reference)
+        defined = pred_defined & ref_defined
+        return {name: _frame_share(pred, defined), f"ref_{name}": _frame_share(ref, defined),
+                weight: int(np.count_nonzero(defined))}
+
+    return per_clip
+
+
+def _dynamics_parameters(value: str):
+    return lambda run: {**run.config.dynamics.to_dict(), "value": value, "weighting": "frames defined in both"}
 
 
 # --- efficiency ---------------------------------------------------------------------------------------------
@@ -165,12 +247,7 @@ for _metric in (
     Metric("delta_ba", "ΔBA", "co-speech", "lower", "", 3,
            "absolute gap between the prediction's and the reference's beat alignment (score in [0, 1]), "
            "weighted by trimmed frames",
-           Gap("ba", "ref_ba", "ba_frames", "ba", parameters=lambda run: {
-               **asdict(run.config.beat), "onsets": "librosa.onset.onset_detect on the reference audio",
-               "normaliser": "training-split mean speed per body",
-               "mean_speed_m_s": [round(float(v), 6) for v in run.reference.mean_speed],
-               "weighting": "trimmed frames"}),
-           _ba),
+           Gap("ba", "ref_ba", "ba_frames", "ba", parameters=_ba_parameters, note=_ba_note), _ba),
     Metric("delta_jerk", "ΔJerk", "robot", "lower", "m/s^3", 3,
            "absolute gap between the mean jerk magnitude (m/s^3) of the predictions and of the references over "
            "valid frame-body pairs, world positions",
@@ -197,5 +274,18 @@ for _metric in (
     Metric("peak_ram_delta_mb", "Peak RAM Δ", "efficiency", "lower", "MB", 0,
            "peak system-memory use during the request window above the idle baseline (MB = 10^6 bytes)",
            DatasetLevel(_efficiency("peak_used_increase_mib", "peak_ram_mib", MIB_TO_MB))),
+    Metric("zmp_outside", "ZMP out", "physical", "lower", "", 3,
+           "share of frames (0-1) whose zero-moment point (from inverse dynamics of the floating base) is outside "
+           "the support polygon of the feet in contact, no support counted as outside; frame-weighted",
+           WeightedMean("zmp_outside", "zmp_frames", reference="ref_zmp_outside", statistic="zmp_outside",
+                        parameters=_dynamics_parameters("share of frames with ZMP margin < 0")),
+           _physical(_zmp_outside, "zmp_outside", "zmp_frames"), since=2),
+    Metric("over_limit", "Over limit", "physical", "lower", "", 3,
+           "share of frames (0-1) where some joint needs more torque (contact wrenches split between the feet) "
+           "or more speed than its G1 motor's limit; frame-weighted",
+           WeightedMean("over_limit", "limit_frames", reference="ref_over_limit", statistic="over_limit",
+                        parameters=_dynamics_parameters("share of frames with max_j |tau|/tau_max > 1 or "
+                                                        "max_j |v|/v_max > 1")),
+           _physical(_over_limit, "over_limit", "limit_frames"), since=2),
 ):
     register_metric(_metric)

@@ -4,11 +4,15 @@
 package).  Its metric parts are generated here from :data:`benchmark.scoring.METRIC_SET`; the rest (entry,
 dataset, encoder, ...) is the hand-written result format and is kept as it is:
 
-* ``properties.metrics``: every declared metric required, each pinned to its label, group, direction and
-  unit, with its definition (``description``) and display precision (``x-decimals``); any other key (an
-  extension metric) is accepted in the generic metric shape;
+* ``properties.metrics``: every declared metric pinned to its label, group, direction and unit, with its
+  definition (``description``), display precision (``x-decimals``) and the benchmark version that
+  introduced it (``x-since``); the version-1 metrics are required of every file, a later metric from its
+  version on (``allOf``: one ``if benchmark_version >= v`` rule per later version), so version-1 result
+  files still validate; any other key (an extension metric) is accepted in the generic metric shape;
+* ``properties.benchmark_version``: at most :data:`benchmark.scoring.BENCHMARK_VERSION`;
 * ``$defs.metric.properties.group``: the declared column groups, each with its ``title``;
-* ``$defs.statistics``: the means every declared gap metric is computed from.
+* ``$defs.statistics``: the means every declared gap metric (and every weighted mean with a reference) is
+  computed from, required by the same versions as their metrics.
 
 Regenerate after changing a declaration: ``python -m benchmark.scoring.schema``; ``--check`` exits 1 when
 the checked-in file is stale (the test suite runs the same check).
@@ -22,9 +26,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from benchmark.scoring.aggregation import Gap
+from benchmark.scoring.aggregation import recorded_statistic
 from benchmark.scoring.declaration import KEY, MetricRegistry
 from benchmark.scoring.metric_set import METRIC_SET
+from benchmark.scoring.score import BENCHMARK_VERSION
 
 #: The checked-in schema (package data of ``leaderboard``), found beside this package in the source tree.
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "leaderboard" / "schema" / "result.schema.json"
@@ -38,28 +43,58 @@ def metrics_schema(registry: MetricRegistry = METRIC_SET) -> dict[str, Any]:
         pinned = {"label": {"const": m.label}, "group": {"const": m.group}, "direction": {"const": m.direction},
                   "unit": {"const": m.unit}}
         properties[m.key] = {"title": m.label, "description": m.description, "x-decimals": m.decimals,
-                             "allOf": [{"$ref": "#/$defs/metric"}, {"properties": pinned}]}
+                             "x-since": m.since, "allOf": [{"$ref": "#/$defs/metric"}, {"properties": pinned}]}
     return {"type": "object",
-            "description": "One object per metric, in table order. The declared metrics are required and pinned "
-                           "to their label, group, direction and unit (x-decimals: places shown); any other "
-                           "key is an extension metric in the generic shape.",
-            "required": list(registry.keys()), "properties": properties,
+            "description": "One object per metric, in table order. The declared metrics are pinned to their "
+                           "label, group, direction and unit (x-decimals: places shown) and required from the "
+                           "benchmark version that introduced them (x-since); any other key is an extension "
+                           "metric in the generic shape.",
+            "required": [m.key for m in registry if m.since == 1], "properties": properties,
             "propertyNames": {"pattern": f"^{KEY.pattern}$"},
             "additionalProperties": {"$ref": "#/$defs/metric"}}
 
 
+def _statistics(registry: MetricRegistry, since: int | None = None) -> list[str]:
+    return [recorded_statistic(m.aggregate) for m in registry
+            if recorded_statistic(m.aggregate) is not None and (since is None or m.since == since)]
+
+
 def statistics_schema(registry: MetricRegistry = METRIC_SET) -> dict[str, Any]:
-    """``$defs.statistics``: the dataset means every declared gap metric is the difference of."""
-    names = [m.aggregate.statistic for m in registry if isinstance(m.aggregate, Gap)]
-    return {"type": "object", "required": names, "properties": {name: dict(_NUMBER_OR_NULL) for name in names},
+    """``$defs.statistics``: the dataset means the declared gap (and referenced mean) metrics come from; those of
+    version-1 metrics required."""
+    titles = {recorded_statistic(m.aggregate): m.label.removeprefix("Δ") + (f" ({m.unit})" if m.unit else "")
+              for m in registry if recorded_statistic(m.aggregate) is not None}
+    return {"type": "object", "required": _statistics(registry, 1),
+            "properties": {name: {**_NUMBER_OR_NULL, "title": title} for name, title in titles.items()},
             "propertyNames": {"pattern": f"^{KEY.pattern}$"}, "additionalProperties": dict(_NUMBER_OR_NULL)}
+
+
+def version_rules(registry: MetricRegistry = METRIC_SET) -> list[dict[str, Any]]:
+    """One rule per benchmark version after 1 that introduced metrics: a file of that version or later has
+    them, and their statistics on both sides."""
+    rules = []
+    for version in sorted({m.since for m in registry if m.since > 1}):
+        keys = [m.key for m in registry if m.since == version]
+        sides = {"required": _statistics(registry, version)}
+        rules.append({
+            "if": {"required": ["benchmark_version"], "properties": {"benchmark_version": {"minimum": version}}},
+            "then": {"properties": {"metrics": {"required": keys},
+                                    "statistics": {"properties": {"prediction": sides, "reference": sides}}}},
+            "description": f"benchmark version {version} added {', '.join(keys)}"})
+    return rules
 
 
 def result_schema(template: dict[str, Any], registry: MetricRegistry = METRIC_SET) -> dict[str, Any]:
     """``template`` (the result schema) with its metric parts generated from ``registry``."""
     schema = json.loads(json.dumps(template))
     schema["properties"]["metrics"] = metrics_schema(registry)
+    schema["properties"]["benchmark_version"]["maximum"] = BENCHMARK_VERSION
     schema["$defs"]["statistics"] = statistics_schema(registry)
+    rules = version_rules(registry)
+    if rules:
+        schema["allOf"] = rules
+    else:
+        schema.pop("allOf", None)
     schema["$defs"]["metric"]["properties"]["group"] = {"oneOf": [{"const": g.key, "title": g.title}
                                                                   for g in registry.groups]}
     schema["$defs"]["metric"]["properties"]["unit"] = {"type": "string", "maxLength": 32,

@@ -10,7 +10,12 @@ Protocol (benchmark version :data:`BENCHMARK_VERSION`, all of it recorded in the
   frame-body pairs); C-Slide: the mean over all contact intervals; MM: the mean over inputs;
 * ΔDiv, ΔBA, ΔJerk: absolute gaps between the prediction's and the reference's dataset values on the same
   frames (the reference statistics are stored beside them);
-* BA normalises body speeds by the training split's mean speed per upper-body body;
+* BA normalises body speeds by the training split's mean speed per upper-body body (a dataset without a
+  ``train`` split is refused); onsets are detected on each scored clip's audio cut to its BA window
+  (``trim_s`` from either end, as EMAGE cuts it), and the frames left out of BA are reported;
+* physical feasibility (benchmark v2): per frame the ZMP's margin to the support polygon and each joint's
+  torque and speed against its motor limit (:mod:`beat2g1.dynamics`), for the prediction and, recorded
+  beside it, the reference;
 * intervals: cluster bootstrap over takes (per-clip metrics and gaps, paired), repeated half-size clip
   subsets (FGD).
 
@@ -32,18 +37,23 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from beat2g1.beat2 import Audio
 from beat2g1.dataset import Dataset, open_dataset
+from beat2g1.dynamics import DynamicsConfig
 from beat2g1.motion import RobotMotion
 from beat2g1.motion.contact import ContactDetector
 from beat2g1.robot import G1, load_g1
-from benchmark.metrics import BeatAlignmentConfig, audio_onsets
-from benchmark.scoring.aggregation import FRAMES, Gap, ScoringRun
+from benchmark.metrics import BeatAlignmentConfig, clip_onsets
+from benchmark.scoring.aggregation import FRAMES, ScoringRun, recorded_statistic
 from benchmark.scoring.clip_scores import ClipInput, mean_body_speeds
 from benchmark.scoring.declaration import Metric
 from benchmark.scoring.metric_set import METRIC_SET
 from benchmark.submission import MIN_SAMPLES_FOR_MM, Submission, open_submission, retarget_record, validate
 
-BENCHMARK_VERSION = 1
+#: Version 2: the physical-feasibility metrics; BA onsets detected on the trimmed audio (BA version 2).
+BENCHMARK_VERSION = 2
+#: The split whose motion gives BA's speed normaliser.
+TRAIN_SPLIT = "train"
 
 
 class ScoreError(ValueError):
@@ -65,6 +75,7 @@ class ScoreConfig:
     level: float = 0.95
     beat: BeatAlignmentConfig = field(default_factory=BeatAlignmentConfig)
     contact: ContactDetector = field(default_factory=ContactDetector)
+    dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)
 
 
 @dataclass(frozen=True)
@@ -73,8 +84,13 @@ class ReferenceData:
 
     Attributes:
         dataset: the whole dataset; ``split`` the evaluated selection.
-        motions, onsets, takes: per clip id of the split: reference motion, speech onsets (s), take id.
+        motions, onsets, takes: per clip id of the split: reference motion, speech onsets (s) over the whole
+            reference length (:func:`benchmark.metrics.clip_onsets`), take id.
         mean_speed: ``(J,)`` training-split mean speed (m/s) of :attr:`upper_body` bodies (BA normaliser).
+        audio: per clip id, its speech audio (onsets of a shorter common prefix are detected from it).
+        beat: the BA parameters the onsets were detected with.
+        physical: reference physical series per ``(clip id, frames)``, filled on first use
+            (:attr:`ClipInput.physical_reference`) and shared by every entry scored on this reference.
     """
 
     dataset: Dataset
@@ -85,23 +101,48 @@ class ReferenceData:
     speakers: Mapping[str, str]
     mean_speed: np.ndarray
     upper_body: np.ndarray
+    audio: Mapping[str, Audio] = field(default_factory=dict)
+    beat: BeatAlignmentConfig = field(default_factory=BeatAlignmentConfig)
+    physical: dict = field(default_factory=dict)
+
+    def onsets_for(self, clip_id: str, frames: int) -> np.ndarray:
+        """Onsets (s) of ``clip_id`` scored over its first ``frames`` frames: detected on that prefix's BA
+        window of the audio (the stored ones when ``frames`` is the reference's length)."""
+        motion = self.motions[clip_id]
+        if frames == motion.num_frames or clip_id not in self.audio:
+            return self.onsets[clip_id]
+        audio = self.audio[clip_id]
+        return clip_onsets(audio.samples, audio.sample_rate, frames, motion.fps, self.beat)
 
 
 def prepare_reference(dataset: Dataset | str | os.PathLike[str], config: ScoreConfig = ScoreConfig(),
                       robot: G1 | None = None) -> ReferenceData:
-    """Load the evaluated split's reference motions and onsets and the BA normaliser of the training split."""
+    """Load the evaluated split's reference motions and onsets and the BA normaliser of the training split.
+
+    Raises:
+        ScoreError: the dataset has no ``config.split`` or no ``train`` split (BA's speed normaliser is the
+            training split's mean body speed), naming the dataset, the splits it has and the fix.
+    """
     robot = robot or load_g1()
     whole = dataset if isinstance(dataset, Dataset) else open_dataset(dataset)
+    for needed, why in ((config.split, "the evaluated split (--split)"),
+                        (TRAIN_SPLIT, "BA normalises body speeds by the training split's mean speed")):
+        if needed not in whole.splits:
+            raise ScoreError(f"{whole.root}: the dataset has no {needed!r} split ({why}); it has "
+                             f"{', '.join(whole.splits) or 'none'}. Score against a dataset built with train and "
+                             f"{config.split} takes (`beat2g1 build` over a corpus whose split CSV has both)")
     chosen = whole.split(config.split)
     upper = np.array([robot.body_index(name) for name in config.beat.bodies])
-    motions, onsets, takes, speakers = {}, {}, {}, {}
+    motions, onsets, takes, speakers, audio = {}, {}, {}, {}, {}
     for clip in chosen:
         motions[clip.clip_id] = RobotMotion.from_qpos(clip.qpos, clip.fps)
-        onsets[clip.clip_id] = audio_onsets(clip.audio.samples, clip.audio.sample_rate, config.beat)
+        audio[clip.clip_id] = clip.audio
+        onsets[clip.clip_id] = clip_onsets(clip.audio.samples, clip.audio.sample_rate, clip.num_frames, clip.fps,
+                                           config.beat)
         takes[clip.clip_id], speakers[clip.clip_id] = clip.take, clip.speaker
-    training = [RobotMotion.from_qpos(clip.qpos, clip.fps) for clip in whole.split("train")]
+    training = [RobotMotion.from_qpos(clip.qpos, clip.fps) for clip in whole.split(TRAIN_SPLIT)]
     return ReferenceData(whole, chosen, motions, onsets, takes, speakers,
-                         mean_body_speeds(training, upper, robot), upper)
+                         mean_body_speeds(training, upper, robot), upper, audio, config.beat)
 
 
 def submission_sha256(submission: Submission) -> str:
@@ -180,8 +221,10 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
     clips, rows = [], []
     for clip_id in clip_ids:
         pred = load(clip_id, primary)
-        clip = ClipInput(clip_id, pred, reference.motions[clip_id], reference.onsets[clip_id], reference.mean_speed,
-                         reference.upper_body, robot, config.beat, config.contact, samples_of(clip_id, pred))
+        frames = min(pred.num_frames, reference.motions[clip_id].num_frames)
+        clip = ClipInput(clip_id, pred, reference.motions[clip_id], reference.onsets_for(clip_id, frames),
+                         reference.mean_speed, reference.upper_body, robot, config.beat, config.contact,
+                         samples_of(clip_id, pred), config.dynamics, reference.physical)
         row = {FRAMES: clip.frames}
         for metric in per_clip:
             row.update(metric.clip_values(clip))
@@ -193,9 +236,9 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
     run = ScoringRun(config, reference, clips, np.array([reference.takes[c] for c in clip_ids]), columns, encoder,
                      robot, submission, efficiency)
     metrics = {m.key: m.entry(m.aggregate.score(run), BENCHMARK_VERSION) for m in declared}
-    gaps = [m.aggregate for m in declared if isinstance(m.aggregate, Gap)]
-    means = [gap.statistics(run) for gap in gaps]
-    statistics = {side: {gap.statistic: mean[k] for gap, mean in zip(gaps, means, strict=True)}
+    sided = [m.aggregate for m in declared if recorded_statistic(m.aggregate) is not None]
+    means = [aggregate.statistics(run) for aggregate in sided]
+    statistics = {side: {recorded_statistic(a): mean[k] for a, mean in zip(sided, means, strict=True)}
                   for k, side in enumerate(("prediction", "reference"))}
     record = _record(submission, reference, encoder, config, entry_id, kind, clip_ids, run.clips, retargeter,
                      metrics, statistics)

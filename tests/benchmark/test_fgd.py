@@ -16,13 +16,16 @@ from beat2g1.dataset import MANIFEST_NAME, open_dataset
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
 from benchmark.fgd import (
+    OFFICIAL_ENCODER_KEY,
     EncoderConfig,
     SkeletonConv,
     TrainingRecipe,
+    encoder_warning,
     load_encoder,
     neighbourhood_mask,
     node_features,
     num_windows,
+    official_encoder_sha256,
     train_encoder,
     tree_distances,
     windows,
@@ -240,3 +243,43 @@ def test_bad_files_raise_value_error_naming_the_file(trained, tmp_path):
         assert str(tmp_path / name) in str(error.value), name
     with pytest.raises(ValueError, match="format version 99"):
         load_encoder(tmp_path / "version.safetensors")
+
+
+# --- the official encoder ------------------------------------------------------------------------------------
+
+
+def _dataset_naming(tmp_path, dataset_dir, entry):
+    manifest = json.loads((dataset_dir / MANIFEST_NAME).read_text())
+    if entry is not None:
+        manifest[OFFICIAL_ENCODER_KEY] = entry
+    (tmp_path / MANIFEST_NAME).write_text(json.dumps(manifest))
+    return tmp_path
+
+
+def test_official_encoder_is_read_from_the_manifest_and_a_bad_entry_is_refused(dataset_dir, tmp_path):
+    assert official_encoder_sha256(_dataset_naming(tmp_path, dataset_dir, None)) is None
+    assert official_encoder_sha256(_dataset_naming(tmp_path, dataset_dir, {"sha256": "ab" * 32})) == "ab" * 32
+    for bad in ({"sha256": "AB" * 32}, {"sha256": "ab"}, "ab" * 32, {}):
+        with pytest.raises(ValueError, match="field 'fgd_encoder'") as error:
+            official_encoder_sha256(_dataset_naming(tmp_path, dataset_dir, bad))
+        assert str(tmp_path / MANIFEST_NAME) in str(error.value)
+    with pytest.raises(ValueError, match="cannot read the dataset manifest"):
+        official_encoder_sha256(tmp_path / "missing")
+
+
+def test_score_warns_when_the_encoder_is_not_the_official_one(trained, dataset_dir, tmp_path, capsys):
+    from benchmark.scoring.cli import _encoder
+
+    path, encoder = trained
+    other = "0" * 64
+    assert encoder_warning(_dataset_naming(tmp_path, dataset_dir, None), path, encoder.sha256) is None
+    assert encoder_warning(_dataset_naming(tmp_path, dataset_dir, {"sha256": encoder.sha256}), path,
+                           encoder.sha256) is None
+    args = argparse.Namespace(encoder=str(path), dataset=str(tmp_path))
+    assert _encoder(args).sha256 == encoder.sha256
+    assert capsys.readouterr().err == ""  # the official file: no warning
+    _dataset_naming(tmp_path, dataset_dir, {"sha256": other})
+    assert _encoder(args).sha256 == encoder.sha256  # a warning, never a refusal
+    err = capsys.readouterr().err
+    assert err.startswith(f"warning: {path}:") and encoder.sha256[:12] in err and other[:12] in err
+    assert "not the official one" in err and "--encoder PATH" in err

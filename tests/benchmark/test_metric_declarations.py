@@ -101,7 +101,8 @@ def test_a_registered_metric_is_scored_validated_and_shown(toy, dataset, referen
         result = score_to_file(tmp_path / name, reference, WindowStatistics(), tmp_path / "results" / f"{name}.json",
                                FAST, previews=0, entry_id=name, kind="baseline")
         records.append(json.loads((tmp_path / "results" / f"{name}.json").read_text()))
-        assert result.per_clip.column_names[-1] == "contact_intervals"  # values before weights, as before
+        assert result.per_clip.column_names[-5:] == ["ba_frames", "jerk_pairs", "contact_intervals", "zmp_frames",
+                                                     "limit_frames"]  # values before weights, as before
     gt = records[0]
     assert list(gt["metrics"]) == list(METRIC_SET.keys()) and list(gt["metrics"])[-1] == "root_height"
     entry = gt["metrics"]["root_height"]
@@ -138,3 +139,32 @@ def test_a_metric_whose_per_clip_returns_other_columns_is_named(dataset, referen
                           tmp_path / "r.json", FAST, previews=0)
     finally:
         unregister_metric(broken.key)
+
+
+def test_metrics_of_a_later_version_are_required_from_that_version_on():
+    """The physical-feasibility metrics (benchmark v2) are required of v2 files only: a stored v1 file (written by
+    the code before them) still validates; the same file claiming v2 names what it lacks."""
+    from leaderboard.schema import validate
+
+    from ..leaderboard.conftest import STORED_V1
+
+    since = {m.key: m.since for m in METRIC_SET}
+    assert since["zmp_outside"] == since["over_limit"] == 2 and since["fgd"] == 1
+    assert [g.title for g in METRIC_SET.groups][-1] == "Physical feasibility"
+    paper = ["fgd", "delta_div", "mm", "delta_ba", "delta_jerk", "foot_error", "contact_sliding", "ms_per_frame",
+             "peak_ram_delta_mb"]
+    assert list(METRIC_SET.keys())[:9] == paper  # the paper's Table I columns, unchanged and first
+    stored = json.loads(STORED_V1.read_text())
+    assert stored["benchmark_version"] == 1 and validate(stored) == []
+    claimed = {**stored, "benchmark_version": 2}
+    fields = {p.field for p in validate(claimed)}
+    assert {"metrics.zmp_outside", "metrics.over_limit", "statistics.prediction.zmp_outside",
+            "statistics.reference.over_limit"} <= fields
+    assert "benchmark_version" in {p.field for p in validate({**stored, "benchmark_version": 3})}
+
+
+def test_a_weighted_mean_records_a_reference_only_with_its_statistic():
+    with pytest.raises(ValueError, match="give reference and statistic together"):
+        WeightedMean("x", reference="ref_x")
+    both = WeightedMean("x", "frames", reference="ref_x", statistic="x")
+    assert both.value_columns() == ("x", "ref_x") and both.weight_columns() == ("frames",)

@@ -5,6 +5,7 @@ import pytest
 
 from beat2g1.motion import RobotMotion
 from benchmark.metrics import (
+    beat_alignment,
     contact_sliding,
     diversity,
     fixed_base_positions,
@@ -134,3 +135,90 @@ def test_motion_beats_on_audio_onsets_score_near_the_maximum():
     assert aligned > 0.97
     off = beat_alignment(onsets + 0.4, positions, fps, mean_speed)  # half a period late
     assert off < 0.6 * aligned  # onsets ~0.37 s (1.2 sigma) from the nearest beat: exp(-0.76) ~ 0.47
+
+
+def _speech_like(seconds: float, rate: int, seed: int) -> np.ndarray:
+    """Noise bursts of random length, loudness and spacing (a stand-in for syllables)."""
+    rng = np.random.default_rng(seed)
+    audio, t = np.zeros(int(seconds * rate), np.float32), 0.1
+    while t < seconds - 0.3:
+        length = int(rng.uniform(0.05, 0.25) * rate)
+        start = int(t * rate)
+        audio[start:start + length] = rng.normal(0, rng.uniform(0.05, 0.6), length) * np.hanning(length)
+        t += rng.uniform(0.15, 0.6)
+    return audio
+
+
+def _emage_ba(audio, rate, positions, fps, mean_speed, sigma=0.3, order=7, threshold=0.1, trim_s=2.0):
+    """EMAGE's BC re-derived from its description (shared/notes/metrics.md §2.1), without the 60-frame offset
+    quirk: onsets detected on the audio cut to [2 s, (T - 60) / 30 s); forward / central / backward velocity
+    differences; speed over the per-body mean speed; minima within +-order frames of the trimmed window above
+    the threshold; per body the mean over onsets of exp(-d^2 / (2 sigma^2)) to the nearest beat (0 without
+    beats); the mean over bodies.  Times are relative to the window start."""
+    import librosa
+    from scipy.signal import argrelextrema
+
+    frames, mask = len(positions), int(trim_s * fps)
+    cut = audio[int(trim_s * rate):int((frames - mask) / fps * rate)]
+    onsets = librosa.onset.onset_detect(y=cut, sr=rate, hop_length=512, units="time")
+    velocity = np.empty_like(positions)
+    velocity[0] = (positions[1] - positions[0]) * fps
+    velocity[-1] = (positions[-1] - positions[-2]) * fps
+    velocity[1:-1] = (positions[2:] - positions[:-2]) * fps / 2
+    window = (np.linalg.norm(velocity, axis=-1) / mean_speed)[mask:frames - mask]
+    per_body = []
+    for j in range(window.shape[1]):
+        minima = argrelextrema(window[:, j], np.less, order=order)[0]
+        beats = minima[window[minima, j] > threshold] / fps
+        if beats.size == 0:
+            per_body.append(0.0)
+            continue
+        per_body.append(np.mean([np.exp(-np.min((beats - b) ** 2) / (2 * sigma**2)) for b in onsets]))
+    return float(np.mean(per_body)), onsets
+
+
+def test_beat_alignment_equals_an_independent_rederivation_of_emage():
+    """The same positions and audio to the project's BA (onsets on the trimmed audio) and to the
+    re-derivation above: the same onsets (shifted by the 2 s cut) and the same score."""
+    from benchmark.metrics import clip_onsets
+
+    rate, fps = 16000, 30.0
+    for seed, frames in ((0, 360), (1, 450), (2, 135)):
+        audio = _speech_like(frames / fps, rate, seed)
+        rng = np.random.default_rng(seed)
+        t = np.arange(frames)[:, None] / fps
+        positions = np.stack([0.05 * np.sin(2 * np.pi * rng.uniform(0.5, 2.5, 7) * t + rng.uniform(0, 6, 7))
+                              + 0.01 * rng.normal(size=(frames, 7)) for _ in range(3)], axis=-1)
+        mean_speed = rng.uniform(0.2, 0.5, 7)
+        expected, emage_onsets = _emage_ba(audio, rate, positions, fps, mean_speed)
+        onsets = clip_onsets(audio, rate, frames, fps)
+        np.testing.assert_allclose(onsets - 2.0, emage_onsets, rtol=0, atol=1e-12)
+        assert beat_alignment(onsets, positions, fps, mean_speed) == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        if frames == 360:
+            assert 0.2 < expected < 1.0 and len(onsets) > 5  # a non-trivial case
+
+
+def test_onsets_change_when_detected_on_the_whole_clip():
+    """Why v2 detects on the trimmed audio: librosa normalises the onset envelope to the audio it is given, so
+    detecting on the whole clip and dropping the onsets outside the window gives another onset set."""
+    from benchmark.metrics import audio_onsets, clip_onsets
+
+    rate, fps, frames = 16000, 30.0, 900
+    audio = _speech_like(frames / fps, rate, 3)
+    audio[: 2 * rate] *= 8.0  # a loud first 2 s (cut off by the trim) rescales the whole-clip envelope
+    trimmed = clip_onsets(audio, rate, frames, fps)
+    whole = audio_onsets(audio, rate)
+    whole = whole[(whole >= 2.0) & (whole < (frames - 60) / fps)]
+    assert len(trimmed) != len(whole) or not np.allclose(trimmed, whole, atol=1e-9)
+
+
+def test_per_clip_trim_gives_the_minimum_length_it_implies():
+    from benchmark.metrics import BeatAlignmentConfig, clip_onsets
+
+    config = BeatAlignmentConfig()
+    assert config.trim_frames(30.0) == 60 and config.min_frames(30.0) == 135 and config.version == 2
+    rng = np.random.default_rng(0)
+    audio = _speech_like(6.0, 16000, 4)
+    assert clip_onsets(audio, 16000, 134, 30.0).size == 0
+    positions = rng.normal(size=(134, 2, 3))
+    assert np.isnan(beat_alignment(np.array([2.5]), positions, 30.0, np.ones(2)))

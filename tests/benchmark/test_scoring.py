@@ -244,3 +244,73 @@ def test_smplx_submission_is_retargeted_and_scored_with_its_config_recorded(tmp_
     retarget = record["entry"]["retarget"]
     assert retarget["preset"] == "default" and len(retarget["config_sha256"]) == 64
     assert record["metrics"]["delta_div"]["value"] is not None and record["metrics"]["foot_error"]["value"] < 0.05
+
+
+# --- benchmark v2: physical feasibility, BA windows, bad input ----------------------------------------------
+
+def test_ground_truth_scores_the_physical_metrics_as_its_reference(tmp_path, dataset, reference):
+    """Both physical metrics are scored with their interval, the reference's share recorded beside them (for
+    ground truth: the same number) and the dynamics configuration in their parameters."""
+    from beat2g1.dynamics import DynamicsConfig
+
+    write_ground_truth(dataset, tmp_path / "gt")
+    result = score_submission(tmp_path / "gt", reference, WindowStatistics(), FAST, kind="reference")
+    record, table = result.record, result.per_clip
+    assert record["benchmark_version"] == 2
+    for key, weight in (("zmp_outside", "zmp_frames"), ("over_limit", "limit_frames")):
+        metric = record["metrics"][key]
+        assert metric["group"] == "physical" and 0.0 <= metric["value"] <= 1.0, key
+        assert record["statistics"]["reference"][key] == metric["value"] == record["statistics"]["prediction"][key]
+        assert metric["interval"][0] <= metric["value"] <= metric["interval"][1]
+        assert metric["parameters"]["friction_mu"] == DynamicsConfig().friction_mu
+        shares = table.column(key).to_numpy()
+        weights = table.column(weight).to_numpy()
+        ok = np.isfinite(shares)
+        assert metric["value"] == pytest.approx((shares[ok] * weights[ok]).sum() / weights[ok].sum())
+        assert table.column(f"ref_{key}").to_pylist() == table.column(key).to_pylist()
+
+
+def test_beat_alignment_reports_the_frames_it_leaves_out(tmp_path, dataset, reference):
+    write_mean_pose(dataset, tmp_path / "mean")
+    result = score_submission(tmp_path / "mean", reference, WindowStatistics(), FAST)
+    ba, table = result.record["metrics"]["delta_ba"], result.per_clip
+    frames = table.column("frames").to_numpy()
+    valid = np.isfinite(table.column("ba").to_numpy()) & np.isfinite(table.column("ref_ba").to_numpy())
+    used = np.where(valid, table.column("ba_frames").to_numpy(), 0).sum()
+    p = ba["parameters"]
+    assert (p["trim_policy"], p["min_frames"], p["version"]) == ("per clip", 135, 2)
+    assert p["frames_scored"] == frames.sum() and p["frames_excluded"] == frames.sum() - used
+    assert p["share_excluded"] == pytest.approx(p["frames_excluded"] / frames.sum(), abs=1e-6)
+    assert p["clips_shorter_than_min"] == np.count_nonzero(frames < 135) and p["clips_without_ba"] >= \
+        p["clips_shorter_than_min"]
+    assert f"leaves out {p['frames_excluded']} of {p['frames_scored']} scored frames" in ba["note"]
+
+
+def test_onsets_are_detected_on_each_clips_ba_window(dataset, reference):
+    from benchmark.metrics import clip_onsets
+
+    clip = max(dataset.split("val"), key=lambda c: c.num_frames)
+    stored = reference.onsets[clip.clip_id]
+    assert np.array_equal(stored, clip_onsets(clip.audio.samples, clip.audio.sample_rate, clip.num_frames, clip.fps))
+    assert stored.size and stored.min() >= 2.0 and stored.max() < (clip.num_frames - 60) / clip.fps
+    shorter = reference.onsets_for(clip.clip_id, clip.num_frames - 1)  # a prediction one frame short
+    assert np.array_equal(shorter, clip_onsets(clip.audio.samples, clip.audio.sample_rate, clip.num_frames - 1,
+                                               clip.fps))
+
+
+def test_a_dataset_without_a_train_split_is_refused_by_name(tmp_path, dataset):
+    """BA's speed normaliser is the train split's mean speed: a val-only dataset is a usage error, no traceback."""
+    from beat2g1.dataset import build_manifest, load_manifest, write_manifest, write_shards
+
+    out = tmp_path / "val-only"
+    shards = write_shards(list(dataset.split("val")), out)
+    manifest = load_manifest(dataset.root)
+    write_manifest(out, build_manifest(out, shards, dataset_version=manifest.dataset_version,
+                                       code_version=manifest.code_version,
+                                       robot_asset_sha256=manifest.robot_asset_sha256,
+                                       body_model_sha256=manifest.body_model_sha256,
+                                       stage_configs=manifest.stage_configs, split=manifest.split))
+    with pytest.raises(ScoreError, match=r"no 'train' split .*it has val"):
+        prepare_reference(out, FAST)
+    with pytest.raises(ScoreError, match=r"no 'test' split \(the evaluated split"):
+        prepare_reference(dataset, ScoreConfig(split="test"))

@@ -43,9 +43,12 @@ def test_defaults_load_and_every_threshold_has_exactly_one_rule(config):
     assert all(rule.column == rule.name == f"{rule.filter}.{rule.key}" for rule in all_rules())
     assert config.self_collision.collision_fraction == math.inf
     assert config.high_frequency.cutoff_hz == 6.0
-    # The reference configuration's hash (outputs of earlier builds record it): the declarations moved
-    # into the filter modules without changing one value.
-    assert config.sha256 == "3554c44d56ee8a6a630658f94c9e8c5f7985deaa9a71cfbf3655129e15401c7e"
+    # The reference configuration's hash (outputs of builds record it): 3554c44d... before the balance and
+    # torque filters (issue 16) were added, 8d9e6223... with them as first added; then the speed check moved
+    # from joint_continuity (max_jump_rad 0.5 -> 1.25, max_speed_rad_s 15 -> inf) to the torque filter's
+    # per-motor velocity_peak_ratio rule (1.0), whose over_limit_share rule went (implied by the two peaks).
+    assert config.joint_continuity.max_speed_rad_s == math.inf and config.torque.velocity_peak_ratio == 1.0
+    assert config.sha256 == "4040380eb320d3480c5067e0cdcbc088be6bc654e8f7b82313a4d49904afe3e1"
 
 
 def test_defaults_toml_is_generated_from_the_declarations():

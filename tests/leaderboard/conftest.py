@@ -24,7 +24,11 @@ CLIPS = "d" * 64
 METRICS = declared_columns()
 #: Fixture values of the paper's metrics (a metric declared later gets 1.0).
 DEFAULT_VALUES = {"fgd": 2.5, "delta_div": 0.3, "mm": 1.5, "delta_ba": 0.1, "delta_jerk": 9.0, "foot_error": 0.008,
-                  "contact_sliding": 0.05, "ms_per_frame": 6.0, "peak_ram_delta_mb": 1800.0}
+                  "contact_sliding": 0.05, "ms_per_frame": 6.0, "peak_ram_delta_mb": 1800.0, "zmp_outside": 0.05,
+                  "over_limit": 0.1}
+#: A result file written by benchmark version 1 (the pristine code before the physical metrics): ``beat2g1
+#: score`` of the mean-pose baseline on the sample build, with a stand-in FGD encoder (sha256 ``f...f``).
+STORED_V1 = Path(__file__).parent / "data" / "v1" / "mean-pose-v1.json"
 
 
 def metric(key: str, value: float | None) -> dict[str, Any]:
@@ -84,8 +88,8 @@ def result_document(entry_id: str, *, kind: str = "submission", method: str | No
                      "frames_scored": 1600 if complete else 800, "fraction": 1.0 if complete else 0.5,
                      "complete": complete},
         "metrics": {c.key: metric(c.key, vals.get(c.key, 1.0)) for c in METRICS},
-        "statistics": {"prediction": {"div": 0.41, "ba": 0.23, "jerk": 12.0},
-                       "reference": {"div": 0.40, "ba": 0.25, "jerk": 8.0}},
+        "statistics": {"prediction": {"div": 0.41, "ba": 0.23, "jerk": 12.0, "zmp_outside": 0.05, "over_limit": 0.1},
+                       "reference": {"div": 0.40, "ba": 0.25, "jerk": 8.0, "zmp_outside": 0.0, "over_limit": 0.0}},
         "code": {"beat2g1_version": "0.1.0", "git_commit": None, "python": "3.11.7", "numpy": "2.1",
                  "torch": None, "platform": "Linux-x86_64"},
         "per_clip": {"file": f"{entry_id}.clips.parquet", "sha256": "0" * 64},

@@ -181,7 +181,7 @@ def test_an_extension_metric_in_a_result_file_gets_a_column_in_its_group(results
     head = html.split("</thead>")[0]
     keys = [k.split('"')[0] for k in head.split('data-key="')[1:]]
     assert keys == ["method", "fgd", "delta_div", "mm", "delta_ba", "delta_jerk", "foot_error", "contact_sliding",
-                    "root_height", "ms_per_frame", "peak_ram_delta_mb"]
+                    "root_height", "ms_per_frame", "peak_ram_delta_mb", "zmp_outside", "over_limit"]
     assert '<th colspan="4" class="sep" scope="colgroup">Robot motion quality</th>' in head
     (rows,) = boards(report.index).values()
     assert marks(rows, "root_height") == {"with-extra": "best", "plain": None}
@@ -191,3 +191,43 @@ def test_an_extension_metric_in_a_result_file_gets_a_column_in_its_group(results
     assert by_id["with-extra"]["root_height"] == "0.75" and by_id["plain"]["root_height"] == ""
     page = (tmp_path / "site" / "entries" / "with-extra.html").read_text(encoding="utf-8")
     assert "<b>Root z</b>" in page and "Root z" not in (tmp_path / "site" / "entries" / "plain.html").read_text()
+
+
+def test_a_stored_version_1_result_loads_and_is_grouped_apart(tmp_path):
+    """A result file written by benchmark v1 (no physical-feasibility metrics, BA v1) still validates and
+    renders, in its own group after the v2 one; its cells of the v2 columns are empty, never zero."""
+    import shutil
+
+    from .conftest import STORED_V1
+
+    results = tmp_path / "results"
+    (results / "v1").mkdir(parents=True)
+    for path in (STORED_V1, STORED_V1.with_name("mean-pose-v1.clips.parquet")):
+        shutil.copyfile(path, results / "v1" / path.name)
+    write_result(results, "sgdit", method="SGDiT", benchmark_version=2)
+    report = build_site(results, tmp_path / "site")
+    assert report.ok and not report.warnings, (report.skipped, report.warnings)
+    stored = json.loads(STORED_V1.read_text())
+    v1 = GroupKey(1, stored["encoder"]["sha256"], stored["dataset"]["manifest_sha256"], "val",
+                  stored["dataset"]["clip_ids_sha256"]).slug
+    assert list(boards(report.index)) == [SLUG_V2, v1]
+    ((entry, _, cells),) = boards(report.index)[v1]
+    assert entry == "mean-pose-v1" and "null" in cells["zmp_outside"] and "null" in cells["over_limit"]
+    page = (tmp_path / "site" / "entries" / "mean-pose-v1.html").read_text()
+    assert "benchmark v1" in page and "ZMP out" not in page and "ba-excluded" not in page
+    new = (tmp_path / "site" / "entries" / "sgdit.html").read_text()
+    assert "ZMP out" in new and "Over limit" in new
+
+
+def test_entry_page_reports_the_frames_beat_alignment_leaves_out(tmp_path):
+    from .conftest import result_document
+
+    document = result_document("sgdit", benchmark_version=2)
+    document["metrics"]["delta_ba"]["parameters"] = {
+        "trim_s": 2.0, "trim_policy": "per clip", "min_frames": 135, "frames_scored": 1600, "frames_excluded": 1000,
+        "share_excluded": 0.625, "clips_without_ba": 2, "clips_shorter_than_min": 2}
+    write_result(tmp_path / "results", "sgdit", document=document)
+    report = build_site(tmp_path / "results", tmp_path / "site")
+    page = (tmp_path / "site" / "entries" / "sgdit.html").read_text()
+    assert report.ok and "leaves out 1000 of 1600 scored val frames (62.5%)" in page
+    assert "2 clips without a BA (2 shorter than 135 frames)" in page

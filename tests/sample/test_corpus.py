@@ -8,12 +8,14 @@ import sys
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import AudioFileError, MotionFileError, TextGridError, discover, load_take
 from beat2g1.sample import (
     BROKEN_FILES,
     FLOOR_OFFSETS,
     MOTION_DEFECTS,
+    PHYSICAL_DEFECTS,
     SAMPLE_VERSION,
     SampleConfig,
     write_sample_corpus,
@@ -102,7 +104,7 @@ def measured(sample, loaded):
         positions = joint_fk(rest, take.motion.poses, take.motion.trans, z_up=True).positions
         result[take_id] = Measured(take, positions, meta[take_id], float(rest[J["left_ankle"], 1]
                                                                           - vertices[:, 1].min()))
-    assert len(result) == 13
+    assert len(result) == 11
     return result
 
 
@@ -323,10 +325,47 @@ def test_defects_are_present(sample, loaded):
     assert relative.std(axis=0).max() < 0.01  # the legs stay still relative to the pelvis
 
 
+def pelvis_ahead(p: np.ndarray) -> np.ndarray:
+    """(T,) horizontal distance (m) of the pelvis from the midpoint of the two ankles."""
+    return np.linalg.norm(p[:, J["pelvis"], :2] - p[:, ANKLES, :2].mean(axis=1), axis=1)
+
+
+def wrist_speed(take) -> np.ndarray:
+    """(T - 1, 2) angular speed (rad/s) of the left and right wrists' local rotations, frame to frame."""
+    rotvec = take.motion.poses.reshape(-1, 55, 3)[:, [J["left_wrist"], J["right_wrist"]]].astype(np.float64)
+    turns = Rotation.from_rotvec(rotvec[1:].reshape(-1, 3)).inv() * Rotation.from_rotvec(rotvec[:-1].reshape(-1, 3))
+    return turns.magnitude().reshape(-1, 2) * FPS
+
+
+def test_physical_defects_are_kinematically_clean(sample, loaded, measured):
+    """The lean: after its 1.2-1.6 s ramp the pelvis stays 27-36 cm from the ankles' midpoint (clean takes: within
+    16 cm, over the stance foot in a step) with both feet planted and the knees near straight.  The flaps: the
+    wrist turns at up to 27-29 rad/s frame to frame (clean takes: under 2 rad/s), over 22 rad/s for at most
+    3 frames at a time, twice in each of some 30 flaps, and never 1 rad in one frame."""
+    by_kind = {kind: take_id for take_id, (kind, _, _) in MOTION_DEFECTS.items()}
+    assert max(pelvis_ahead(m.p).max() for m in measured.values()) < 0.16
+    lean = joints(sample, loaded[by_kind["sustained_lean"]]).positions
+    ahead = pelvis_ahead(lean)[2 * FPS:]
+    assert 0.27 <= ahead.min() and ahead.max() <= 0.36
+    feet = lean[:, ANKLES + TOES, :2]
+    assert np.ptp(feet, axis=0).max() < 0.01                           # no step, no slide: planted throughout
+    assert np.percentile(knee_flexion(lean), 95) <= 25.5               # near straight, as in the clean takes
+    clean_speed = max(wrist_speed(m.take).max() for m in measured.values())
+    assert clean_speed < 2.0
+    speed = wrist_speed(loaded[by_kind["fast_wrists"]])
+    assert 27.0 <= speed.max() <= 29.0 and speed.max() < 1.0 * FPS   # at most 1 rad per frame
+    bursts = runs((speed > 22.0).any(axis=1))
+    assert len(bursts) >= 20 and all(b - a <= 3 for a, b in bursts)    # short bursts, many strokes
+
+
 def test_traits_and_expectations_are_recorded(sample, measured):
     out, _, _ = sample
     meta = json.loads((out / "beat2g1_sample.json").read_text())
-    assert meta["sample_version"] == SAMPLE_VERSION == 2
+    assert meta["sample_version"] == SAMPLE_VERSION == 3
+    defects = {t["id"]: t for t in meta["takes"] if "defect" in t}
+    assert {t["defect"]["kind"] for t in defects.values() if t["defect"]["only_that_filter"]} == PHYSICAL_DEFECTS
+    lean = next(t["motion"]["lean"] for t in defects.values() if t["defect"]["kind"] == "sustained_lean")
+    assert 0.30 <= lean["forward"] <= 0.34 and lean["start"] + lean["rise"] <= 1.6
     expectations = meta["trait_expectations"]
     assert {"knees", "steps", "pelvis_travel", "dip", "noise", "glitch", "floor_offset", "all"} <= set(expectations)
     assert "foot_contact" in expectations["steps"]["must_not"] and "ground" in expectations["glitch"]["must_not"]

@@ -1,0 +1,76 @@
+"""Balance filter: the centre of mass and the ZMP against the support polygon of the feet in contact.
+
+Per frame, from :func:`beat2g1.dynamics.physical_series` (pinocchio rnea on the clip's q, v, a with
+Savitzky–Golay differences on the configuration manifold; the toolkit's foot-contact detector):
+``c_t`` the signed margin (m, + inside) of the CoM ground projection to the support polygon, ``z_t``
+the same for the ZMP, ``pulling_t`` when the motion needs ``f_z <= 0`` from the floor.  Over the
+supported frames ``S`` (at least one foot in contact) of a ``T``-frame clip:
+
+* ``com_worst_outside_m = max(0, -min_{t in S} c_t)``; ``com_outside_share = |{t in S: c_t < 0}| / T``;
+* ``zmp_worst_outside_m = max(0, -min_{t in S, not pulling} z_t)``;
+  ``zmp_outside_share = |{t: z_t < 0}| / T`` (pulling and unsupported frames count as outside);
+* ``pulling_frames`` and ``unsupported_frames`` (no foot in contact; their margin is ``-inf``).
+
+A clip with no supported frame reports 0 m worst margins and shares of 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from beat2g1.dynamics import DynamicsConfig, physical_series
+from filters.clip import ClipKinematics
+from filters.config import Section
+from filters.registry import Filter, Parameter
+from filters.rules import Rule
+
+_DEFAULT = DynamicsConfig()
+
+
+def dynamics_config(section: Section) -> DynamicsConfig:
+    """The :class:`DynamicsConfig` of a ``[balance]`` or ``[torque]`` section (keys it lacks: defaults;
+    the contact detector is the toolkit's default, the one of ``[foot_contact]``'s defaults and C-Slide)."""
+    keys = section.keys()
+    return DynamicsConfig(**{k: section[k] for k in ("window_frames", "polynomial_order", "friction_mu") if k in keys})
+
+
+def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int | str]:
+    """Per-clip balance statistics (module docstring) under the ``[balance]`` parameters."""
+    series = physical_series(clip.motion, dynamics_config(section), clip.robot, torques=False, poses=clip.poses)
+    frames = series.num_frames
+    supported = series.contact.any(axis=1)
+    com = series.com_margin_m[supported]
+    zmp = series.zmp_margin_m[supported & ~series.pulling]
+    return {
+        "balance.com_worst_outside_m": float(max(0.0, -com.min(initial=np.inf))) if com.size else 0.0,
+        "balance.com_outside_share": float((com < 0.0).sum() / frames),
+        "balance.zmp_worst_outside_m": float(max(0.0, -zmp.min(initial=np.inf))) if zmp.size else 0.0,
+        "balance.zmp_outside_share": float((~(series.zmp_margin_m >= 0.0)).sum() / frames),
+        "balance.pulling_frames": int(series.pulling.sum()),
+        "balance.unsupported_frames": int((~supported).sum()),
+    }
+
+
+FILTER = Filter(
+    name="balance",
+    statistics=statistics,
+    parameters=(
+        Parameter("window_frames", _DEFAULT.window_frames, "frames", minimum=3,
+                  why="Savitzky-Golay window of the velocity/acceleration differences: 7 frames (0.23 s) with "
+                      "order 3 passes gestures (< 3 Hz) and cuts at 4.8 Hz the 30 fps noise a second "
+                      "difference amplifies ~900x"),
+        Parameter("polynomial_order", _DEFAULT.polynomial_order, "", minimum=2,
+                  why="cubic fit: exact for constant-jerk motion, so accelerations are unbiased"),
+    ),
+    rules=(
+        Rule("com_outside_share", 0.15, "1", "the centre of mass is outside the feet for too long (a sustained lean)",
+             why="PHUMA's static proxy (pelvis within 6 cm of the base of support) holds per frame; at step "
+                 "transitions the CoM of clean sample clips passes up to 11 cm outside the single support foot "
+                 "for at most 7.5 % of the frames, so the rule bounds the share (2x that) and not the worst frame; "
+                 "the sample's sustained_lean take measures 0.93-1, a real kick (PHUMA, single support) 0.23"),
+        Rule("zmp_outside_share", 0.2, "1", "the ZMP is outside the support polygon too often",
+             why="the ZMP of clean sample clips leaves the soles at step transitions for at most 7.5 % of the "
+                 "frames; outside for a fifth of the clip needs the robot to tip (sustained_lean: 0.93-1, the "
+                 "PHUMA kick: 0.27)"),
+    ),
+)
