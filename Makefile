@@ -31,9 +31,11 @@ perf: $(STAMP)
 	$(BIN)/python perf/segment.py
 	$(BIN)/python perf/retarget.py
 	$(BIN)/python perf/quality_filters.py
+	$(BIN)/python perf/dynamics.py
 	$(BIN)/python perf/pipeline.py
 	$(BIN)/python perf/score.py
 	$(BIN)/python perf/sgdit.py
+	$(BIN)/python perf/export.py
 
 clean:
 	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache

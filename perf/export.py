@@ -1,7 +1,9 @@
 """Export speed and memory: the whole dataset to mjlab at 50 fps (issue 17's figure: <= 10 s on 2 cores, memory flat
 in the number of clips), beside the same export of a quarter of the clips in the same run.
 
-    python perf/export.py DATASET_DIR
+    python perf/export.py [DATASET_DIR]
+
+Without DATASET_DIR it builds the sample corpus's dataset in a temporary folder first (not timed).
 """
 
 from __future__ import annotations
@@ -33,8 +35,22 @@ def run(dataset: str, clips: int) -> tuple[int, int, float, int]:
     return int(line[0]), int(line[1]), float(line[2]), int(line[3])
 
 
+def sample_dataset(root: Path) -> str:
+    """The sample corpus's dataset, built under ``root`` (the demo's inputs)."""
+    from beat2g1.pipeline import BuildConfig, build
+    from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+
+    corpus = write_sample_corpus(root / "sample")
+    build(corpus, root / "dataset", root / "sample" / BODY_MODEL_FILE, BuildConfig(), progress=False)
+    return str(root / "dataset")
+
+
 def main() -> None:
-    dataset = sys.argv[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        measure(sys.argv[1] if len(sys.argv) > 1 else sample_dataset(Path(tmp)))
+
+
+def measure(dataset: str) -> None:
     from beat2g1.dataset import open_dataset
 
     total = len(open_dataset(dataset))
