@@ -24,6 +24,7 @@ import functools
 import math
 
 import numpy as np
+from scipy.signal import savgol_coeffs
 
 from beat2g1.rotations import quat_wxyz_to_matrix
 
@@ -31,14 +32,12 @@ from beat2g1.rotations import quat_wxyz_to_matrix
 @functools.cache
 def savgol_coefficients(window: int, order: int) -> np.ndarray:
     """``(3, window, window)``: ``C[d, e, j]`` weights frame ``j`` of a window for the ``d``-th derivative
-    (per frame^d) at window position ``e`` of the least-squares polynomial of degree ``order``."""
-    offsets = np.arange(window)
+    (per frame^d) at window position ``e`` of the least-squares polynomial of degree ``order``
+    (:func:`scipy.signal.savgol_coeffs`; derivatives above ``order`` are 0)."""
     out = np.zeros((3, window, window))
-    for e in range(window):
-        vander = (offsets - e)[:, None] ** np.arange(order + 1)[None, :].astype(float)
-        pinv = np.linalg.pinv(vander)                           # (order+1, window)
-        for d in range(min(order, 2) + 1):
-            out[d, e] = math.factorial(d) * pinv[d]
+    for d in range(min(order, 2) + 1):
+        for e in range(window):
+            out[d, e] = savgol_coeffs(window, order, deriv=d, pos=e, use="dot")
     return out
 
 

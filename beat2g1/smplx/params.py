@@ -67,6 +67,7 @@ from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import Beat2Motion, FrameRateError, MotionFileError, NonFiniteFramesError, load_motion
 from beat2g1.beat2.motion import MIN_BETAS, MOTION_FPS, NUM_EXPRESSIONS, NUM_SMPLX_JOINTS
+from beat2g1.resampling import resampling_grid, slerp
 from beat2g1.smplx.kinematics import Y_UP_TO_Z_UP
 from beat2g1.smplx.model import BodyModel, rest_joints
 
@@ -83,7 +84,6 @@ DEFAULT_SPEAKER = "motions"
 RATE_KEYS = ("mocap_framerate", "mocap_frame_rate", "fps")
 POSE_WIDTH = 3 * NUM_SMPLX_JOINTS
 _SMPLH_WIDTH = 156
-_SNAP = 1e-6  # source positions this close to a whole frame copy that frame
 _READ_ERRORS = (zipfile.BadZipFile, EOFError, ValueError, OSError, zlib.error)
 _EXPORT = ("re-export the motion as .npz with poses (T, 156 or 165) + trans (T, 3) [+ betas, mocap_framerate] "
            "(AMASS) or transl + global_orient + body_pose [+ betas, hand/jaw/eye poses] (the smplx package)")
@@ -342,16 +342,6 @@ def z_up_to_y_up(global_orient: np.ndarray, trans: np.ndarray, pelvis: np.ndarra
     return rotation.as_rotvec(), (np.asarray(trans, dtype=np.float64) + pelvis) @ Y_UP_TO_Z_UP - pelvis
 
 
-def _sampling(frames: int, source_fps: float, target_fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Lower and upper source frames and the weight of the upper one for each output frame k / target_fps."""
-    count = int(np.floor((frames - 1) * target_fps / source_fps + 1e-9)) + 1
-    position = np.arange(count) * source_fps / target_fps
-    nearest = np.rint(position)
-    position = np.where(np.abs(position - nearest) <= _SNAP, nearest, position)
-    lower = np.minimum(np.floor(position).astype(np.int64), frames - 1)
-    return lower, np.minimum(lower + 1, frames - 1), position - lower
-
-
 def resample(poses: np.ndarray, trans: np.ndarray, source_fps: float, target_fps: float = MOTION_FPS,
              expressions: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Resample axis-angle ``poses`` ``(T, 3J)`` (slerp per joint) and ``trans`` ``(T, 3)`` (and ``expressions``,
@@ -372,12 +362,11 @@ def resample(poses: np.ndarray, trans: np.ndarray, source_fps: float, target_fps
         raise ValueError(f"resample: rates must be > 0, got {source_fps} and {target_fps}")
     if source_fps == target_fps:
         return poses, trans, expressions
-    lower, upper, weight = _sampling(frames, float(source_fps), float(target_fps))
+    lower, upper, weight = resampling_grid(frames, float(source_fps), float(target_fps))
     joints = poses.reshape(frames, -1, 3).astype(np.float64)
     a, b = joints[lower], joints[upper]
-    start = Rotation.from_rotvec(a.reshape(-1, 3))
-    step = (start.inv() * Rotation.from_rotvec(b.reshape(-1, 3))).as_rotvec()
-    slerped = (start * Rotation.from_rotvec(step * np.repeat(weight, a.shape[1])[:, None])).as_rotvec()
+    slerped = slerp(Rotation.from_rotvec(a.reshape(-1, 3)), Rotation.from_rotvec(b.reshape(-1, 3)),
+                    np.repeat(weight, a.shape[1])).as_rotvec()
     on_frame = weight == 0.0
     slerped = np.where(on_frame[:, None, None], a, slerped.reshape(a.shape)).reshape(len(lower), -1)
 
