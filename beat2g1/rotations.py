@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 def quat_wxyz_to_matrix(quat: np.ndarray) -> np.ndarray:
@@ -38,9 +37,26 @@ def quat_wxyz_to_matrix(quat: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat_wxyz(matrix: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` -> unit quaternions ``(..., 4)`` wxyz with ``w >= 0``."""
-    flat = np.asarray(matrix, dtype=np.float64).reshape(-1, 3, 3)
-    quat = Rotation.from_matrix(flat).as_quat(scalar_first=True)
+    """Rotation matrices ``(..., 3, 3)`` -> unit quaternions ``(..., 4)`` wxyz with ``w >= 0``.
+
+    Shepperd's method: of ``4w^2 = 1 + tr R``, ``4x^2 = 1 + R00 - R11 - R22``, ... the largest gives one
+    component, the off-diagonal sums and differences the others (no division by a small number); normalised.
+    """
+    m = np.asarray(matrix, dtype=np.float64).reshape(-1, 3, 3)
+    m00, m01, m02 = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    m10, m11, m12 = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    m20, m21, m22 = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    squares = np.stack([1.0 + m00 + m11 + m22, 1.0 + m00 - m11 - m22, 1.0 - m00 + m11 - m22,
+                        1.0 - m00 - m11 + m22], axis=1)                      # 4 w^2, 4 x^2, 4 y^2, 4 z^2
+    # Row k: 4 q_k times the quaternion (w, x, y, z), from the k-th case.
+    scaled = np.stack([
+        np.stack([squares[:, 0], m21 - m12, m02 - m20, m10 - m01], axis=1),
+        np.stack([m21 - m12, squares[:, 1], m01 + m10, m02 + m20], axis=1),
+        np.stack([m02 - m20, m01 + m10, squares[:, 2], m12 + m21], axis=1),
+        np.stack([m10 - m01, m02 + m20, m12 + m21, squares[:, 3]], axis=1)], axis=1)
+    best = np.argmax(squares, axis=1)
+    quat = scaled[np.arange(len(m)), best]
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
     quat *= np.where(quat[:, :1] < 0.0, -1.0, 1.0)
     return quat.reshape(*np.shape(matrix)[:-2], 4)
 

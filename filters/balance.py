@@ -63,14 +63,13 @@ FILTER = Filter(
                   why="cubic fit: exact for constant-jerk motion, so accelerations are unbiased"),
     ),
     rules=(
-        Rule("com_outside_share", 0.15, "1", "the centre of mass is outside the feet for too long (a sustained lean)",
-             why="PHUMA's static proxy (pelvis within 6 cm of the base of support) holds per frame; at step "
-                 "transitions the CoM of clean sample clips passes up to 11 cm outside the single support foot "
-                 "for at most 7.5 % of the frames, so the rule bounds the share (2x that) and not the worst frame; "
-                 "the sample's sustained_lean take measures 0.93-1, a real kick (PHUMA, single support) 0.23"),
-        Rule("zmp_outside_share", 0.2, "1", "the ZMP is outside the support polygon too often",
-             why="the ZMP of clean sample clips leaves the soles at step transitions for at most 7.5 % of the "
-                 "frames; outside for a fifth of the clip needs the robot to tip (sustained_lean: 0.93-1, the "
-                 "PHUMA kick: 0.27)"),
+        Rule("com_outside_share", 0.8, "1", "the centre of mass is outside the feet for too long (a sustained lean)",
+             why="a speaker who steps has its CoM outside the single-support foot: the real BEAT2 take's speaker's "
+                 "own CoM (de Leva segment masses on its SMPL-X joints, beat2g1.smplx.balance) leaves its own feet "
+                 "on 0-65 % of the frames of its 6 clips (4 over 0.15), the G1 retargeted from it 0-59 %; the "
+                 "sample's sustained_lean take measures 0.92-1"),
+        Rule("zmp_outside_share", 0.8, "1", "the ZMP is outside the support polygon too often",
+             why="the same speaker's own ZMP (segment point masses) leaves its own feet on 0-56 % of the frames of "
+                 "its 6 clips (3 over 0.2), the G1 retargeted from it 3-53 %; the sustained_lean take 0.90-1"),
     ),
 )

@@ -2,14 +2,11 @@
 
 Geometry
 --------
-Every mesh geom of the MJCF (the visual STL meshes, 35 on 30 bodies: the torso carries torso, logo
-and head meshes, each wrist_yaw link its rubber hand) is loaded with trimesh and placed in its
-body frame with the geom pose **as authored in the MJCF** (``mujoco.MjSpec``: ``geom.pos``,
-``geom.quat``, ``mesh.scale``).  MuJoCo's compiled ``model.geom_pos/geom_quat`` are *not* used for
-the STL vertices: the compiler re-centres mesh vertices on their inertial frame and moves the geom
-pose to compensate, so raw STL vertices placed with the compiled pose would be wrong by centimetres.
-(Tested: the placed vertices coincide with ``model.mesh_vert`` placed by ``data.geom_xpos/geom_xmat``
-to 1e-8 m.)
+The link meshes, their convex hulls and the checked link pairs are the robot's collision model,
+:mod:`beat2g1.robot.collision` (one definition, shared with the retargeter, which keeps its arms and legs
+clear of the same hulls): the 35 visual STL meshes on 30 bodies, placed with their geom poses as authored
+in the MJCF (tested: the placed vertices coincide with ``model.mesh_vert`` placed by
+``data.geom_xpos/geom_xmat`` to 1e-8 m).
 
 Each link mesh is replaced by its convex hull (``geometry = "convex_hull"``, the default), because a
 hull pair has a penetration depth: the length of the smallest translation that separates the two
@@ -30,17 +27,16 @@ used: measured by ``perf/quality_filters.py`` against MuJoCo's native GJK/EPA on
 right for most pairs (median error 1 um) but over-estimates deep penetrations of these
 1,000-3,000-vertex hulls by up to 55 mm (p99 19 mm over 1,476 colliding mesh pairs; ``GST_INDEP`` is
 worse), and python-fcl exposes no EPA tolerance or iteration limit.  The depth of each colliding pair
-is therefore computed by ``mujoco.mj_geomDistance`` on the same convex hulls (a private copy of the
-robot model whose mesh geoms are collidable, so MuJoCo builds the hull graphs: about 6 us per call),
-in the world frame.  An independent direction search (the minimum over 20,000 directions of the
-hulls' overlap, pure numpy; an upper bound of the depth) exceeds it by 0 to 0.42 mm.
+is therefore computed by ``mujoco.mj_geomDistance`` on the same convex hulls (the collision model's
+:class:`~beat2g1.robot.collision.HullDistances`: about 6 us per call), in the world frame.  An
+independent direction search (the minimum over 20,000 directions of the hulls' overlap, pure numpy; an
+upper bound of the depth) exceeds it by 0 to 0.42 mm.
 
 Pairs
 -----
-Link pairs are all pairs of the 30 bodies except parent-child pairs (their meshes overlap at the
-joint) and, with the default policy, link pairs whose hulls already touch in the standing pose
-(measured: left/right knee-ankle_roll and waist_yaw-torso), because a touching structural overlap
-is not a defect: 435 - 29 - 3 = 403 link pairs, 544 mesh pairs.
+The collision model's pair policies (:func:`beat2g1.robot.collision.collision_pairs`): all pairs of the 30
+bodies except parent-child pairs and, by default, the 3 link pairs whose hulls touch in the standing pose
+(left/right knee-ankle_roll and waist_yaw-torso): 403 link pairs, 544 mesh pairs.
 
 Acceleration (verdicts identical to the brute-force all-pairs check)
 --------------------------------------------------------------------
@@ -68,106 +64,29 @@ collision), ``collision_frames`` (frames where any pair collides, any depth), ``
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
-from pathlib import Path
 
 import fcl
-import mujoco
 import numpy as np
-import trimesh
 
-from beat2g1.robot import G1, BodyPoses, RobotAssetError, fk
-from beat2g1.rotations import quat_wxyz_to_matrix
+from beat2g1.robot import G1, BodyPoses
+from beat2g1.robot.collision import PAIR_POLICIES, HullDistances, LinkMesh, collision_pairs, link_meshes
 from filters.clip import ClipKinematics
 from filters.config import Section
 from filters.registry import Filter, Parameter
 from filters.rules import Rule
 
 GEOMETRIES = ("convex_hull", "mesh")
-PAIR_POLICIES = ("exclude_parent_child_and_standing_contacts", "exclude_parent_child")
 #: Culling margin (m): far larger than GJK's tolerance, far smaller than any geometry.
 CULL_MARGIN_M = 1e-4
 #: Frames per vectorised culling chunk (bounded memory: ~200 kB per frame of temporaries).
 CHUNK_FRAMES = 512
 #: Checkers kept per thread by :meth:`SelfCollisionChecker.for_robot` (robot x geometry x pair policy).
 CHECKERS_PER_THREAD = 4
-
-
-@dataclass(frozen=True, eq=False)
-class LinkMesh:
-    """One mesh geom of the MJCF, in its body's frame.
-
-    Attributes:
-        name: the MJCF mesh name (e.g. ``"left_rubber_hand"``).
-        body: index of the carrying body in :attr:`G1.body_names`.
-        geom: index of the geom in the compiled MuJoCo model.
-        path: the STL file.
-        vertices, faces: ``(V, 3)`` metres in the body frame, ``(F, 3)`` vertex indices.
-        hull_vertices, hull_faces: the convex hull of ``vertices``.
-    """
-
-    name: str
-    body: int
-    geom: int
-    path: Path
-    vertices: np.ndarray
-    faces: np.ndarray
-    hull_vertices: np.ndarray
-    hull_faces: np.ndarray
-
-
-@functools.lru_cache(maxsize=4)
-def link_meshes(robot: G1) -> tuple[LinkMesh, ...]:
-    """Load every mesh geom of ``robot``'s MJCF, placed with its authored geom pose (see module doc).
-
-    Raises:
-        RobotAssetError: an STL file is missing or empty, or the MJCF uses a mesh/geom feature this
-            loader does not reproduce (mesh ``refpos``/``refquat``, non-quaternion geom orientation).
-    """
-    path = robot.asset.mjcf_path
-    spec = mujoco.MjSpec.from_file(str(path))
-    meshdir = Path(spec.meshdir or "")
-    meshdir = meshdir if meshdir.is_absolute() else path.parent / meshdir
-    meshes = {mesh.name: mesh for mesh in spec.meshes}
-    model = robot.model
-    compiled = iter(g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
-    loaded = []
-    for geom in spec.geoms:
-        if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
-            continue
-        mesh = meshes[geom.meshname]
-        geom_id = next(compiled, -1)
-        if geom_id < 0 or model.mesh(model.geom_dataid[geom_id]).name != mesh.name:
-            raise RobotAssetError(f"{path}: mesh geoms of the MJCF and of the compiled model differ at {mesh.name!r}")
-        where = f"{path}: mesh {mesh.name!r}"
-        if np.any(np.asarray(mesh.refpos) != 0.0) or np.any(np.asarray(mesh.refquat) != [1.0, 0.0, 0.0, 0.0]):
-            raise RobotAssetError(f"{where}: refpos/refquat are not supported by the self-collision loader")
-        if geom.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT:
-            raise RobotAssetError(f"{where}: geom orientation given as {geom.alt.type.name}; expected a quat")
-        stl = Path(mesh.file) if Path(mesh.file).is_absolute() else meshdir / mesh.file
-        if not stl.is_file():
-            raise RobotAssetError(f"{where}: file {stl} does not exist; reinstall the robot asset")
-        surface = trimesh.load(stl, force="mesh")
-        if len(surface.vertices) < 4:
-            raise RobotAssetError(f"{where}: {stl} has {len(surface.vertices)} vertices; expected a closed surface")
-        quat = np.asarray(geom.quat, dtype=np.float64)
-        rotation = quat_wxyz_to_matrix(quat / np.linalg.norm(quat))
-        vertices = (np.asarray(surface.vertices) * np.asarray(mesh.scale)) @ rotation.T + np.asarray(geom.pos)
-        faces = np.asarray(surface.faces, dtype=np.int64)
-        hull = trimesh.Trimesh(vertices, faces, process=False).convex_hull
-        body = robot.body_index(geom.parent.name)
-        arrays = (vertices, faces, np.asarray(hull.vertices, dtype=np.float64), np.asarray(hull.faces, np.int64))
-        for array in arrays:
-            array.setflags(write=False)
-        loaded.append(LinkMesh(mesh.name, body, geom_id, stl, *arrays))
-    if not loaded:
-        raise RobotAssetError(f"{path}: no mesh geoms; the self-collision filter needs the link meshes")
-    return tuple(loaded)
 
 
 @dataclass(frozen=True)
@@ -213,8 +132,6 @@ class SelfCollisionChecker:
     def __init__(self, robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]):
         if geometry not in GEOMETRIES:
             raise ValueError(f"geometry: expected one of {', '.join(GEOMETRIES)}, got {geometry!r}")
-        if pairs not in PAIR_POLICIES:
-            raise ValueError(f"pairs: expected one of {', '.join(PAIR_POLICIES)}, got {pairs!r}")
         self.robot, self.geometry, self.pairs = robot, geometry, pairs
         self.meshes = link_meshes(robot)
         self._mesh_body = np.array([mesh.body for mesh in self.meshes])
@@ -223,13 +140,13 @@ class SelfCollisionChecker:
         self._anchor = [fcl.CollisionObject(self._shape(mesh)) for mesh in self.meshes]
         self._moving = [fcl.CollisionObject(self._shape(mesh)) for mesh in self.meshes]
         self._request = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
-        self._depth_model = _depth_model(robot)
-        self._depth_data = mujoco.MjData(self._depth_model)
-        geoms = np.array([mesh.geom for mesh in self.meshes])
-        self._geom_offset = self._depth_model.geom_pos[geoms].copy()
-        self._geom_rotation = quat_wxyz_to_matrix(self._depth_model.geom_quat[geoms])
+        self._distances = HullDistances(robot)
         self._culling_volumes()
-        self._choose_pairs()
+        # Standing contacts under this checker's own geometry (the meshes do not touch where their hulls do).
+        chosen = collision_pairs(robot, pairs, None if geometry == "convex_hull" else self._touching)
+        self.link_pairs, self.link_pair_names = chosen.link_pairs, chosen.link_pair_names
+        self.excluded_link_pairs = chosen.excluded_link_pairs
+        self.mesh_pairs, self.mesh_pair_link = chosen.mesh_pairs, chosen.mesh_pair_link
 
     @staticmethod
     def for_robot(robot: G1, geometry: str = "convex_hull", pairs: str = PAIR_POLICIES[0]) -> SelfCollisionChecker:
@@ -274,36 +191,13 @@ class SelfCollisionChecker:
         self._box_rotation, self._box_centre = np.array(box_rotation), np.array(box_centre)
         self._box_half = np.array(box_half) + 0.5 * CULL_MARGIN_M
 
-    def _choose_pairs(self) -> None:
-        robot = self.robot
-        parents = robot.body_parents
-        links = [(a, b) for a, b in itertools.combinations(range(robot.num_bodies), 2)
-                 if parents[a] != b and parents[b] != a]
-        meshes_of = {b: np.flatnonzero(self._mesh_body == b) for b in range(robot.num_bodies)}
-        excluded: list[tuple[int, int]] = []
-        if self.pairs == "exclude_parent_child_and_standing_contacts":
-            everything = self._expand(links, meshes_of)
-            standing = robot.standing_qpos[None]
-            poses = fk(standing[:, :3], standing[:, 3:7], standing[:, 7:], robot, sole_points=False)
-            touching = self._brute_force(poses, *everything, len(links)).pair_depth_m >= 0.0
-            excluded = [pair for pair, hit in zip(links, touching, strict=True) if hit]
-            links = [pair for pair, hit in zip(links, touching, strict=True) if not hit]
-        self.link_pairs = np.array(links, dtype=np.int64).reshape(-1, 2)
-        self.link_pair_names = tuple(self._name(pair) for pair in links)
-        self.excluded_link_pairs = tuple(self._name(pair) for pair in excluded)
-        self.mesh_pairs, self.mesh_pair_link = self._expand(links, meshes_of)
-
-    def _name(self, pair: tuple[int, int]) -> str:
-        return f"{self.robot.body_names[pair[0]]}|{self.robot.body_names[pair[1]]}"
-
-    @staticmethod
-    def _expand(links, meshes_of) -> tuple[np.ndarray, np.ndarray]:
-        pairs, owner = [], []
-        for k, (a, b) in enumerate(links):
-            for i, j in itertools.product(meshes_of[a], meshes_of[b]):
-                pairs.append((i, j))
-                owner.append(k)
-        return np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(owner, dtype=np.int64)
+    def _touching(self, poses: BodyPoses, mesh_pairs: np.ndarray) -> np.ndarray:
+        """``(M,)`` fcl's verdict on ``mesh_pairs`` in the first frame of ``poses`` (this checker's geometry)."""
+        for obj, body in zip(self._moving, self._mesh_body, strict=True):
+            obj.setRotation(poses.rotations[0, body])
+            obj.setTranslation(poses.positions[0, body])
+        return np.array([fcl.collide(self._moving[a], self._moving[b], self._request, fcl.CollisionResult()) > 0
+                         for a, b in mesh_pairs.tolist()], dtype=bool)
 
     @property
     def num_link_pairs(self) -> int:
@@ -336,26 +230,9 @@ class SelfCollisionChecker:
         return self._brute_force(poses, self.mesh_pairs, self.mesh_pair_link, self.num_link_pairs)
 
     def depths(self, poses: BodyPoses, frames: np.ndarray, mesh_pairs: np.ndarray) -> np.ndarray:
-        """Penetration depth (m, >= 0) of mesh pairs ``(n, 2)`` at ``frames`` ``(n,)``, by MuJoCo on the hulls.
-
-        ``mujoco.mj_geomDistance`` on the hull geoms placed at body pose x compiled geom offset; a pair
-        that only touches (distance >= 0) has depth 0.
-        """
-        model, data = self._depth_model, self._depth_data
-        out = np.zeros(len(frames))
-        if not len(frames):
-            return out
-        body = self._mesh_body[mesh_pairs]                                   # (n, 2)
-        rot = poses.rotations[frames[:, None], body]                        # (n, 2, 3, 3)
-        pos = poses.positions[frames[:, None], body]
-        geom_pos = pos + np.einsum("nkij,nkj->nki", rot, self._geom_offset[mesh_pairs])
-        geom_mat = np.matmul(rot, self._geom_rotation[mesh_pairs]).reshape(len(frames), 2, 9)
-        geoms = np.array([mesh.geom for mesh in self.meshes])[mesh_pairs]
-        for k, (g1, g2) in enumerate(geoms.tolist()):
-            data.geom_xpos[g1], data.geom_xmat[g1] = geom_pos[k, 0], geom_mat[k, 0]
-            data.geom_xpos[g2], data.geom_xmat[g2] = geom_pos[k, 1], geom_mat[k, 1]
-            out[k] = max(0.0, -mujoco.mj_geomDistance(model, data, g1, g2, 0.0, None))
-        return out
+        """Penetration depth (m, >= 0) of mesh pairs ``(n, 2)`` at ``frames`` ``(n,)``, by MuJoCo on the hulls
+        (:meth:`beat2g1.robot.collision.HullDistances.depths`); a pair that only touches has depth 0."""
+        return self._distances.depths(poses, frames, mesh_pairs)
 
     def fcl_epa_depths(self, poses: BodyPoses, frames: np.ndarray, mesh_pairs: np.ndarray) -> np.ndarray:
         """python-fcl's own EPA depth (m; -1 where fcl finds no collision): for comparison only (docstring)."""
@@ -465,19 +342,6 @@ class SelfCollisionChecker:
         return CollisionFrames(colliding=colliding, depth_m=frame_depth, worst_pair=worst,
                                pair_depth_m=pair_depth, counts=counts, hit_frames=t, hit_mesh_pairs=pair,
                                hit_depth_m=depth)
-
-
-@functools.lru_cache(maxsize=4)
-def _depth_model(robot: G1) -> mujoco.MjModel:
-    """A copy of the robot model whose mesh geoms are collidable, so that MuJoCo builds their hull graphs."""
-    spec = mujoco.MjSpec.from_file(str(robot.asset.mjcf_path))
-    for geom in spec.geoms:
-        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
-            geom.contype, geom.conaffinity = 1, 1
-    model = spec.compile()
-    if model.ngeom != robot.model.ngeom:
-        raise RobotAssetError(f"{robot.asset.mjcf_path}: recompiling with collidable meshes changed the geoms")
-    return model
 
 
 _THREAD = threading.local()

@@ -73,11 +73,17 @@ def contact_mask(sole_points: np.ndarray, fps: float, detector: ContactDetector 
     return mask
 
 
-def sliding_peaks(sole_points: np.ndarray, fps: float, detector: ContactDetector = ContactDetector()) -> np.ndarray:
-    """Largest foot speed (m/s) of every detected contact interval of both feet (module docstring)."""
+def sliding_peaks(sole_points: np.ndarray, fps: float, detector: ContactDetector = ContactDetector(),
+                  trim_frames: int = 0) -> np.ndarray:
+    """Largest foot speed (m/s) of every detected contact interval of both feet (module docstring); with
+    ``trim_frames``, of each interval without its first and last ``trim_frames`` frames (intervals left empty are
+    skipped): the frames where a central difference straddles touch-down or lift-off."""
     speed, intervals = contact_intervals(sole_points, fps, detector)
     peaks = []
     for foot, (start, stop) in enumerate(intervals):
+        start, stop = start + trim_frames, stop - trim_frames
+        keep = stop > start
+        start, stop = start[keep], stop[keep]
         if start.size:
             # Max of each interval: reduceat over [start_i, stop_i) with the boundaries interleaved.
             bounds = np.column_stack([start, stop]).ravel()

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-RETARGET_CONFIG_VERSION = 2
+from beat2g1.retarget.plan import PlanSpec
+from beat2g1.retarget.refine import RefineSpec
+
+RETARGET_CONFIG_VERSION = 3
 
 #: Joint velocity limits (rad/s) of the Unitree G1 URDF, by joint-name fragment (g1.md, "Effort and velocity").
 G1_VELOCITY_LIMITS: tuple[tuple[str, float], ...] = (
@@ -40,19 +43,16 @@ class TaskSpec:
 
 
 @dataclass(frozen=True)
-class CollisionSpec:
-    """Hands-vs-body protection with mink's ``CollisionAvoidanceLimit`` on the robot's capsules."""
+class ClearanceSpec:
+    """Limbs kept apart on the collision model's hulls (the self-collision filter's geometry,
+    :mod:`beat2g1.retarget.clearance`): protected pairs at least ``margin_m`` apart (signed hull distance), watched
+    as constraint rows once their bounding spheres come within ``margin_m + activation_m``."""
 
-    moving: tuple[str, ...] = ("left_hand_collision", "right_hand_collision",
-                               "left_wrist_collision", "right_wrist_collision")
-    obstacles: tuple[str, ...] = ("torso_collision", "pelvis_collision", "head_collision",
-                                  "left_thigh_collision", "right_thigh_collision")
-    # The limit is a linearisation and, once two capsules touch, only stops them approaching further; a
-    # 3 cm margin absorbs the linearisation error of one-frame steps (measured: 1 cm lets hands sink up
-    # to 1 cm into the torso on the sample's arms-through-torso take, 3 cm keeps every frame clear).
-    minimum_distance: float = 0.03      # m kept between the capsules' surfaces
-    detection_distance: float = 0.10    # m; pairs farther apart are not constrained
-    gain: float = 0.85
+    # 1 cm: the linearised rows of one 30 fps frame move a hand by up to ~1 cm (measured), so 1 cm of margin keeps
+    # the hulls apart between solves; the filter's own threshold (2 cm of depth) is never approached.
+    margin_m: float = 0.01
+    activation_m: float = 0.005
+    tolerance_m: float = 0.002   # a frame is re-solved when a pair comes this far inside its margin
 
 
 @dataclass(frozen=True)
@@ -82,17 +82,13 @@ class ContactSpec:
       the millimetres its leg model leaves out (hip yaw, ankle offsets); and the posture task pulls each
       knee towards the subject's floored flexion (``knee_posture_cost``, per rad), so a swing foot whose
       target lies a few millimetres beyond reach leaves its knee bent rather than on the stop.
-    * a planted foot is held where it landed, sole flat on z = 0 and heading kept, as an exact equality
-      constraint of the IK (``lock = "constraint"``; ``"task"`` makes it a heavy cost instead); the hold is
-      blended in over ``blend_in_frames`` and released over ``blend_out_frames``; a step between two planted
-      runs lifts the foot before it moves and lands before it stops (its sole clears a ``swing_clearance_m
-      sin^2`` bump, and it moves horizontally only while its sole is ``swing_move_height_m`` high), unless the
-      subject's foot never rises ``swing_min_lift_m`` while the other foot also moves (the body slides).
+    * the feet's stances, steps and taps are planned in :mod:`beat2g1.retarget.plan` (:class:`PlanSpec`, the
+      configuration's ``feet``) and held exactly by the solve.
     * the pelvis height on planted frames is the height at which the robot's own leg, bent like the
       subject's, puts the planted sole on the floor (a smooth minimum over the planted feet, softness
       ``pelvis_softness_m``, then min-filtered and smoothed over ``pelvis_smoothing_frames``); elsewhere the
-      subject's scaled height plus the interpolated difference.
-    * swing-foot targets never go below the floor (smooth floor, softness ``sole_softness_m``).
+      subject's scaled height plus the interpolated difference; a foot in the air whose target lies beyond the
+      leg lowers it too, by ``swing_pelvis_drop_m`` at most (a foot further out is left to the IK).
     * grounding (canonicalisation) uses the robot's sole heights on the subject's planted frames.
     """
 
@@ -107,17 +103,11 @@ class ContactSpec:
     knee_softness_rad: float = 0.03
     reach_margin_m: float = 0.002
     knee_posture_cost: float = 0.3
-    lock: str = "constraint"
-    lock_position_cost: float = 100.0
-    lock_orientation_cost: float = 30.0
-    blend_in_frames: int = 2
-    blend_out_frames: int = 6
-    swing_move_height_m: float = 0.04
-    swing_min_lift_m: float = 0.015
-    swing_clearance_m: float = 0.08
     pelvis_softness_m: float = 0.005
+    lock_position_cost: float = 100.0       # a held foot whose rows the per-frame QP cannot satisfy becomes a task
+    lock_orientation_cost: float = 30.0     # ... with these costs (counted as lock_fallback_frames)
     pelvis_smoothing_frames: float = 2.0
-    sole_softness_m: float = 0.002
+    swing_pelvis_drop_m: float = 0.03
     robot_contact_height_m: float = 0.02   # report: the robot's foot is planted within this height ...
     robot_contact_speed_m_s: float = 0.15  # ... and below this horizontal sole speed
 
@@ -144,8 +134,12 @@ class RetargetConfig:
             as close as the limits allow.
         error_decrease: GMR's rule instead: stop when the stage error drops by less than this.
         velocity_limit: pass mink's ``VelocityLimit`` (by keyword; GMR's call silently drops it).
-        collision: hands-vs-body limit, or None.
+        clearance: limbs kept apart on the self-collision filter's hulls (:class:`ClearanceSpec`), or None.
         contacts: contact-aware legs and grounding (:class:`ContactSpec`), or None (GMR: none).
+        feet: the feet's plan (:class:`~beat2g1.retarget.plan.PlanSpec`).
+        refine: the whole-clip refinement (:class:`~beat2g1.retarget.refine.RefineSpec`), or None (GMR: none).
+        solve: ``"lean"`` (the default's per-frame pass, :mod:`beat2g1.retarget.framepass`, then the refinement)
+            or ``"mink"`` (GMR's: stock ``mink.solve_ik`` stages, :mod:`beat2g1.retarget.solver`).
         smoothing_cutoff_hz: zero-phase low-pass on the joint trajectories after IK (0: off, the
             default: the warm-started, damped IK adds no jitter of its own, a filter would hide the input's
             jitter from the high-frequency filter, and at 8 Hz it pushed hands ~2 mm into the torso).
@@ -168,21 +162,25 @@ class RetargetConfig:
     error_decrease: float | None = None
     velocity_limit: bool = True
     velocity_limits: tuple[tuple[str, float], ...] = G1_VELOCITY_LIMITS
-    collision: CollisionSpec | None = field(default_factory=CollisionSpec)
+    clearance: ClearanceSpec | None = field(default_factory=ClearanceSpec)
     contacts: ContactSpec | None = field(default_factory=ContactSpec)
+    feet: PlanSpec = field(default_factory=PlanSpec)
+    refine: RefineSpec | None = field(default_factory=RefineSpec)
+    solve: str = "lean"
     smoothing_cutoff_hz: float = 0.0
     joint_ranges: tuple[tuple[str, float, float], ...] = ()  # narrowed ranges (GMR's XML); empty: the model's
 
 
 def default_config() -> RetargetConfig:
-    """The toolkit's retargeter: one stage, segment-length scaling, collision and velocity limits.
+    """The toolkit's retargeter: segment-length scaling, planned feet held exactly, a lean per-frame pass and a
+    whole-clip refinement, clearance on the filter's hulls, joint and speed limits.
 
     No knee tasks: with the hip fixed by the pelvis pose and the ankle's position and orientation
-    tracked, each leg's six joints are already determined (a knee target would only add conflicts and
-    25 % more time per solve).
+    tracked, each leg's six joints are already determined (a knee target would only add conflicts).
     """
+    # The pelvis outweighs the arms: a hand kept off the thigh (clearance) is not bought by moving the whole body.
     tasks = (
-        TaskSpec("pelvis", "pelvis", 10.0, 5.0),
+        TaskSpec("pelvis", "pelvis", 30.0, 5.0),
         TaskSpec("torso_link", "spine3", 0.0, 4.0),
         *(TaskSpec(f"{s}_ankle_roll_link", f"{s}_ankle", 10.0, 3.0) for s in ("left", "right")),
         *(TaskSpec(f"{s}_elbow_link", f"{s}_elbow", 3.0, 0.0) for s in ("left", "right")),
@@ -190,7 +188,7 @@ def default_config() -> RetargetConfig:
     )
     # Waist joints are held harder (waist twist is a known GMR artefact).
     posture = (("waist", 0.5),)
-    return RetargetConfig(tasks=tasks, posture_cost=posture)
+    return RetargetConfig(tasks=tasks, posture_cost=posture, damping=0.05, max_iterations=4, step_tolerance=0.02)
 
 
 def gmr_config() -> RetargetConfig:
@@ -237,8 +235,8 @@ def gmr_config() -> RetargetConfig:
     return RetargetConfig(
         name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0,
         dt=0.002, max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0,
-        error_decrease=1e-3, velocity_limit=False, collision=None, contacts=None, smoothing_cutoff_hz=0.0,
-        joint_ranges=tuple(ranges),
+        error_decrease=1e-3, velocity_limit=False, clearance=None, contacts=None, refine=None, solve="mink",
+        smoothing_cutoff_hz=0.0, joint_ranges=tuple(ranges),
     )
 
 

@@ -5,19 +5,23 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from beat2g1.motion.contact import foot_heights, foot_speeds, sliding_peaks
 from beat2g1.motion.jerk import jerk_magnitudes
 from beat2g1.motion.spectrum import high_frequency_share
-from beat2g1.retarget.config import CollisionSpec, ContactSpec, RetargetConfig
-from beat2g1.retarget.contacts import SubjectContacts
-from beat2g1.retarget.geometry import capsule_clearance
+from beat2g1.retarget.clearance import Clearance, ClearanceRows
+from beat2g1.retarget.config import ContactSpec, RetargetConfig
+from beat2g1.retarget.contacts import POINT_JOINTS, SubjectContacts
 from beat2g1.retarget.model import GMR_TOE_OFFSET
+from beat2g1.retarget.plan import PHASES, STANCE
+from beat2g1.retarget.refine import RefineReport
+from beat2g1.retarget.se3 import so3_log
 from beat2g1.retarget.solver import Solution
 from beat2g1.retarget.targets import Targets, subject_knee_flexion
 from beat2g1.robot import G1, BodyPoses
+from beat2g1.rotations import matrix_to_quat_wxyz
 from beat2g1.smplx import JOINT_NAMES, PARENTS, JointPoses
+from beat2g1.smplx.balance import SubjectBalance
 
 LIMIT_MARGIN = 1e-3  # rad: a joint this close to a limit "sits at" it
 KNEE_STOP_MARGIN = 0.02  # rad: a knee this close to its hyperextension stop "sits on" it (about 1 degree)
@@ -32,9 +36,12 @@ class RetargetReport:
     ``position_error`` maps each position-tracked body to ``(mean, 95th percentile, max)`` distance to
     its target over the frames;
     ``joints_at_limit`` maps joints to the share of frames within ``LIMIT_MARGIN`` of a limit (only
-    joints that ever get there); ``min_hand_body_distance`` is the smallest surface distance between the
-    hand/wrist capsules and the torso, pelvis, head and thigh capsules (< 0: penetration), and
-    ``hand_penetration_frames`` counts frames where it is below 0.  ``limb_direction_error_deg`` is the
+    joints that ever get there); ``min_clearance_m`` is the smallest signed distance between the protected pairs'
+    hulls (:mod:`beat2g1.retarget.clearance`: the self-collision filter's geometry; < 0: penetration; None when no
+    pair came within the clearance margin), and ``penetration_frames`` counts frames where it is below 0;
+    ``target_error_mean_reached_m`` and ``target_error_p95_reached_m`` are the mean and 95th percentile of the
+    position error over the frames not counted as unreached, pooled over the position-tracked bodies; ``refinement`` is the whole-clip refinement's
+    :class:`~beat2g1.retarget.refine.RefineReport` (None for a preset without one).  ``limb_direction_error_deg`` is the
     mean angle between the robot's thighs, shins, upper arms and forearms and the subject's: unlike the
     position error it does not depend on how a preset scales its targets, so presets compare on it.
     ``contacts`` holds the contact-preservation figures of :func:`contact_report`.
@@ -49,11 +56,14 @@ class RetargetReport:
     failed_frames: int
     unreached_frames: int
     joints_at_limit: dict[str, float]
-    min_hand_body_distance: float
-    hand_penetration_frames: int
+    min_clearance_m: float | None
+    penetration_frames: int
     mean_jerk: float
     limb_direction_error_deg: float
+    target_error_p95_reached_m: float | None
     contacts: dict
+    target_error_mean_reached_m: float | None = None
+    refinement: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -92,6 +102,10 @@ def limb_direction_error(robot: G1, poses: BodyPoses, human: JointPoses, heading
     return float(np.mean(angles))
 
 
+def _p99(values: np.ndarray) -> float:
+    return float(np.percentile(values, 99)) if values.size else 0.0
+
+
 def _percentiles(values: np.ndarray) -> tuple[float | None, float | None]:
     return (float(np.percentile(values, 50)), float(np.percentile(values, 90))) if values.size else (None, None)
 
@@ -110,20 +124,36 @@ def subject_joint_jerk(human: JointPoses, fps: float) -> float:
     G = human.rotations[:, BODY_JOINTS]
     local = np.swapaxes(human.rotations[:, PARENTS[BODY_JOINTS]], -1, -2) @ G
     step = np.swapaxes(local[:-1], -1, -2) @ local[1:]
-    omega = Rotation.from_matrix(step.reshape(-1, 3, 3)).as_rotvec().reshape(step.shape[:2] + (3,)) * fps
+    omega = so3_log(matrix_to_quat_wxyz(step)) * fps
     return float(np.linalg.norm(np.diff(omega, 2, axis=0), axis=-1).mean() * fps**2)
 
 
+def subject_points(human: JointPoses, contacts: SubjectContacts) -> np.ndarray:
+    """``(T, 2, 2, 3)`` the subject's heel and toe joints per foot as sole points for the contact detector: their
+    horizontal positions and their heights above their planted height (:class:`SubjectContacts.clearance`)."""
+    points = human.positions[:, POINT_JOINTS].copy()
+    points[..., 2] = contacts.clearance
+    return points.reshape(-1, 2, 2, 3)
+
+
 def contact_report(robot: G1, grounded: BodyPoses, q: np.ndarray, contacts: SubjectContacts, human: JointPoses,
-                   targets: Targets, fps: float, solution: Solution, spec: ContactSpec | None = None) -> dict:
+                   targets: Targets, fps: float, solution: Solution, spec: ContactSpec | None = None,
+                   balance: SubjectBalance | None = None) -> dict:
     """Contact preservation of one clip (per foot lists are ``[left, right]``; heights m, speeds m/s).
 
     On the subject's planted frames: the robot's lowest sole point height and fastest horizontal sole-point
-    speed (p50/p90, both feet pooled); frames where the robot's foot is planted (within
+    speed (p50/p90, both feet pooled), and the subject's own lowest heel/toe joint height above its planted height
+    there (p90: the detector's hold band admits lift-off and touch-down frames); frames where the robot's foot is planted (within
     ``robot_contact_height_m`` and slower than ``robot_contact_speed_m_s``) but the subject's is not;
     the share of frames with a knee within :data:`KNEE_STOP_MARGIN` of its stop; the benchmark's C-Slide
-    on the clip; joint jerk of the robot beside the subject's; knee velocity energy above 6 Hz (share) of
-    the robot's knee angle beside the subject's knee flexion.  ``grounded`` is the canonical clip's FK.
+    on the clip, the same without the first and last frame of each contact interval (``c_slide_interior_m_s``,
+    where a central difference straddles touch-down or lift-off) and the subject's own C-Slide with the same
+    detector on its heel and toe joints (:func:`subject_points`); the lowest sole point over the clip; joint
+    jerk of the robot beside the subject's; knee velocity energy above 6 Hz (share) of the robot's knee angle
+    beside the subject's knee flexion, and their difference; the 99th percentile of the robot's body jerk beside
+    that of the subject's 21 body joints (the smoothness filter's and the paper's jerk, :mod:`beat2g1.motion.jerk`);
+    the subject's own CoM and ZMP outside shares (``balance``, :mod:`beat2g1.smplx.balance`); and the feet's plan
+    (frames per phase, steps, taps).  ``grounded`` is the canonical clip's FK.
     """
     spec = spec or ContactSpec()
     planted = contacts.planted
@@ -132,22 +162,38 @@ def contact_report(robot: G1, grounded: BodyPoses, q: np.ndarray, contacts: Subj
     knees = robot.joint_index(["left_knee_joint", "right_knee_joint"])
     at_stop = q[:, knees] - robot.joint_lower[knees] < KNEE_STOP_MARGIN
     peaks = sliding_peaks(grounded.sole_points, fps)
+    interior = sliding_peaks(grounded.sole_points, fps, trim_frames=1)
+    subject_peaks = sliding_peaks(subject_points(human, contacts), fps)
     height_p50, height_p90 = _percentiles(heights[planted])
     speed_p50, speed_p90 = _percentiles(speeds[planted])
     flexion = subject_knee_flexion(human)
+    robot_hf = [high_frequency_share(q[:, [k]], fps, HIGH_FREQUENCY_CUTOFF_HZ) for k in knees]
+    subject_hf = [high_frequency_share(flexion[:, [k]], fps, HIGH_FREQUENCY_CUTOFF_HZ) for k in range(2)]
+    plans = targets.plans
     return {
         "floor_m": contacts.floor, "floor_method": contacts.floor_method,
         "subject_planted_frames": planted.sum(axis=0).tolist(),
         "planted_sole_height_p50_m": height_p50, "planted_sole_height_p90_m": height_p90,
         "planted_sole_speed_p50_m_s": speed_p50, "planted_sole_speed_p90_m_s": speed_p90,
+        "subject_planted_sole_height_p90_m": _percentiles(
+            contacts.clearance.reshape(-1, 2, 2).min(axis=2)[planted])[1],
         "robot_only_planted_frames": (robot_planted & ~planted).sum(axis=0).tolist(),
         "knee_at_stop_share": at_stop.mean(axis=0).tolist(),
         "c_slide_m_s": float(peaks.mean()) if peaks.size else 0.0,
+        "c_slide_interior_m_s": float(interior.mean()) if interior.size else 0.0,
+        "subject_c_slide_m_s": float(subject_peaks.mean()) if subject_peaks.size else 0.0,
+        "min_sole_height_m": float(grounded.sole_points[..., 2].min()),
         "joint_jerk_rad_s3": joint_jerk(q, fps), "subject_joint_jerk_rad_s3": subject_joint_jerk(human, fps),
-        "knee_high_frequency_share": [high_frequency_share(q[:, [k]], fps, HIGH_FREQUENCY_CUTOFF_HZ) for k in knees],
-        "subject_knee_high_frequency_share": [high_frequency_share(flexion[:, [k]], fps, HIGH_FREQUENCY_CUTOFF_HZ)
-                                              for k in range(2)],
-        "held_frames": (targets.locked.any(axis=1).sum().item() if targets.locked is not None else 0),
+        "knee_high_frequency_share": robot_hf, "subject_knee_high_frequency_share": subject_hf,
+        "body_jerk_p99_m_s3": _p99(jerk_magnitudes(grounded.positions, fps)),
+        "subject_body_jerk_p99_m_s3": _p99(jerk_magnitudes(human.positions[:, BODY_JOINTS], fps)),
+        "subject_com_outside_share": None if balance is None else balance.com_outside_share,
+        "subject_zmp_outside_share": None if balance is None else balance.zmp_outside_share,
+        "knee_high_frequency_excess": [r - h for r, h in zip(robot_hf, subject_hf, strict=True)],
+        "held_frames": int(np.stack([p.phase == STANCE for p in plans]).any(axis=0).sum()) if plans else 0,
+        "steps": [len(p.steps) for p in plans], "taps": [p.taps for p in plans],
+        "phase_frames": {name: [int((p.phase == code).sum()) for p in plans] for code, name in enumerate(PHASES)}
+        if plans else {},
         "lock_fallback_frames": int(solution.lock_fallback.sum()),
     }
 
@@ -158,10 +204,14 @@ CONTACT_SUMMARY = (
     ("sole h p90 (mm)", "planted_sole_height_p90_m", None, 1000.0),
     ("sole v p90 (cm/s)", "planted_sole_speed_p90_m_s", None, 100.0),
     ("C-Slide (m/s)", "c_slide_m_s", None, 1.0),
+    ("C-Slide inside (m/s)", "c_slide_interior_m_s", None, 1.0),
+    ("subject C-Slide", "subject_c_slide_m_s", None, 1.0),
     ("knee stop L (%)", "knee_at_stop_share", 0, 100.0),
     ("knee stop R (%)", "knee_at_stop_share", 1, 100.0),
     ("jerk (rad/s^3)", "joint_jerk_rad_s3", None, 1.0),
     ("subject jerk", "subject_joint_jerk_rad_s3", None, 1.0),
+    ("body jerk p99", "body_jerk_p99_m_s3", None, 1.0),
+    ("subject p99", "subject_body_jerk_p99_m_s3", None, 1.0),
     ("knee HF L", "knee_high_frequency_share", 0, 1.0),
     ("knee HF R", "knee_high_frequency_share", 1, 1.0),
     ("subject knee HF L", "subject_knee_high_frequency_share", 0, 1.0),
@@ -182,26 +232,35 @@ def contact_summary(contacts: list[dict], frames: list[int]) -> dict[str, float 
 
 
 def build_report(robot: G1, config: RetargetConfig, targets: Targets, solution: Solution, poses: BodyPoses,
-                 q: np.ndarray, fps: float, human: JointPoses, contacts: dict) -> RetargetReport:
-    """Report for the final joint trajectory ``q (T, 29)`` with body ``poses`` in the targets' frame."""
+                 q: np.ndarray, fps: float, human: JointPoses, contacts: dict, refinement: RefineReport | None,
+                 clearance: Clearance, checked: ClearanceRows | None = None) -> RetargetReport:
+    """Report for the final joint trajectory ``q (T, 29)`` with body ``poses`` in the targets' frame; ``checked``:
+    the solve's own final clearance check of these poses (every pair that may be inside its margin), else the
+    pairs are measured here."""
     error = np.linalg.norm(tracked_points(robot, poses, config) - targets.positions, axis=-1)
-    position_error, seen = {}, set()
+    position_error, seen, tracked = {}, set(), []
     for k, task in enumerate(config.tasks):
         if task.position_cost > 0 and task.body not in seen:
             seen.add(task.body)
+            tracked.append(k)
             position_error[task.body] = (float(error[:, k].mean()), float(np.percentile(error[:, k], 95)),
                                          float(error[:, k].max()))
+    reached = error[~solution.unreached][:, tracked]
     near = (q - robot.joint_lower < LIMIT_MARGIN) | (robot.joint_upper - q < LIMIT_MARGIN)
     at_limit = {name: float(share) for name, share in zip(robot.joint_names, near.mean(axis=0), strict=True) if share}
-    spec = config.collision or CollisionSpec()
-    clearance = capsule_clearance(robot, poses, spec.moving, spec.obstacles)
+    checked = checked if checked is not None else clearance.measure(poses, slack=0.0)[0]
+    distance = checked.distance
+    penetrating = np.unique(checked.frame[distance < 0.0]).size
     jerks = jerk_magnitudes(poses.positions, fps)
     return RetargetReport(
         preset=config.name, frames=int(q.shape[0]), position_error=position_error,
         iterations_mean=float(solution.iterations.mean()), iterations_max=int(solution.iterations.max()),
         capped_frames=int(solution.capped.sum()), failed_frames=int(solution.failed.sum()),
         unreached_frames=int(solution.unreached.sum()),
-        joints_at_limit=at_limit, min_hand_body_distance=float(clearance.min()),
-        hand_penetration_frames=int((clearance < 0).sum()), mean_jerk=float(jerks.mean()) if jerks.size else 0.0,
-        limb_direction_error_deg=limb_direction_error(robot, poses, human, targets.heading), contacts=contacts,
+        joints_at_limit=at_limit, min_clearance_m=float(distance.min()) if distance.size else None,
+        penetration_frames=int(penetrating), mean_jerk=float(jerks.mean()) if jerks.size else 0.0,
+        limb_direction_error_deg=limb_direction_error(robot, poses, human, targets.heading),
+        target_error_p95_reached_m=float(np.percentile(reached, 95)) if reached.size else None,
+        contacts=contacts, refinement=asdict(refinement) if refinement is not None else None,
+        target_error_mean_reached_m=float(reached.mean()) if reached.size else None,
     )

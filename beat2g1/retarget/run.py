@@ -121,7 +121,7 @@ def _summary(record: dict, result: RetargetResult) -> dict:
     return {"clip_id": record["clip_id"], "speaker": record["speaker"], "frames": report.frames,
             "mean_error": report.mean_position_error, "iterations": report.iterations_mean,
             "capped": report.capped_frames, "unreached": report.unreached_frames,
-            "penetration": report.hand_penetration_frames, "jerk": report.mean_jerk, "error": None,
+            "penetration": report.penetration_frames, "jerk": report.mean_jerk, "error": None,
             "contacts": report.contacts}
 
 

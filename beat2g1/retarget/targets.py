@@ -35,13 +35,16 @@ import numpy as np
 
 from beat2g1.retarget.config import RetargetConfig
 from beat2g1.retarget.contacts import SubjectContacts
-from beat2g1.retarget.feet import hold_planted_feet, pelvis_height
+from beat2g1.retarget.feet import pelvis_height
+from beat2g1.retarget.plan import FootTargets, foot_targets, plan_stances
 from beat2g1.robot import G1, fk
 from beat2g1.rotations import heading, quat_wxyz_to_matrix, rotation_z
 from beat2g1.smplx import JOINT_NAMES, Y_UP_TO_Z_UP, JointPoses
 
 C = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 J = {name: k for k, name in enumerate(JOINT_NAMES)}
+#: The robot links that mirror the subject's shoulder, elbow and wrist joints (upper arm, forearm, hand).
+ARM_LINKS = ("shoulder_yaw_link", "elbow_link", "wrist_yaw_link")
 
 
 @dataclass(frozen=True)
@@ -49,15 +52,18 @@ class Targets:
     """Per-task target poses: ``positions (T, K, 3)`` m and ``rotations (T, K, 3, 3)``, world frame.
 
     ``heading`` is the rotation that was applied to the subject's world to get here (identity if none).
-    ``locked (T, K)`` marks the frames on which a task is held exactly (an IK equality constraint: a
-    planted foot); ``knees (T, 2)`` are knee angles (rad) for the posture task: the subject's floored flexion.
+    ``knees (T, 2)`` are knee angles (rad) for the posture task: the subject's floored flexion.  The default
+    targets also carry the feet's plans (:mod:`beat2g1.retarget.plan`): ``held (T, K, 6)`` the task error rows
+    held exactly and ``floor (T, 2)`` the lowest height each foot's sole points may reach (m).
     """
 
     positions: np.ndarray
     rotations: np.ndarray
     heading: np.ndarray = field(default_factory=lambda: np.eye(3))
-    locked: np.ndarray | None = None
     knees: np.ndarray | None = None
+    held: np.ndarray | None = None
+    floor: np.ndarray | None = None
+    plans: tuple[FootTargets, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -68,15 +74,16 @@ class RobotSegments:
     hip: np.ndarray                  # (2, 3) hip_roll_link origins in the pelvis frame, left/right (q = 0)
     hip_pitch: np.ndarray            # (2, 3) hip_pitch_link origins (on the hip pitch axis) in the pelvis frame
     torso: np.ndarray                # (3,) torso_link origin in the pelvis frame
-    shoulder: np.ndarray             # (2, 3) shoulder_roll_link origins in the torso frame
+    shoulder: np.ndarray             # (2, 3) shoulder pivots in the torso frame (_shoulders)
     thigh: float
     shin: float
-    upper_arm: float
+    upper_arm: np.ndarray            # (2,) pivot -> elbow_link distance (m)
     forearm: float
-    wrist_offset: np.ndarray         # (2, 3, 3) hand orientation offsets, left/right (see ``of``)
+    arm_offset: np.ndarray           # (2, 3, 3, 3) upper arm, forearm, hand orientation offsets (_arm_offsets)
     sole_points: np.ndarray          # (2, N, 3) sole points in the foot (ankle_roll_link) frame
     knee_angles: np.ndarray          # (A,) knee angle grid (rad) ...
     reach: np.ndarray                # (A,) ... and the hip_roll -> ankle_roll distance at each (m), other joints 0
+    waist_range: np.ndarray          # (3, 2) waist yaw, roll, pitch ranges (rad), 0.02 rad inside the stops
 
     @property
     def ankle_height(self) -> float:
@@ -87,23 +94,46 @@ class RobotSegments:
     def of(cls, robot: G1) -> RobotSegments:
         poses = fk(np.zeros((1, 3)), [[1.0, 0.0, 0.0, 0.0]], np.zeros((1, 29)), robot)
         p = {name: poses.positions[0, k] for k, name in enumerate(robot.body_names)}
-        torso_rotation = poses.rotations[0, robot.body_index("torso_link")]
 
         def length(a: str, b: str) -> float:
             return float(np.mean([np.linalg.norm(p[f"{s}_{b}"] - p[f"{s}_{a}"]) for s in ("left", "right")]))
 
         return cls(
-            wrist_offset=np.stack([_wrist_offset(robot, side) for side in ("left", "right")]),
+            arm_offset=np.stack([_arm_offsets(robot, side) for side in ("left", "right")]),
             pelvis_height=float(p["pelvis"][2] - poses.sole_points[0, ..., 2].min()),
             hip=np.stack([p[f"{s}_hip_roll_link"] - p["pelvis"] for s in ("left", "right")]),
             hip_pitch=np.stack([p[f"{s}_hip_pitch_link"] - p["pelvis"] for s in ("left", "right")]),
             torso=p["torso_link"] - p["pelvis"],
-            shoulder=np.stack([torso_rotation.T @ (p[f"{s}_shoulder_roll_link"] - p["torso_link"])
-                               for s in ("left", "right")]),
             thigh=length("hip_roll_link", "knee_link"), shin=length("knee_link", "ankle_roll_link"),
-            upper_arm=length("shoulder_roll_link", "elbow_link"), forearm=length("elbow_link", "wrist_yaw_link"),
+            forearm=length("elbow_link", "wrist_yaw_link"), **_shoulders(robot),
             sole_points=robot.sole_points.copy(), **_reach(robot),
+            waist_range=np.array([[robot.joint_lower[j] + 0.02, robot.joint_upper[j] - 0.02] for j in robot.joint_index(
+                ["waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"])]),
         )
+
+
+def _shoulders(robot: G1) -> dict[str, np.ndarray]:
+    """Each shoulder's pivot (torso frame) and the upper arm's length from it: the sphere that best fits the
+    elbow_link origin over the shoulder's joint range (least squares, ``|e - S|^2 = R^2`` linear in ``S`` and
+    ``R^2 - |S|^2``).  The G1's three shoulder axes do not meet, so no point is exact: measured, the elbow stays
+    within 5.6 mm (std) of this sphere, against 10-14 mm of mean elbow error with the shoulder_roll_link origin as
+    the pivot."""
+    grid = np.stack(np.meshgrid(*(np.linspace(0.1, 0.9, 7),) * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    pivots, lengths = [], []
+    for side in ("left", "right"):
+        joints = robot.joint_index([f"{side}_shoulder_{a}_joint" for a in ("pitch", "roll", "yaw")])
+        q = np.zeros((len(grid), 29))
+        q[:, joints] = robot.joint_lower[joints] + grid * (robot.joint_upper[joints] - robot.joint_lower[joints])
+        poses = fk(np.zeros((len(grid), 3)), np.tile([1.0, 0.0, 0.0, 0.0], (len(grid), 1)), q, robot,
+                   sole_points=False)
+        torso = robot.body_index("torso_link")
+        elbow = np.einsum("nji,nj->ni", poses.rotations[:, torso],
+                          poses.position(f"{side}_elbow_link") - poses.positions[:, torso])
+        solution = np.linalg.lstsq(np.column_stack([2.0 * elbow, np.ones(len(grid))]), (elbow**2).sum(axis=1),
+                                   rcond=None)[0]
+        pivots.append(solution[:3])
+        lengths.append(float(np.sqrt(solution[3] + solution[:3] @ solution[:3])))
+    return {"shoulder": np.array(pivots), "upper_arm": np.array(lengths)}
 
 
 def _reach(robot: G1) -> dict[str, np.ndarray]:
@@ -117,11 +147,12 @@ def _reach(robot: G1) -> dict[str, np.ndarray]:
     return {"knee_angles": knee, "reach": reach}
 
 
-def _wrist_offset(robot: G1, side: str) -> np.ndarray:
-    """``C`` for a hand: SMPL-X's rest wrist frame is a T-pose hand (arm out sideways, palm down).  The G1
-    matches it with a straight elbow (+pi/2) and the shoulder roll that makes its arm horizontal, with hand
-    orientation ``R_wrist``; so ``C = R_yz^T Rz(-pi/2) R_wrist`` (the robot turned to face -y,
-    the subject's rest heading), so that ``G_wrist C`` is the robot hand orientation for the subject's."""
+def _arm_offsets(robot: G1, side: str) -> np.ndarray:
+    """``C`` of the upper arm, forearm and hand (``shoulder_yaw_link``, ``elbow_link``, ``wrist_yaw_link``),
+    ``(3, 3, 3)``: SMPL-X's rest pose is a T-pose (arms out sideways, palms down) with its joint frames aligned
+    with the rest body.  The G1 matches it with a straight elbow (+pi/2) and the shoulder roll that makes its arm
+    horizontal; with that pose's link orientations ``R_link``, ``C = R_yz^T Rz(-pi/2) R_link`` (the robot turned to
+    face -y, the subject's rest heading), so that ``G_joint C`` is the robot link orientation for the subject's."""
     sign = 1.0 if side == "left" else -1.0
     rolls = np.linspace(1.0, 1.8, 801)
     q = np.zeros((rolls.size, 29))
@@ -129,8 +160,40 @@ def _wrist_offset(robot: G1, side: str) -> np.ndarray:
     q[:, robot.joint_index(f"{side}_elbow_joint")] = np.pi / 2
     poses = fk(np.zeros((rolls.size, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (rolls.size, 1)), q, robot, sole_points=False)
     rise = poses.position(f"{side}_wrist_yaw_link")[:, 2] - poses.position(f"{side}_shoulder_roll_link")[:, 2]
-    wrist = poses.rotations[int(np.argmin(np.abs(rise))), robot.body_index(f"{side}_wrist_yaw_link")]
-    return Y_UP_TO_Z_UP.T @ rotation_z(-np.pi / 2) @ wrist
+    best = int(np.argmin(np.abs(rise)))
+    links = [poses.rotations[best, robot.body_index(f"{side}_{link}")] for link in ARM_LINKS]
+    return np.stack([Y_UP_TO_Z_UP.T @ rotation_z(-np.pi / 2) @ link for link in links])
+
+
+def waist_reachable(pelvis_rot: np.ndarray, torso_rot: np.ndarray, waist_range: np.ndarray) -> np.ndarray:
+    """``(T, 3, 3)`` the torso orientation nearest ``torso_rot`` that the G1's waist can reach from ``pelvis_rot``.
+
+    The waist turns the torso by ``Rz(yaw) Rx(roll) Ry(pitch)`` relative to the pelvis (``waist_yaw``, ``_roll``,
+    ``_pitch``; both frames coincide at zero): the subject's relative rotation is split into those angles
+    (``roll = asin R21``, ``pitch = atan2(-R20, R22)``, ``yaw = atan2(-R01, R11)``), each is clipped to its range
+    ``waist_range (3, 2)`` (rad), and the result recomposed.  A speaker bending further than the waist can (its
+    pitch stops at 30 degrees) would otherwise pull the pelvis, elbows and wrists off their targets; the arm targets
+    then hang off the torso the robot can actually reach."""
+    relative = np.swapaxes(pelvis_rot, -1, -2) @ torso_rot
+    roll = np.arcsin(np.clip(relative[:, 2, 1], -1.0, 1.0))
+    pitch = np.arctan2(-relative[:, 2, 0], relative[:, 2, 2])
+    yaw = np.arctan2(-relative[:, 0, 1], relative[:, 1, 1])
+    yaw, roll, pitch = (np.clip(angle, *limits) for angle, limits in zip((yaw, roll, pitch), waist_range, strict=True))
+    return pelvis_rot @ rotation_z(yaw) @ _rotation_x(roll) @ _rotation_y(pitch)
+
+
+def _rotation_x(angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros((*np.shape(angle), 3, 3))
+    out[..., 0, 0], out[..., 1, 1], out[..., 1, 2], out[..., 2, 1], out[..., 2, 2] = 1.0, c, -s, s, c
+    return out
+
+
+def _rotation_y(angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros((*np.shape(angle), 3, 3))
+    out[..., 1, 1], out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2] = 1.0, c, s, -s, c
+    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -190,7 +253,8 @@ def segment_targets(
     pelvis = np.empty((frames, 3))
     pelvis[:, :2] = (P[:, J["pelvis"], :2] - P[0, J["pelvis"], :2]) * scale
     pelvis[:, 2] = 0.0  # the height comes from the legs, below
-    pelvis_rot, torso_rot = G[:, J["pelvis"]] @ C, G[:, J["spine3"]] @ C
+    pelvis_rot = G[:, J["pelvis"]] @ C
+    torso_rot = waist_reachable(pelvis_rot, G[:, J["spine3"]] @ C, robot.waist_range)
     legs, knees = [], []
     for k, side in enumerate(("left", "right")):
         thigh, shin, axis, theta = _leg(P, G, side)
@@ -203,33 +267,55 @@ def segment_targets(
         swung = np.column_stack([arm[0] * c + arm[2] * s_, np.full(frames, arm[1]), -arm[0] * s_ + arm[2] * c])
         hip = pelvis_rot @ robot.hip_pitch[k] + np.einsum("tij,tj->ti", pelvis_rot, swung)  # relative to the pelvis
         floored = spec.knee_min_flexion_rad + _softplus(theta - spec.knee_min_flexion_rad, spec.knee_softness_rad)
-        shin = _rotate(shin, axis, floored - theta)
-        direction = _unit(robot.thigh * thigh + robot.shin * shin)
+        # Along the subject's own hip -> ankle line, as far as the robot's leg reaches with the floored knee bend: a
+        # straight leg bent to the floor shortens, its foot stays below the hip (turning the shin alone would put
+        # it 4 cm behind, and pull the pelvis 3 cm forward off its target).
+        direction = _unit(P[:, J[f"{side}_ankle"]] - P[:, J[f"{side}_hip"]])
         reach = np.interp(floored, robot.knee_angles, robot.reach) - spec.reach_margin_m
         legs.append((hip, direction, reach))
         knees.append(floored)
-    pelvis[:, 2] = pelvis_height(legs, pelvis[:, :2], P[:, J["pelvis"], 2], contacts, scale, robot.ankle_height, spec)
+    # The feet's stances (anchors from the subject's planted runs), from the free foot targets' horizontal positions:
+    # the robot's leg along the subject's, hanging off the pelvis path; then the pelvis height they allow; then
+    # the feet's targets between stances (steps lifted clear of the contact band) from the free targets.
+    lift = scale * contacts.clearance.reshape(frames, 2, 2).min(axis=2)        # the subject's foot lift, scaled
+    free_rot = [G[:, J[f"{side}_ankle"]] @ C for side in ("left", "right")]
+    free_xy = [pelvis[:, :2] + hip[:, :2] + reach[:, None] * direction[:, :2] for hip, direction, reach in legs]
+    stances = [plan_stances(free_xy[k], heading(free_rot[k]), contacts.planted[:, k], lift[:, k], config.feet)
+               for k in range(2)]
+    anchors = np.stack([plan.anchors for plan in stances], axis=1)
+    stance = np.stack([plan.mask for plan in stances], axis=1)
+    subject_z = P[:, J["pelvis"], 2] - contacts.floor
+
+    def feet_plans() -> list[FootTargets]:
+        return [foot_targets(stances[k], pelvis + legs[k][0] + legs[k][2][:, None] * legs[k][1], free_rot[k],
+                             robot.ankle_height, config.feet) for k in range(2)]
+
+    pelvis[:, 2] = pelvis_height(legs, pelvis[:, :2], subject_z, stance, np.nan_to_num(anchors), scale,
+                                 robot.ankle_height, spec)
+    # The feet in the air cap the pelvis too (feet.py); their targets are then planned again from the lowered pelvis.
+    swing = (np.stack([plan.position for plan in feet_plans()], axis=1), ~stance)
+    pelvis[:, 2] = pelvis_height(legs, pelvis[:, :2], subject_z, stance, np.nan_to_num(anchors), scale,
+                                 robot.ankle_height, spec, swing)
+    plans = feet_plans()
     torso = pelvis + pelvis_rot @ robot.torso
     points, frames_rot = {"pelvis": pelvis}, {"pelvis": pelvis_rot, "spine3": torso_rot}
     for k, side in enumerate(("left", "right")):
-        hip, direction, reach = legs[k]
         shoulder = torso + torso_rot @ robot.shoulder[k]
-        elbow = shoulder + robot.upper_arm * _unit(P[:, J[f"{side}_elbow"]] - P[:, J[f"{side}_shoulder"]])
+        elbow = shoulder + robot.upper_arm[k] * _unit(P[:, J[f"{side}_elbow"]] - P[:, J[f"{side}_shoulder"]])
         wrist = elbow + robot.forearm * _unit(P[:, J[f"{side}_wrist"]] - P[:, J[f"{side}_elbow"]])
-        points |= {f"{side}_hip": pelvis + hip, f"{side}_ankle": pelvis + hip + reach[:, None] * direction,
-                   f"{side}_shoulder": shoulder, f"{side}_elbow": elbow, f"{side}_wrist": wrist}
-        frames_rot[f"{side}_ankle"] = G[:, J[f"{side}_ankle"]] @ C
-        frames_rot[f"{side}_wrist"] = G[:, J[f"{side}_wrist"]] @ robot.wrist_offset[k]
-    locked = np.zeros((frames, len(config.tasks)), dtype=bool)
+        points |= {f"{side}_ankle": plans[k].position, f"{side}_shoulder": shoulder, f"{side}_elbow": elbow,
+                   f"{side}_wrist": wrist}
+        frames_rot[f"{side}_ankle"] = plans[k].rotation
+        for link, joint in enumerate(("shoulder", "elbow", "wrist")):
+            frames_rot[f"{side}_{joint}"] = G[:, J[f"{side}_{joint}"]] @ robot.arm_offset[k, link]
+    tasks = config.tasks
+    held = np.zeros((frames, len(tasks), 6), dtype=bool)
     for k, side in enumerate(("left", "right")):
-        name = f"{side}_ankle"
-        points[name], frames_rot[name] = hold_planted_feet(
-            points[name], frames_rot[name], contacts.planted[:, k], contacts.clearance[:, 2 * k:2 * k + 2].min(axis=1),
-            contacts.planted[:, 1 - k], robot.sole_points[k], robot.ankle_height, spec)
-        locked[:, [t.joint == name for t in config.tasks]] = contacts.planted[:, [k]]
-    positions = np.stack([points.get(t.joint, pelvis) for t in config.tasks], axis=1)
-    rotations = np.stack([frames_rot.get(t.joint, G[:, J[t.joint]] @ C) for t in config.tasks], axis=1)
-    targets = Targets(positions, rotations, locked=locked, knees=np.stack(knees, axis=1))
+        held[:, [t.joint == f"{side}_ankle" for t in tasks]] = plans[k].held[:, None]
+    positions = np.stack([points.get(t.joint, pelvis) for t in tasks], axis=1)
+    rotations = np.stack([frames_rot.get(t.joint, G[:, J[t.joint]] @ C) for t in tasks], axis=1)
+    targets = Targets(positions, rotations, knees=np.stack(knees, axis=1), held=held,
+                      floor=np.stack([plan.floor for plan in plans], axis=1), plans=tuple(plans))
     return _start_facing_x(targets, pelvis_rot[0], pelvis[0])
 
 

@@ -9,8 +9,6 @@ from scipy.spatial.transform import Rotation
 from beat2g1.beat2 import Beat2Motion
 from beat2g1.retarget import Retargeter, default_config, gmr_config, preset
 from beat2g1.retarget.model import ik_model
-from beat2g1.retarget.solver import IKSolver
-from beat2g1.retarget.targets import Targets
 from beat2g1.robot import fk
 from beat2g1.smplx import JOINT_NAMES, standing_trans
 
@@ -28,6 +26,8 @@ def human(rotations: dict[str, tuple[str, float]], frames: int = 12) -> Beat2Mot
 
 
 ARMS_DOWN = {"left_shoulder": ("z", -np.pi / 2), "right_shoulder": ("z", np.pi / 2)}
+#: Arms 20 degrees out from the sides: the hands clear the G1's wider hips.
+ARMS_LOW = {"left_shoulder": ("z", -np.pi / 2 + 0.35), "right_shoulder": ("z", np.pi / 2 - 0.35)}
 
 
 def joint(result, robot, name):
@@ -37,10 +37,15 @@ def joint(result, robot, name):
 def test_arms_down_gives_neutral_shoulders_and_straight_elbows(retargeter):
     robot = retargeter.robot
     result = retargeter(human(ARMS_DOWN))
+    # Hands straight down would sit in the hip shells' hulls: the clearance margin turns the arms a little (the arms
+    # give way, not the pelvis: it stays on its target).
+    clearance = result.report.min_clearance_m       # None: no protected pair came within its margin
+    assert clearance is None or clearance >= retargeter.config.clearance.margin_m - retargeter.config.clearance.tolerance_m
+    assert result.report.position_error["pelvis"][2] < 0.005
     for side in ("left", "right"):
-        assert np.all(np.abs(joint(result, robot, f"{side}_shoulder_pitch_joint")) < 0.2)
+        assert np.all(np.abs(joint(result, robot, f"{side}_shoulder_pitch_joint")) < 0.35)
         assert np.all(np.abs(joint(result, robot, f"{side}_shoulder_roll_joint")) < 0.2)
-        assert np.all(np.abs(joint(result, robot, f"{side}_shoulder_yaw_joint")) < 0.35)
+        assert np.all(np.abs(joint(result, robot, f"{side}_shoulder_yaw_joint")) < 0.45)
         # G1 elbow q = 0 is a 90 degree bend with the forearm forward; about +pi/2 straightens the arm (its link
         # offsets make the straight arm ~9 degrees short of pi/2).
         assert np.all(np.abs(joint(result, robot, f"{side}_elbow_joint") - np.pi / 2) < 0.2)
@@ -68,7 +73,7 @@ def test_squat_bends_both_knees(retargeter):
     left, right = joint(result, robot, "left_knee_joint"), joint(result, robot, "right_knee_joint")
     assert np.all(left > 1.0) and np.all(right > 1.0)
     np.testing.assert_allclose(left, right, atol=0.05)
-    assert result.report.min_hand_body_distance > -1e-9
+    assert result.report.penetration_frames == 0
 
 
 def test_limits_hold_and_output_is_grounded_and_deterministic(retargeter):
@@ -90,53 +95,64 @@ def test_limits_hold_and_output_is_grounded_and_deterministic(retargeter):
     assert a.motion.root_pos[0, :2] == pytest.approx([0.0, 0.0], abs=1e-9)
 
 
-def test_static_pose_converges_in_one_solve_after_the_first_frames(retargeter):
-    # Frame 0 holds the planted feet as heavy tasks (it starts far from its targets); frames 1-2 switch them to
-    # exact constraints while the hold blends in (ContactSpec.blend_in_frames) and may take one more solve.
-    solution_iterations = []
-    original = retargeter.solver.solve
-
-    def spy(targets):
-        solution = original(targets)
-        solution_iterations.append(solution.iterations)
-        return solution
-
-    retargeter.solver.solve = spy
-    try:
-        retargeter(human(ARMS_DOWN, frames=20))
-    finally:
-        retargeter.solver.solve = original
-    assert np.all(solution_iterations[0][3:] == 1) and np.all(solution_iterations[0][1:3] <= 2)
+def test_static_pose_takes_one_step_a_frame_after_the_first(retargeter):
+    report = retargeter(human(ARMS_LOW, frames=20)).report
+    assert report.iterations_max > 1                        # frame 0 starts from the standing pose
+    assert report.iterations_mean * 20 <= report.iterations_max + 19
+    assert report.refinement["fallback_windows"] == [] or report.refinement["fallback_windows"] == ()
 
 
-def test_unreachable_target_finishes_and_is_recorded(retargeter):
-    robot = retargeter.robot
-    config = dataclasses.replace(default_config(), max_iterations=3, first_frame_iterations=3,
-                                 position_tolerance=0.0, step_tolerance=0.0)
-    solver = IKSolver(robot.model, config, robot.standing_qpos)
-    frames, count = 5, len(config.tasks)
-    positions = np.tile(fk([robot.standing_qpos[:3]], [robot.standing_qpos[3:7]], [robot.standing_qpos[7:]],
-                           robot).positions[0][[robot.body_index(t.body) for t in config.tasks]], (frames, 1, 1))
-    wrist = next(k for k, t in enumerate(config.tasks) if t.body == "left_wrist_yaw_link")
-    positions[:, wrist] += [2.0, 0.0, 0.0]  # 2 m in front of the robot
-    rotations = np.tile(np.eye(3), (frames, count, 1, 1))
-    solution = solver.solve(Targets(positions, rotations))
-    assert solution.capped.all() and solution.unreached.all() and not solution.failed.any()
-    assert np.all(solution.iterations == 3)
+def test_unreachable_target_finishes_and_is_recorded(retargeter, monkeypatch):
+    import beat2g1.retarget.clip as clip
+
+    original = clip.segment_targets
+    wrist = next(k for k, t in enumerate(retargeter.config.tasks) if t.body == "left_wrist_yaw_link")
+
+    def far(*args, **kwargs):
+        targets = original(*args, **kwargs)
+        positions = targets.positions.copy()
+        positions[:, wrist] += [2.0, 0.0, 0.0]  # 2 m in front of the robot
+        return dataclasses.replace(targets, positions=positions)
+
+    monkeypatch.setattr(clip, "segment_targets", far)
+    report = retargeter(human(ARMS_LOW)).report
+    assert report.unreached_frames == report.frames and report.failed_frames == 0
+    assert report.position_error["left_wrist_yaw_link"][0] > 1.0
+    assert report.position_error["right_wrist_yaw_link"][0] < 0.01   # the rest of the body is not dragged along
+
+
+def test_non_finite_targets_are_a_clip_error_naming_the_phase(retargeter, monkeypatch):
+    import beat2g1.retarget.clip as clip
+    from beat2g1.retarget import NonFiniteError
+
+    original = clip.segment_targets
+
+    def broken(*args, **kwargs):
+        targets = original(*args, **kwargs)
+        positions = targets.positions.copy()
+        positions[3, 0, 0] = np.nan
+        return dataclasses.replace(targets, positions=positions)
+
+    monkeypatch.setattr(clip, "segment_targets", broken)
+    with pytest.raises(NonFiniteError, match=r"targets on 1 frames \(first \[3\]\)"):
+        retargeter(human(ARMS_DOWN))
 
 
 def test_report_fields(retargeter):
-    report = retargeter(human(ARMS_DOWN)).report
+    report = retargeter(human(ARMS_LOW)).report
     assert set(report.position_error) == {t.body for t in retargeter.config.tasks if t.position_cost > 0}
     assert all(p95 <= top + 1e-12 for _, p95, top in report.position_error.values())
-    assert report.hand_penetration_frames == 0 and report.capped_frames == 0 and report.failed_frames == 0
+    assert report.penetration_frames == 0 and report.capped_frames == 0 and report.failed_frames == 0
+    assert report.target_error_p95_reached_m is not None and report.refinement["iterations"] >= 1
+    assert set(report.contacts["phase_frames"]) == {"stance", "lift", "travel", "land"}
     assert report.preset == "default" and report.frames == 12
 
 
 def test_gmr_preset_reproduces_gmr_setup(body):
     config = gmr_config()
     assert {t.stage for t in config.tasks} == {1, 2} and config.damping == 0.5 and config.dt == 0.002
-    assert not config.velocity_limit and config.collision is None and config.error_decrease == 1e-3
+    assert not config.velocity_limit and config.clearance is None and config.error_decrease == 1e-3
+    assert config.solve == "mink" and config.refine is None
     retargeter = Retargeter(body, config)
     model = ik_model(retargeter.robot, config)
     assert model.site("left_toe_link") is not None
