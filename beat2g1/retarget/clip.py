@@ -2,8 +2,8 @@
 
 The default preset solves the clip's :class:`~beat2g1.retarget.problem.ClipProblem` with the lean per-frame pass
 (:mod:`beat2g1.retarget.framepass`) and the whole-clip refinement (:mod:`beat2g1.retarget.refine`), then measures
-every protected hull pair that may be inside its margin on the refined clip, for the report.  The ``gmr`` preset runs GMR's stages on stock ``mink.solve_ik``
-(:mod:`beat2g1.retarget.solver`).
+every protected hull pair that may be inside its margin on the refined clip, for the report.  The ``gmr`` preset
+runs GMR's stages on stock ``mink.solve_ik`` (:mod:`beat2g1.retarget.solver`).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from beat2g1.retarget.model import ik_model
 from beat2g1.retarget.problem import ClipProblem
 from beat2g1.retarget.refine import Refiner, RefineReport, meet_held_rows
 from beat2g1.retarget.report import RetargetReport, build_report, contact_report, tracked_points
+from beat2g1.retarget.se3 import frame_error
 from beat2g1.retarget.solver import UNREACHED_DISTANCE, IKSolver, Solution, fragment_value
 from beat2g1.retarget.targets import RobotSegments, Targets, gmr_targets, segment_targets
 from beat2g1.robot import G1, BodyPoses, fk, load_g1
-from beat2g1.retarget.se3 import frame_error
 from beat2g1.robot.collision import hull_model
 from beat2g1.rotations import matrix_to_quat_wxyz
 from beat2g1.smplx import Y_UP_TO_Z_UP, BodyModel, joint_fk, rest_joints

@@ -102,7 +102,7 @@ class ContactSpec:
     knee_min_flexion_rad: float = 0.12
     knee_softness_rad: float = 0.03
     reach_margin_m: float = 0.002
-    knee_posture_cost: float = 0.3
+    knee_posture_cost: float = 0.6      # 0.3: a real clip's knee on its stop 17 %; 1.0: kick torque > 1
     pelvis_softness_m: float = 0.005
     lock_position_cost: float = 100.0       # a held foot whose rows the per-frame QP cannot satisfy becomes a task
     lock_orientation_cost: float = 30.0     # ... with these costs (counted as lock_fallback_frames)

@@ -31,7 +31,6 @@ from beat2g1.retarget.problem import ClipProblem
 from beat2g1.retarget.step import INFINITY, FrameTasks, LeanStep, StepInfeasible
 from beat2g1.robot import G1, BodyPoses, fk
 
-
 #: Linearised solves a projection takes at most, and the residual (m or rad) below which a constraint is met.
 PROJECTION_STEPS = 3
 PROJECTION_TOLERANCE = 1e-6

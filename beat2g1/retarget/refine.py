@@ -8,7 +8,8 @@ From the per-frame pass's configurations ``q_t``, each Gauss-Newton iteration so
     + 1/2 rho_in sum_i max(0, g_i . d - s_i)^2
 
 with the per-frame objective of :mod:`beat2g1.retarget.step` (mink's frame tasks, each under a Huber loss
-beyond ``robust_distance_m`` of position error, and posture; its damping and LM term ``mu_t`` as a proximal term), ``a_t = (q_{t+1} - q_t) - (q_t - q_{t-1})`` the trajectory's second difference in
+beyond ``robust_distance_m`` of position error, and posture; its damping and LM term ``mu_t`` as a proximal
+term), ``a_t = (q_{t+1} - q_t) - (q_t - q_{t-1})`` the trajectory's second difference in
 the tangent space (hinges and the world-frame base position exactly, the base rotation through
 ``log(R_t^T R_{t+1})`` to first order), weighted per coordinate by ``w`` (:class:`RefineSpec`: per joint group,
 in cost per rad or m per frame^2), subject to the held rows ``e_tkr + J_tkr d_t = 0`` (planted feet; feet lifting or

@@ -40,7 +40,8 @@ class RetargetReport:
     hulls (:mod:`beat2g1.retarget.clearance`: the self-collision filter's geometry; < 0: penetration; None when no
     pair came within the clearance margin), and ``penetration_frames`` counts frames where it is below 0;
     ``target_error_mean_reached_m`` and ``target_error_p95_reached_m`` are the mean and 95th percentile of the
-    position error over the frames not counted as unreached, pooled over the position-tracked bodies; ``refinement`` is the whole-clip refinement's
+    position error over the frames not counted as unreached, pooled over the position-tracked bodies;
+    ``refinement`` is the whole-clip refinement's
     :class:`~beat2g1.retarget.refine.RefineReport` (None for a preset without one).  ``limb_direction_error_deg`` is the
     mean angle between the robot's thighs, shins, upper arms and forearms and the subject's: unlike the
     position error it does not depend on how a preset scales its targets, so presets compare on it.
@@ -143,7 +144,8 @@ def contact_report(robot: G1, grounded: BodyPoses, q: np.ndarray, contacts: Subj
 
     On the subject's planted frames: the robot's lowest sole point height and fastest horizontal sole-point
     speed (p50/p90, both feet pooled), and the subject's own lowest heel/toe joint height above its planted height
-    there (p90: the detector's hold band admits lift-off and touch-down frames); frames where the robot's foot is planted (within
+    there (p90: the detector's hold band admits lift-off and touch-down frames); frames where the robot's foot is
+    planted (within
     ``robot_contact_height_m`` and slower than ``robot_contact_speed_m_s``) but the subject's is not;
     the share of frames with a knee within :data:`KNEE_STOP_MARGIN` of its stop; the benchmark's C-Slide
     on the clip, the same without the first and last frame of each contact interval (``c_slide_interior_m_s``,

@@ -51,9 +51,12 @@ SEGMENTS: tuple[tuple[str, str, str, float, float], ...] = (
 
 @dataclass(frozen=True)
 class SubjectBalance:
-    """Per-frame signed margins (m, + inside; ``-inf`` with no foot planted) of the subject's CoM and ZMP to its
-    support polygon, and the shares of frames with each outside."""
+    """Per frame: the subject's centre of mass ``com_m (T, 3)`` and ZMP on the floor ``zmp_m (T, 2)`` (m, Z-up
+    world), their signed margins to the support polygon (m, + inside; ``-inf`` with no foot planted), and the
+    shares of frames with each outside."""
 
+    com_m: np.ndarray
+    zmp_m: np.ndarray
     com_margin_m: np.ndarray
     zmp_margin_m: np.ndarray
 
@@ -113,4 +116,4 @@ def subject_balance(model: BodyModel, betas: np.ndarray, human: JointPoses, plan
     active = np.repeat(np.asarray(planted, dtype=bool), count, axis=1)                          # (T, 2N)
     margins = support_margins(soles[..., :2].reshape(frames, 2 * count, 2), active, np.stack([com[:, :2], zmp], 1))
     zmp_margin = np.where(force > 0.0, margins[:, 1], -np.inf)    # a subject that would have to pull on the floor
-    return SubjectBalance(margins[:, 0], zmp_margin)
+    return SubjectBalance(com, zmp, margins[:, 0], zmp_margin)

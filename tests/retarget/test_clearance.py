@@ -89,13 +89,13 @@ def test_bounds_never_exceed_the_exact_distances(robot):
     rows, lower = clearance.measure(poses)
     assert np.all(lower <= exact + 1e-9)
     near = np.argwhere(exact < reach)
-    assert {tuple(x) for x in near.tolist()} == set(zip(rows.frame.tolist(), rows.pair.tolist()))
+    assert {tuple(x) for x in near.tolist()} == set(zip(rows.frame.tolist(), rows.pair.tolist(), strict=True))
     # Bounds carried from frame t to t + 1 by the motion in between.
     carried, moved = clearance.measure(_frames(poses, np.arange(1, frames)), _frames(poses, np.arange(frames - 1)),
                                        lower[:-1])
     assert np.all(moved <= exact[1:] + 1e-9)
-    assert {tuple(x) for x in np.argwhere(exact[1:] < reach).tolist()} == set(zip(carried.frame.tolist(),
-                                                                                 carried.pair.tolist()))
+    assert {tuple(x) for x in np.argwhere(exact[1:] < reach).tolist()} == set(zip(
+        carried.frame.tolist(), carried.pair.tolist(), strict=True))
 
 
 def _frames(poses, frames):

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import Beat2Motion
-from beat2g1.retarget import Retargeter, default_config, gmr_config, preset
+from beat2g1.retarget import Retargeter, gmr_config, preset
 from beat2g1.retarget.model import ik_model
 from beat2g1.robot import fk
 from beat2g1.smplx import JOINT_NAMES, standing_trans
@@ -40,7 +40,8 @@ def test_arms_down_gives_neutral_shoulders_and_straight_elbows(retargeter):
     # Hands straight down would sit in the hip shells' hulls: the clearance margin turns the arms a little (the arms
     # give way, not the pelvis: it stays on its target).
     clearance = result.report.min_clearance_m       # None: no protected pair came within its margin
-    assert clearance is None or clearance >= retargeter.config.clearance.margin_m - retargeter.config.clearance.tolerance_m
+    spec = retargeter.config.clearance
+    assert clearance is None or clearance >= spec.margin_m - spec.tolerance_m
     assert result.report.position_error["pelvis"][2] < 0.005
     for side in ("left", "right"):
         assert np.all(np.abs(joint(result, robot, f"{side}_shoulder_pitch_joint")) < 0.35)

@@ -1,8 +1,8 @@
 """The lean IK step against mink's own ``solve_ik`` on the same QP, and the SE(3) residuals against mink's tasks."""
 
+import daqp
 import mink
 import mujoco
-import daqp
 import numpy as np
 import pytest
 
@@ -134,8 +134,9 @@ def test_lean_step_reports_an_infeasible_hold(robot):
 def test_the_kkt_solve_stands_in_for_daqp_only_where_it_meets_every_bound(robot):
     configuration, tasks, targets, posture, posture_target, limits, step = _problem(robot, 1)
     error, jacobian = step.residuals(configuration.data, targets)
-    H, c = step.objective(configuration.q, error, jacobian, step.tasks.costs * (np.arange(6) < 2)[:, None] + step.tasks.costs * (np.arange(6) > 3)[:, None],
-                          posture_target[7:])
+    rows = np.arange(6)[:, None]
+    cost = step.tasks.costs * (rows < 2) + step.tasks.costs * (rows > 3)
+    H, c = step.objective(configuration.q, error, jacobian, cost, posture_target[7:])
     held = (jacobian[[2, 3]].reshape(-1, robot.model.nv), -error[[2, 3]].reshape(-1))
     wide = np.full(robot.model.nv, 1e3)
     free = step.solve(H, c, -wide, wide, equality=held)
