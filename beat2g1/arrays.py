@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from beat2g1.errors import NonFiniteError
+
 # Quaternions read from float32 files have norms off by ~1e-7; anything beyond this is a bug upstream.
 UNIT_QUATERNION_TOLERANCE = 1e-5
 
@@ -18,7 +20,8 @@ def as_frames(name: str, value: object, width: int | tuple[int, ...], frames: in
         frames: required T, when it must match another argument.
 
     Raises:
-        ValueError: wrong rank or trailing shape, wrong frame count, or NaN/inf values.
+        ValueError: wrong rank or trailing shape or wrong frame count (a caller's bug).
+        NonFiniteError: NaN/inf values (a numerical failure upstream, or bad data).
     """
     tail = (width,) if isinstance(width, int) else tuple(width)
     expected = "(T, " + ", ".join(map(str, tail)) + ")" if frames is None else str((frames, *tail))
@@ -35,7 +38,7 @@ def as_frames(name: str, value: object, width: int | tuple[int, ...], frames: in
     finite = np.isfinite(array)
     if not finite.all():
         bad_frames = np.flatnonzero(~finite.reshape(array.shape[0], -1).all(axis=1))
-        raise ValueError(
+        raise NonFiniteError(
             f"{name}: {int((~finite).sum())} NaN/inf values in {bad_frames.size} frames "
             f"(first at frame {int(bad_frames[0])}); clean or drop those frames"
         )

@@ -14,12 +14,19 @@ from pathlib import Path
 
 from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import Audio, Beat2Motion, Word, load_audio, load_motion, save_audio, save_motion
+from beat2g1.errors import FieldError
 
 CLIP_FORMAT_VERSION = 1
 #: ``clip.audio`` of a clip made from a motion-only file (SMPL-X parameters, no speech).
 NO_AUDIO = "none"
 #: ``clip.emotion`` of a clip made from a motion-only file.
 UNKNOWN_EMOTION = "unknown"
+_RESEGMENT = "re-run `beat2g1 segment` with this toolkit version"
+
+
+class ClipFileError(FieldError):
+    """A clip's JSON that cannot be read: unreadable, not JSON, another format version, a missing or malformed
+    field."""
 
 
 @dataclass(frozen=True)
@@ -52,8 +59,8 @@ class ClipRecord:
     @classmethod
     def from_dict(cls, data: dict, source: str) -> ClipRecord:
         if data.get("format_version") != CLIP_FORMAT_VERSION:
-            raise ValueError(f"{source}: field 'format_version' is {data.get('format_version')!r}, expected "
-                             f"{CLIP_FORMAT_VERSION}; re-run `beat2g1 segment` with this toolkit version")
+            raise ClipFileError(source, "format_version", f"is {data.get('format_version')!r}, expected "
+                                f"{CLIP_FORMAT_VERSION}", _RESEGMENT)
         try:
             return cls(
                 clip_id=data["clip_id"], take=data["take"], speaker=data["speaker"], emotion=data["emotion"],
@@ -62,7 +69,8 @@ class ClipRecord:
                 reasons=tuple(data["reasons"]),
             )
         except (KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"{source}: missing or malformed field ({error}); re-run `beat2g1 segment`") from error
+            raise ClipFileError(source, "record", f"missing or malformed field ({type(error).__name__}: {error})",
+                                _RESEGMENT) from error
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -87,12 +95,16 @@ def write_clip(folder: str | os.PathLike[str], record: ClipRecord, motion: Beat2
 
 
 def read_clip(json_path: str | os.PathLike[str]) -> tuple[ClipRecord, Beat2Motion, Audio]:
-    """Read a clip written by :func:`write_clip` from its JSON path."""
+    """Read a clip written by :func:`write_clip` from its JSON path.
+
+    Raises:
+        ClipFileError: the JSON is unreadable or malformed; the npz and wav raise the BEAT2 loaders' errors.
+    """
     path = Path(json_path)
     try:
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as error:
-        raise ValueError(f"{path}: cannot read clip metadata: {error}") from error
+        raise ClipFileError(path, "file", f"cannot be read as clip metadata ({error})", _RESEGMENT) from error
     record = ClipRecord.from_dict(data, str(path))
     return record, load_motion(path.with_suffix(".npz")), load_audio(path.with_suffix(".wav"))
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from beat2g1.motion.spectrum import band_energy
 from filters.clip import ClipKinematics
-from filters.config import Section
+from filters.config import ConfigError, Section
 from filters.registry import Filter, Parameter
 from filters.rules import Rule
 
@@ -31,8 +31,8 @@ def statistics(clip: ClipKinematics, section: Section) -> dict[str, float | int 
     """Per-clip spectral statistics (module docstring) under the ``[high_frequency]`` parameters."""
     fps, q = clip.fps, clip.motion.q
     if not section.cutoff_hz < fps / 2.0:
-        raise ValueError(f"high_frequency.cutoff_hz: expected a cutoff below the Nyquist frequency "
-                         f"{fps / 2.0:g} Hz of this {fps:g} fps clip, got {section.cutoff_hz:g} Hz")
+        raise ConfigError(f"high_frequency.cutoff_hz: expected a cutoff below the Nyquist frequency "
+                          f"{fps / 2.0:g} Hz of this {fps:g} fps clip, got {section.cutoff_hz:g} Hz")
     out: dict[str, float | int | str] = {
         "high_frequency.energy_share": 0.0,
         "high_frequency.worst_joint": "",
@@ -55,19 +55,19 @@ FILTER = Filter(
     name="high_frequency",
     statistics=statistics,
     parameters=(
-        Parameter("cutoff_hz", 6.0, "Hz", minimum=1e-9,
+        Parameter(key="cutoff_hz", default=6.0, unit="Hz", minimum=1e-9,
                   why="above co-speech gesture strokes (0.5-5 Hz), below physiological tremor (8-12 Hz) and the "
                       "15 Hz Nyquist frequency of 30 fps motion"),
-        Parameter("signal", "velocity", "", choices=("velocity", "position"),
+        Parameter(key="signal", default="velocity", unit="", choices=("velocity", "position"),
                   why="analyse joint velocities (weights the spectrum by f^2; joint angles hide small fast "
                       "jitter)"),
-        Parameter("window", "hann", "", choices=("hann", "none"),
+        Parameter(key="window", default="hann", unit="", choices=("hann", "none"),
                   why="Hann window, so that slow motion does not leak into the high band through the clip's "
                       "ends"),
     ),
     rules=(
-        Rule("energy_share", 0.25, "1",
-             "too much of the joint motion is above the cutoff frequency (jitter, tremor, noise)",
+        Rule(key="energy_share", default=0.25, unit="1",
+             meaning="too much of the joint motion is above the cutoff frequency (jitter, tremor, noise)",
              why="a share of the energy: synthetic smooth gestures have < 1e-4 of their velocity energy above "
                  "6 Hz, a 3-5 "
                  "degree 9-13 Hz tremor on 4-6 arm joints 0.34-0.74 (on one joint alone 0.13-0.17: caught by "

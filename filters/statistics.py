@@ -23,6 +23,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from beat2g1.errors import InputFileError
 from beat2g1.motion import RobotMotion
 from beat2g1.robot import G1
 from filters import registry
@@ -33,6 +34,13 @@ from filters.config import FilterConfig, config_from_dict
 #: identified by :func:`filters.registry.statistics_fingerprint`, which changes with the code itself.
 STATISTICS_VERSION = 1
 METADATA_COLUMNS = ("clip_id", "speaker", "split", "motion_seconds", "audio_seconds")
+
+
+class StatisticsFileError(InputFileError):
+    """A statistics table that cannot be read (missing, not Parquet, not written by
+    :meth:`StatisticsTable.write_parquet`, or of a newer version)."""
+
+
 _METADATA_TYPES = {"clip_id": str, "speaker": str, "split": str, "motion_seconds": float, "audio_seconds": float}
 
 _META_KEYS = {
@@ -186,23 +194,27 @@ class StatisticsTable:
         """Read a table written by :meth:`write_parquet`.
 
         Raises:
-            FileNotFoundError: no such file.
-            ValueError: the file lacks the filter metadata (not a statistics table) or has a newer
+            StatisticsFileError: no such file, not Parquet, no filter metadata (not a statistics table), or a newer
                 statistics version than this code.
         """
         path = Path(path)
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: statistics table not found")
-        table = pq.read_table(path)
+            raise StatisticsFileError(f"{path}: statistics table not found; pass the statistics.parquet written by "
+                                      "`beat2g1 build` or `beat2g1 filter`")
+        try:
+            table = pq.read_table(path)
+        except (OSError, pa.ArrowException) as error:
+            raise StatisticsFileError(f"{path}: cannot be read as Parquet ({error}); pass a statistics.parquet") \
+                from error
         meta = table.schema.metadata or {}
         missing = [key for key, raw in _META_KEYS.items() if raw not in meta]
         if missing:
-            raise ValueError(f"{path}: schema metadata key {_META_KEYS[missing[0]].decode()!r} missing; "
-                             "this file was not written by StatisticsTable.write_parquet")
+            raise StatisticsFileError(f"{path}: schema metadata key {_META_KEYS[missing[0]].decode()!r} missing; "
+                                      "this file was not written by StatisticsTable.write_parquet")
         version = int(meta[_META_KEYS["statistics_version"]])
         if version > STATISTICS_VERSION:
-            raise ValueError(f"{path}: statistics version {version} is newer than this code's "
-                             f"{STATISTICS_VERSION}; upgrade beat2g1")
+            raise StatisticsFileError(f"{path}: statistics version {version} is newer than this code's "
+                                      f"{STATISTICS_VERSION}; upgrade beat2g1")
         config = config_from_dict(json.loads(meta[_META_KEYS["config"]]), source=f"{path} (schema metadata)")
         columns = {}
         for name in table.column_names:

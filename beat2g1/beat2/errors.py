@@ -1,36 +1,19 @@
 """Typed errors for BEAT2 files.
 
 Every error names the file, the field (npz key, tier, column, ...) that is wrong, what is wrong, and how to fix
-it: ``str(error) == f"{path}: {field}: {problem}. Fix: {fix}"``.  All derive from :class:`Beat2Error`, itself a
-``ValueError``, so callers can catch one family or a single case.
+it: ``str(error) == f"{path}: {field}: {problem}. Fix: {fix}"``.  All derive from :class:`Beat2Error`, a
+:class:`beat2g1.errors.FieldError` (input files of the toolkit's one error family), so callers can catch one
+family or a single case.
 """
 
 from __future__ import annotations
 
-import os
+from beat2g1.errors import FieldError
 
 
-class Beat2Error(ValueError):
-    """A problem with one BEAT2 file; message = f"{path}: {field}: {problem}. Fix: {fix}".
-
-    Attributes:
-        path: the offending file or folder (``Path`` or ``str``; a bare stem when there is no file).
-        field: which part of the file is wrong, e.g. ``"poses"``, ``"tier 'words'"``, ``"file name"``.
-        problem: what is wrong, in words, with the values found.
-        fix: what the user should do about it.
-    """
-
-    def __init__(self, path: str | os.PathLike[str], field: str, problem: str, fix: str):
-        self.path = path
-        self.field = field
-        self.problem = problem
-        self.fix = fix
-        super().__init__(f"{path}: {field}: {problem}. Fix: {fix}")
-
-    def __reduce__(self):
-        # Exceptions pickle as cls(*self.args) by default, which does not match this signature; keep them
-        # picklable so errors survive multiprocessing / ray workers.
-        return type(self), (self.path, self.field, self.problem, self.fix)
+class Beat2Error(FieldError):
+    """A problem with one BEAT2 file; message = f"{path}: {field}: {problem}. Fix: {fix}" (attributes ``path``,
+    ``field``, ``problem``, ``fix``: :class:`~beat2g1.errors.FieldError`)."""
 
 
 class TakeIdError(Beat2Error):

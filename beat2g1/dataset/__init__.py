@@ -27,6 +27,7 @@ from beat2g1.dataset.schema import (
     SCHEMA,
     SCHEMA_VERSION,
     DatasetClip,
+    DatasetError,
     clips_from_batch,
     decode_flac,
     encode_flac,
@@ -40,8 +41,8 @@ open = open_dataset  # noqa: A001
 
 __all__ = [
     "DEFAULT_TARGET_BYTES", "MANIFEST_NAME", "MANIFEST_VERSION", "ROW_GROUP_ROWS", "SCHEMA", "SCHEMA_VERSION",
-    "Dataset", "DatasetClip", "GroupTotals", "Manifest", "ShardInfo", "Totals", "TorchDataset", "build_manifest",
-    "clips_from_batch", "compute_norm_stats", "compute_totals", "decode_flac", "encode_flac", "load_manifest",
-    "manifest_sha256", "open", "open_dataset", "quantize_audio", "to_record_batch", "verify", "write_manifest",
-    "write_shards", "writer_versions",
+    "Dataset", "DatasetClip", "DatasetError", "GroupTotals", "Manifest", "ShardInfo", "Totals", "TorchDataset",
+    "build_manifest", "clips_from_batch", "compute_norm_stats", "compute_totals", "decode_flac", "encode_flac",
+    "load_manifest", "manifest_sha256", "open", "open_dataset", "quantize_audio", "to_record_batch", "verify",
+    "write_manifest", "write_shards", "writer_versions",
 ]

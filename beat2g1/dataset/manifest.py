@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 import soundfile
 
 from beat2g1.atomic import atomic_path
-from beat2g1.dataset.schema import SCHEMA_VERSION, matrix_rows
+from beat2g1.dataset.schema import SCHEMA_VERSION, DatasetError, matrix_rows
 from beat2g1.dataset.shards import SHARD_PATTERN, ShardInfo
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import FEATURE_NAMES, NUM_FEATURES, NormStats
@@ -95,6 +95,9 @@ class Manifest:
         norm_stats: statistics of the training split's frames, or None when it has no clips.
         schema_version: row layout version of the shards (:data:`SCHEMA_VERSION`).
         writers: library versions that determine the shard bytes (:func:`writer_versions`).
+        stages: per cached stage, its identity (code fingerprint, the versions of the libraries under it and the
+            sha256 of the asset files it reads: :meth:`beat2g1.pipeline.stages.Stage.identity`); the same
+            identities are in the cache keys behind every row's ``provenance``.
         version: manifest format version.
     """
 
@@ -109,11 +112,12 @@ class Manifest:
     norm_stats: NormStats | None
     schema_version: int = SCHEMA_VERSION
     writers: Mapping = field(default_factory=writer_versions)
+    stages: Mapping = field(default_factory=dict)
     version: int = MANIFEST_VERSION
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "shards", tuple(self.shards))
-        for name in ("stage_configs", "split", "writers"):
+        for name in ("stage_configs", "split", "writers", "stages"):
             try:
                 value = json.loads(json.dumps(getattr(self, name), sort_keys=True, allow_nan=False))
             except (TypeError, ValueError) as error:
@@ -127,7 +131,8 @@ class Manifest:
             "version": self.version, "dataset_version": self.dataset_version, "code_version": self.code_version,
             "robot_asset_sha256": self.robot_asset_sha256, "body_model_sha256": self.body_model_sha256,
             "stage_configs": self.stage_configs, "split": self.split, "schema_version": self.schema_version,
-            "writers": self.writers, "shards": [s.to_dict() for s in self.shards], "totals": self.totals.to_dict(),
+            "writers": self.writers, "stages": self.stages, "shards": [s.to_dict() for s in self.shards],
+            "totals": self.totals.to_dict(),
             "norm_stats": None if self.norm_stats is None else self.norm_stats.to_dict(),
         }
 
@@ -139,11 +144,11 @@ class Manifest:
     def from_dict(cls, data: dict, source: str = MANIFEST_NAME) -> Manifest:
         if not isinstance(data, dict) or data.get("version") != MANIFEST_VERSION:
             found = data.get("version") if isinstance(data, dict) else None
-            raise ValueError(f"{source}: field 'version' is {found!r}; this toolkit reads manifest version "
-                             f"{MANIFEST_VERSION}; rebuild the dataset with this toolkit")
+            raise DatasetError(f"{source}: field 'version' is {found!r}; this toolkit reads manifest version "
+                               f"{MANIFEST_VERSION}; rebuild the dataset with this toolkit")
         if data.get("schema_version") != SCHEMA_VERSION:
-            raise ValueError(f"{source}: field 'schema_version' is {data.get('schema_version')!r}; this toolkit "
-                             f"reads shards of schema version {SCHEMA_VERSION}; rebuild the dataset")
+            raise DatasetError(f"{source}: field 'schema_version' is {data.get('schema_version')!r}; this toolkit "
+                               f"reads shards of schema version {SCHEMA_VERSION}; rebuild the dataset")
         try:
             shards = tuple(ShardInfo.from_dict(s, f"{source}: shards[{i}]") for i, s in enumerate(data["shards"]))
             stats = data["norm_stats"]
@@ -153,11 +158,12 @@ class Manifest:
                 stage_configs=data["stage_configs"], split=data["split"], shards=shards,
                 totals=Totals.from_dict(data["totals"]),
                 norm_stats=None if stats is None else NormStats.from_dict(stats, f"{source}: norm_stats"),
-                schema_version=int(data["schema_version"]), writers=data["writers"], version=int(data["version"]),
+                schema_version=int(data["schema_version"]), writers=data["writers"], stages=data.get("stages", {}),
+                version=int(data["version"]),
             )
         except (KeyError, TypeError, AttributeError) as error:
-            raise ValueError(f"{source}: missing or malformed field {error}; rebuild the manifest with "
-                             "write_manifest") from error
+            raise DatasetError(f"{source}: missing or malformed field {error}; rebuild the manifest with "
+                               "write_manifest") from error
 
 
 def _read_columns(root: Path, shards: Sequence[ShardInfo], columns: list[str]) -> Iterator[tuple[str, pa.Table]]:
@@ -166,7 +172,7 @@ def _read_columns(root: Path, shards: Sequence[ShardInfo], columns: list[str]) -
         try:
             yield info.name, pq.read_table(path, columns=columns)
         except (OSError, pa.ArrowException) as error:
-            raise ValueError(f"{path}: cannot read shard ({error}); rebuild it") from error
+            raise DatasetError(f"{path}: cannot read shard ({error}); rebuild it") from error
 
 
 def compute_totals(out_dir: str | os.PathLike[str], shards: Sequence[ShardInfo]) -> Totals:
@@ -228,6 +234,7 @@ def build_manifest(
     body_model_sha256: str,
     stage_configs: Mapping,
     split: Mapping,
+    stages: Mapping | None = None,
     train_split: str = TRAIN_SPLIT,
 ) -> Manifest:
     """The manifest of freshly written ``shards`` in ``out_dir``: totals and training statistics read back."""
@@ -235,6 +242,7 @@ def build_manifest(
         dataset_version=dataset_version, code_version=code_version, robot_asset_sha256=robot_asset_sha256,
         body_model_sha256=body_model_sha256, stage_configs=stage_configs, split=split, shards=tuple(shards),
         totals=compute_totals(out_dir, shards), norm_stats=compute_norm_stats(out_dir, shards, train_split),
+        stages=stages or {},
     )
 
 
@@ -255,14 +263,14 @@ def load_manifest(out_dir: str | os.PathLike[str]) -> Manifest:
     """Read ``manifest.json`` of a dataset directory.
 
     Raises:
-        ValueError: missing, unreadable or malformed manifest (the message names the file and field).
+        DatasetError: missing, unreadable or malformed manifest (the message names the file and field).
     """
     path = Path(out_dir) / MANIFEST_NAME
     try:
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as error:
-        raise ValueError(f"{path}: cannot read the dataset manifest ({error}); is {out_dir} a beat2g1 dataset "
-                         "directory?") from error
+        raise DatasetError(f"{path}: cannot read the dataset manifest ({error}); is {out_dir} a beat2g1 dataset "
+                           "directory?") from error
     return Manifest.from_dict(data, str(path))
 
 
@@ -275,7 +283,7 @@ def verify(out_dir: str | os.PathLike[str]) -> list[str]:
     root = Path(out_dir)
     try:
         manifest = load_manifest(root)
-    except ValueError as error:
+    except DatasetError as error:
         return [str(error)]
     problems = []
     listed = {info.name for info in manifest.shards}

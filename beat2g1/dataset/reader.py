@@ -18,7 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from beat2g1.dataset.manifest import Manifest, load_manifest, manifest_sha256, verify
-from beat2g1.dataset.schema import DatasetClip, clips_from_batch
+from beat2g1.dataset.schema import DatasetClip, DatasetError, clips_from_batch
 from beat2g1.motion import NormStats
 
 
@@ -38,16 +38,16 @@ def _build_index(root: Path, manifest: Manifest) -> dict[str, _Location]:
             parquet = pq.ParquetFile(path)
             groups = [parquet.read_row_group(g, columns=["clip_id", "split"]) for g in range(parquet.num_row_groups)]
         except (OSError, pa.ArrowException) as error:
-            raise ValueError(f"{path}: cannot read shard ({error}); run beat2g1.dataset.verify on {root}") from error
+            raise DatasetError(f"{path}: cannot read shard ({error}); run beat2g1.dataset.verify on {root}") from error
         rows = sum(g.num_rows for g in groups)
         if rows != info.rows:
-            raise ValueError(f"{path}: {rows} rows, the manifest lists {info.rows}; run beat2g1.dataset.verify")
+            raise DatasetError(f"{path}: {rows} rows, the manifest lists {info.rows}; run beat2g1.dataset.verify")
         for group, table in enumerate(groups):
             ids, splits = table.column("clip_id").to_pylist(), table.column("split").to_pylist()
             for row, (clip_id, split) in enumerate(zip(ids, splits, strict=True)):
                 if clip_id in index:
-                    raise ValueError(f"{path}: clip id {clip_id!r} also in "
-                                     f"{manifest.shards[index[clip_id].shard].name}; rebuild the dataset")
+                    raise DatasetError(f"{path}: clip id {clip_id!r} also in "
+                                       f"{manifest.shards[index[clip_id].shard].name}; rebuild the dataset")
                 index[clip_id] = _Location(shard_index, group, row, split)
     return index
 
@@ -104,7 +104,7 @@ class Dataset:
             ValueError: no clip of the whole dataset has that split (the message lists the known ones).
         """
         if name not in self.splits:
-            raise ValueError(f"{self._root}: unknown split {name!r}; this dataset has {', '.join(self.splits)}")
+            raise DatasetError(f"{self._root}: unknown split {name!r}; this dataset has {', '.join(self.splits)}")
         return Dataset(self._root, self._manifest, self._index,
                        tuple(i for i in self._ids if self._index[i].split == name))
 
@@ -133,14 +133,14 @@ class Dataset:
             try:
                 table = pq.ParquetFile(path).read_row_group(location.group)
             except (OSError, pa.ArrowException) as error:
-                raise ValueError(f"{path}: cannot read row group {location.group} ({error}); run "
-                                 "beat2g1.dataset.verify") from error
+                raise DatasetError(f"{path}: cannot read row group {location.group} ({error}); run "
+                                   "beat2g1.dataset.verify") from error
             self._cache = (key, table.combine_chunks().to_batches()[0])
         path = self._manifest.shards[location.shard].name
         (clip,) = clips_from_batch(self._cache[1].slice(location.row, 1), path)
         if clip.clip_id != clip_id:
-            raise ValueError(f"{path}: row {location.row} of row group {location.group} is {clip.clip_id!r}, expected "
-                             f"{clip_id!r}; the shard changed since the dataset was opened")
+            raise DatasetError(f"{path}: row {location.row} of row group {location.group} is {clip.clip_id!r}, "
+                               f"expected {clip_id!r}; the shard changed since the dataset was opened")
         return clip
 
     def __getstate__(self) -> dict:
@@ -165,7 +165,7 @@ def open_dataset(path: str | os.PathLike[str], *, check: bool = False) -> Datase
     if check:
         problems = verify(root)
         if problems:
-            raise ValueError(f"{root}: the dataset does not verify:\n  " + "\n  ".join(problems))
+            raise DatasetError(f"{root}: the dataset does not verify:\n  " + "\n  ".join(problems))
     manifest = load_manifest(root)
     return Dataset(root, manifest, _build_index(root, manifest))
 
@@ -193,8 +193,8 @@ class TorchDataset:
         self.dataset = dataset if split is None else dataset.split(split)
         self.normalize = normalize
         if normalize and dataset.norm_stats is None:
-            raise ValueError(f"{dataset.root}: manifest field 'norm_stats' is null (no training clips), so frames "
-                             "cannot be normalised; pass normalize=False or rebuild with a training split")
+            raise DatasetError(f"{dataset.root}: manifest field 'norm_stats' is null (no training clips), so frames "
+                               "cannot be normalised; pass normalize=False or rebuild with a training split")
         self.norm_stats = dataset.norm_stats
 
     def __len__(self) -> int:

@@ -48,8 +48,14 @@ import soundfile
 
 from beat2g1.arrays import UNIT_QUATERNION_TOLERANCE, as_frames
 from beat2g1.beat2 import AUDIO_SAMPLE_RATE, Audio, Word
+from beat2g1.errors import InputFileError
 from beat2g1.motion import FEATURE_NAMES, FPS, NUM_FEATURES
 from beat2g1.robot import NUM_JOINTS
+
+
+class DatasetError(InputFileError):
+    """A dataset folder, manifest or shard that cannot be read as a beat2g1 dataset (missing, corrupt, of another
+    version), or a selection it does not have; the message names the file and the fix."""
 
 #: Version of the row layout; stored in every shard's schema metadata and in the manifest.
 SCHEMA_VERSION = 2
@@ -151,10 +157,10 @@ def decode_flac(data: bytes, source: str = "audio") -> Audio:
     try:
         samples, rate = soundfile.read(io.BytesIO(data), dtype="int16", always_2d=True)
     except (soundfile.SoundFileError, RuntimeError, ValueError) as error:
-        raise ValueError(f"{source}: column 'audio' is not a readable FLAC stream ({error}); rebuild the shard") \
+        raise DatasetError(f"{source}: column 'audio' is not a readable FLAC stream ({error}); rebuild the shard") \
             from error
     if samples.shape[1] != 1:
-        raise ValueError(f"{source}: column 'audio' has {samples.shape[1]} channels, expected 1; rebuild the shard")
+        raise DatasetError(f"{source}: column 'audio' has {samples.shape[1]} channels, expected 1; rebuild the shard")
     pcm = np.ascontiguousarray(samples[:, 0])
     return Audio(samples=(pcm.astype(np.float32) / np.float32(AUDIO_FULL_SCALE)).astype(np.float32),
                  sample_rate=int(rate))
@@ -339,12 +345,12 @@ def to_record_batch(clips: Sequence[DatasetClip]) -> pa.RecordBatch:
 def matrix_rows(column: pa.Array, width: int, source: str, name: str) -> list[np.ndarray]:
     """A ``list<fixed_size_list<_, width>>`` column -> one ``(T_i, width)`` numpy view per row (no copy)."""
     if column.null_count:
-        raise ValueError(f"{source}: column {name!r} has {column.null_count} null rows; rebuild the shard")
+        raise DatasetError(f"{source}: column {name!r} has {column.null_count} null rows; rebuild the shard")
     offsets = column.offsets.to_numpy()
     offsets = offsets - offsets[0]
     flat = column.flatten().flatten().to_numpy(zero_copy_only=False)
     if flat.size != offsets[-1] * width:
-        raise ValueError(f"{source}: column {name!r} has null frames or values; rebuild the shard")
+        raise DatasetError(f"{source}: column {name!r} has null frames or values; rebuild the shard")
     matrix = flat.reshape(-1, width)
     return [matrix[offsets[i]:offsets[i + 1]] for i in range(len(column))]
 
@@ -360,15 +366,15 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
         return [clip for part in batch.combine_chunks().to_batches() for clip in clips_from_batch(part, source)]
     for expected in SCHEMA:
         if expected.name not in batch.schema.names:
-            raise ValueError(f"{source}: missing column {expected.name!r}; this is not a beat2g1 dataset shard of "
-                             f"schema version {SCHEMA_VERSION}")
+            raise DatasetError(f"{source}: missing column {expected.name!r}; this is not a beat2g1 dataset shard of "
+                               f"schema version {SCHEMA_VERSION}")
         actual = batch.schema.field(expected.name).type
         if actual != expected.type:
-            raise ValueError(f"{source}: column {expected.name!r} has type {actual}, expected {expected.type}")
+            raise DatasetError(f"{source}: column {expected.name!r} has type {actual}, expected {expected.type}")
     col = {name: batch.column(name) for name in SCHEMA.names}
     for name in SCHEMA.names:
         if col[name].null_count and not SCHEMA.field(name).nullable:
-            raise ValueError(f"{source}: column {name!r} has {col[name].null_count} null rows; rebuild the shard")
+            raise DatasetError(f"{source}: column {name!r} has {col[name].null_count} null rows; rebuild the shard")
     frames = matrix_rows(col["frames39"], NUM_FEATURES, source, "frames39")
     qpos = matrix_rows(col["qpos"], QPOS_WIDTH, source, "qpos")
     root_pos = matrix_rows(col["root_pos"], 3, source, "root_pos")
@@ -391,15 +397,15 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
         clip_id = scalars["clip_id"][i]
         where = f"{source}: clip {clip_id!r}"
         if not (np.array_equal(root_pos[i], qpos[i][:, 0:3]) and np.array_equal(root_quat[i], qpos[i][:, 3:7])):
-            raise ValueError(f"{where}: columns 'root_pos'/'root_quat_wxyz' disagree with qpos[:, :7]; rebuild the "
-                             "shard")
+            raise DatasetError(f"{where}: columns 'root_pos'/'root_quat_wxyz' disagree with qpos[:, :7]; rebuild the "
+                               "shard")
         if scalars["num_frames"][i] != frames[i].shape[0]:
-            raise ValueError(f"{where}: column 'num_frames' is {scalars['num_frames'][i]} but frames39 has "
-                             f"{frames[i].shape[0]} frames; rebuild the shard")
+            raise DatasetError(f"{where}: column 'num_frames' is {scalars['num_frames'][i]} but frames39 has "
+                               f"{frames[i].shape[0]} frames; rebuild the shard")
         try:
             stats, provenance = (json.loads(scalars[n][i]) for n in ("filter_stats", "provenance"))
         except json.JSONDecodeError as error:
-            raise ValueError(f"{where}: column 'filter_stats' or 'provenance' is not JSON ({error})") from error
+            raise DatasetError(f"{where}: column 'filter_stats' or 'provenance' is not JSON ({error})") from error
         lo, hi = word_offsets[i], word_offsets[i + 1]
         clips.append(DatasetClip(
             clip_id=clip_id, speaker=scalars["speaker"][i], take=scalars["take"][i],

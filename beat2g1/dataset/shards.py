@@ -21,7 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from beat2g1.atomic import atomic_path
-from beat2g1.dataset.schema import DICTIONARY_COLUMNS, SCHEMA, DatasetClip, to_record_batch
+from beat2g1.dataset.schema import DICTIONARY_COLUMNS, SCHEMA, DatasetClip, DatasetError, to_record_batch
 from beat2g1.hashing import file_sha256
 
 #: About 256 MiB per shard (the issue's "about 256 MB").
@@ -75,10 +75,10 @@ class ShardInfo:
             info = cls(name=str(data["name"]), sha256=str(data["sha256"]), rows=int(data["rows"]),
                        bytes=int(data["bytes"]))
         except (KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"{source}: missing or malformed field {error}; a shard entry needs 'name', 'sha256', "
-                             "'rows' and 'bytes'") from error
+            raise DatasetError(f"{source}: missing or malformed field {error}; a shard entry needs 'name', 'sha256', "
+                               "'rows' and 'bytes'") from error
         if not SHARD_PATTERN.fullmatch(info.name):
-            raise ValueError(f"{source}: field 'name' is {info.name!r}, expected shard-NNNNN.parquet")
+            raise DatasetError(f"{source}: field 'name' is {info.name!r}, expected shard-NNNNN.parquet")
         return info
 
 

@@ -27,6 +27,7 @@ import soundfile as sf
 
 from beat2g1 import __version__
 from beat2g1.atomic import atomic_path
+from beat2g1.errors import ExportError
 from beat2g1.export.formats import ExportFormat, format_named, motion_file, output_fps
 from beat2g1.hashing import file_sha256
 from beat2g1.robot import G1, ROBOT_NAME
@@ -34,11 +35,6 @@ from beat2g1.robot import G1, ROBOT_NAME
 EXPORT_MANIFEST = "export_manifest.json"
 EXPORT_VERSION = 1
 AUDIO_SAMPLE_RATE = 16000
-
-
-class ExportError(ValueError):
-    """A usage problem of an export (bad argument, missing clip or sample, non-empty output); the message names
-    the argument and the fix."""
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from beat2g1.errors import ConfigurationError
+
 RETARGET_CONFIG_VERSION = 2
 
 #: Joint velocity limits (rad/s) of the Unitree G1 URDF, by joint-name fragment (g1.md, "Effort and velocity").
@@ -248,5 +250,5 @@ PRESETS = {"default": default_config, "gmr": gmr_config}
 def preset(name: str) -> RetargetConfig:
     """A named configuration; ``ValueError`` lists the known names."""
     if name not in PRESETS:
-        raise ValueError(f"unknown retarget preset {name!r}; choose one of {', '.join(PRESETS)}")
+        raise ConfigurationError(f"unknown retarget preset {name!r}; choose one of {', '.join(PRESETS)}")
     return PRESETS[name]()

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
+from beat2g1.errors import InputFileError
 from beat2g1.hashing import file_sha256
 from beat2g1.smplx.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS
 
@@ -52,7 +53,7 @@ _OBTAIN = ("register at https://smpl-x.is.tue.mpg.de and download SMPLX_NEUTRAL_
            "or write a test stand-in with beat2g1.smplx.write_standin_body_model")
 
 
-class BodyModelError(ValueError):
+class BodyModelError(InputFileError):
     """The body model file is missing, unreadable or not an SMPL-X model; the message names the file,
     the key, what was wrong and the fix."""
 

@@ -65,8 +65,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from beat2g1.beat2 import Beat2Motion, FrameRateError, MotionFileError, NonFiniteFramesError, load_motion
+from beat2g1.beat2 import Beat2Motion, load_motion
 from beat2g1.beat2.motion import MIN_BETAS, MOTION_FPS, NUM_EXPRESSIONS, NUM_SMPLX_JOINTS
+from beat2g1.errors import FieldError
 from beat2g1.resampling import resampling_grid, slerp
 from beat2g1.smplx.kinematics import Y_UP_TO_Z_UP
 from beat2g1.smplx.model import BodyModel, rest_joints
@@ -92,9 +93,19 @@ _EXTRA_POSES = (("jaw_pose", 66, 3, "jaw"), ("leye_pose", 69, 3, "eyes"), ("reye
                 ("left_hand_pose", 75, 45, "hands"), ("right_hand_pose", 120, 45, "hands"))
 
 
-class ParamsFileError(MotionFileError):
+class ParamsFileError(FieldError):
     """An SMPL-X parameter file that fits none of the supported layouts: unknown suffix or key set, a pickled
-    object, a missing key, a wrong shape or dtype, arrays that disagree on T, or fewer than 2 frames."""
+    object, a missing key, a wrong shape or dtype, arrays that disagree on T, or fewer than 2 frames.  An input
+    file error of the toolkit's family (:class:`beat2g1.errors.FieldError`), not a BEAT2 one: a BEAT2-layout file
+    read through :func:`load_params` fails with :func:`beat2g1.beat2.load_motion`'s own errors."""
+
+
+class ParamsRateError(ParamsFileError):
+    """A stored frame rate or an ``fps`` flag that is not a positive number."""
+
+
+class NonFiniteParamsError(ParamsFileError):
+    """NaN/inf in the poses, translation or betas; the problem names the fields and the first bad frame."""
 
 
 class ConventionError(ParamsFileError):
@@ -175,7 +186,7 @@ def _check_finite(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
     if frames.size:
         keys = ", ".join(key for key, mask in bad.items() if mask.any())
         total = len(next(iter(arrays.values())))
-        raise NonFiniteFramesError(path, keys, f"NaN/inf values in {frames.size} of {total} frames (first bad frame "
+        raise NonFiniteParamsError(path, keys, f"NaN/inf values in {frames.size} of {total} frames (first bad frame "
                                    f"{int(frames[0])})", "re-export the motion, or cut the bad frames out of the file")
 
 
@@ -218,12 +229,12 @@ def _rate(path: Path, archive: Mapping) -> tuple[float | None, str | None]:
         if key in archive:
             value = _array(path, archive, key)
             if value.size != 1 or value.dtype.kind not in "iuf":
-                raise FrameRateError(path, key, f"expected a single number of frames per second, got dtype "
-                                     f"{value.dtype} shape {value.shape}", "store the rate as a number, e.g. 120.0")
+                raise ParamsRateError(path, key, f"expected a single number of frames per second, got dtype "
+                                      f"{value.dtype} shape {value.shape}", "store the rate as a number, e.g. 120.0")
             fps = float(value.reshape(()))
             if not (np.isfinite(fps) and fps > 0):
-                raise FrameRateError(path, key, f"is {fps:g}; expected a positive number of frames per second",
-                                     "fix the rate key, or delete it and pass the rate with fps=/--fps")
+                raise ParamsRateError(path, key, f"is {fps:g}; expected a positive number of frames per second",
+                                      "fix the rate key, or delete it and pass the rate with fps=/--fps")
             return fps, key
     return None, None
 
@@ -399,8 +410,8 @@ def _up_axis(path: Path, raw: _Raw, flag: str | None) -> tuple[str, str]:
 
 def _frame_rate(path: Path, raw: _Raw, flag: float | None) -> tuple[float, str]:
     if flag is not None and not (np.isfinite(flag) and flag > 0):
-        raise FrameRateError(path, "fps (flag)", f"is {flag}; expected a positive number of frames per second",
-                             "pass the file's real rate, e.g. fps=120 (--fps 120)")
+        raise ParamsRateError(path, "fps (flag)", f"is {flag}; expected a positive number of frames per second",
+                              "pass the file's real rate, e.g. fps=120 (--fps 120)")
     if raw.fps is not None:
         if flag is not None and float(flag) != raw.fps:
             raise ConventionError(path, f"fps (flag) vs {raw.fps_key}", f"the flag says {flag:g} fps but the file "
@@ -458,8 +469,8 @@ def load_params(path: str | os.PathLike[str], *, up_axis: str | None = None, fps
             dtype, arrays disagreeing on T, fewer than 2 frames, or more betas than ``body_model`` has.
         ConventionError: the up axis or rate is unknown and no flag gives it, a flag contradicts the file, or a
             Z-up file without ``body_model``.
-        FrameRateError: a stored rate or ``fps`` that is not a positive number.
-        NonFiniteFramesError: NaN/inf in the poses, translation or betas (names the fields and the first bad frame).
+        ParamsRateError: a stored rate or ``fps`` that is not a positive number.
+        NonFiniteParamsError: NaN/inf in the poses, translation or betas (names the fields and the first bad frame).
         MotionFileError: a bad BEAT2 file (as :func:`beat2g1.beat2.load_motion` raises).
     """
     path = Path(path)
@@ -477,7 +488,7 @@ def load_params(path: str | os.PathLike[str], *, up_axis: str | None = None, fps
     if frames < 2:
         raise ParamsFileError(path, "frames", f"the file has {frames} frame(s); need at least 2", _EXPORT)
     if raw.betas is not None and not np.isfinite(raw.betas).all():
-        raise NonFiniteFramesError(path, "betas", f"{int((~np.isfinite(raw.betas)).sum())} NaN/inf shape "
+        raise NonFiniteParamsError(path, "betas", f"{int((~np.isfinite(raw.betas)).sum())} NaN/inf shape "
                                    "coefficients", "re-export the file with finite betas, or delete the key")
     betas = _neutral_betas(raw.betas)
     if body_model is not None and betas.size > body_model.num_betas:

@@ -25,6 +25,7 @@ import torch
 
 from beat2g1.atomic import atomic_path
 from beat2g1.dataset import manifest_sha256, open_dataset
+from beat2g1.errors import ConfigurationError, InputFileError
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
 from beat2g1.robot import G1, load_g1
@@ -125,8 +126,13 @@ def _build_model(parents: np.ndarray, groups: np.ndarray, config: EncoderConfig)
                                max_distance=config.max_distance)
 
 
-def _bad_file(path: Path, why: str) -> ValueError:
-    return ValueError(f"{path}: {why}; {RETRAIN_HINT}")
+class EncoderFileError(InputFileError):
+    """An FGD encoder file that cannot be used (missing, not an encoder file, another format version, or trained for
+    another robot)."""
+
+
+def _bad_file(path: Path, why: str) -> EncoderFileError:
+    return EncoderFileError(f"{path}: {why}; {RETRAIN_HINT}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +189,8 @@ class FGDEncoder:
         """
         robot = robot or load_g1()
         if not np.array_equal(np.asarray(robot.body_parents), self.parents):
-            raise ValueError(f"{self.path}: the encoder was trained for another body tree than this robot's")
+            raise EncoderFileError(f"{self.path}: the encoder was trained for another body tree than this robot's; "
+                                   f"{RETRAIN_HINT}")
         nodes = []
         for number, motion in enumerate(motions):
             if motion.fps != self.config.fps:
@@ -253,7 +260,8 @@ def training_windows(dataset_dir: str | os.PathLike[str], split: str, window: in
     parts = [windows(node_features(RobotMotion.from_qpos(clip.qpos, clip.fps), robot), window, hop)
              for clip in dataset]
     if not parts or sum(len(p) for p in parts) == 0:
-        raise ValueError(f"{dataset_dir}: split {split!r} has no clip of at least {window} frames to train on")
+        raise ConfigurationError(f"{dataset_dir}: split {split!r} has no clip of at least {window} frames to train "
+                                 "on; choose another --split")
     return np.concatenate(parts)
 
 

@@ -19,7 +19,7 @@ import os
 import re
 from pathlib import Path
 
-from beat2g1.dataset import MANIFEST_NAME
+from beat2g1.dataset import MANIFEST_NAME, DatasetError
 
 #: Key of ``manifest.json`` naming the official encoder: ``{"sha256": hex}``.
 OFFICIAL_ENCODER_KEY = "fgd_encoder"
@@ -30,21 +30,21 @@ def official_encoder_sha256(dataset_dir: str | os.PathLike[str]) -> str | None:
     """The sha256 (hex) of the encoder file ``manifest.json`` names as official, or None when it names none.
 
     Raises:
-        ValueError: ``manifest.json`` is unreadable, or its ``fgd_encoder`` entry is not ``{"sha256": hex}``
+        DatasetError: ``manifest.json`` is unreadable, or its ``fgd_encoder`` entry is not ``{"sha256": hex}``
             (the message names the file and the field).
     """
     path = Path(dataset_dir) / MANIFEST_NAME
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ValueError(f"{path}: cannot read the dataset manifest ({error}); rebuild the dataset") from error
+        raise DatasetError(f"{path}: cannot read the dataset manifest ({error}); rebuild the dataset") from error
     entry = data.get(OFFICIAL_ENCODER_KEY) if isinstance(data, dict) else None
     if entry is None:
         return None
     sha256 = entry.get("sha256") if isinstance(entry, dict) else None
     if not isinstance(sha256, str) or not _SHA256.fullmatch(sha256):
-        raise ValueError(f"{path}: field {OFFICIAL_ENCODER_KEY!r} must be {{\"sha256\": <64 lower-case hex "
-                         f"digits>}}, got {entry!r}; fix or remove the entry")
+        raise DatasetError(f"{path}: field {OFFICIAL_ENCODER_KEY!r} must be {{\"sha256\": <64 lower-case hex "
+                           f"digits>}}, got {entry!r}; fix or remove the entry")
     return sha256
 
 

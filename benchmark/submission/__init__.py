@@ -15,6 +15,7 @@ from benchmark.submission.format import (
     SUBMISSION_FILE,
     Issue,
     Runtime,
+    SampleError,
     Submission,
     SubmissionFormatError,
     SubmissionInfo,
@@ -39,8 +40,8 @@ from benchmark.submission.validate import (
 
 __all__ = [
     "FORMAT_VERSION", "JOINT_LIMIT_TOLERANCE", "LENGTH_TOLERANCE", "MIN_SAMPLES_FOR_MM", "MOTIONS_DIR",
-    "REPRESENTATIONS", "SCHEMA_PATH", "SUBMISSION_FILE", "Issue", "Runtime", "Submission", "SubmissionFormatError",
-    "SubmissionInfo", "ValidationReport", "check_entry_name", "check_info_fields", "info_from_dict",
-    "load_sample_file", "load_submission_info", "motion_from_array", "open_submission", "read_npy", "retarget_record",
-    "validate", "write_submission",
+    "REPRESENTATIONS", "SCHEMA_PATH", "SUBMISSION_FILE", "Issue", "Runtime", "SampleError", "Submission",
+    "SubmissionFormatError", "SubmissionInfo", "ValidationReport", "check_entry_name", "check_info_fields",
+    "info_from_dict", "load_sample_file", "load_submission_info", "motion_from_array", "open_submission", "read_npy",
+    "retarget_record", "validate", "write_submission",
 ]

@@ -36,6 +36,7 @@ import numpy as np
 
 from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import load_motion
+from beat2g1.errors import SubmissionError
 from beat2g1.motion import FPS, NUM_FEATURES, RobotMotion, decode
 from beat2g1.robot import JOINT_NAMES, NUM_JOINTS, ROBOT_NAME
 
@@ -83,7 +84,7 @@ class Issue:
         return f"{self.path}: {self.field}: {self.message}"
 
 
-class SubmissionFormatError(ValueError):
+class SubmissionFormatError(SubmissionError):
     """``submission.json`` or a sample file cannot be used; ``issues`` lists every problem found."""
 
     def __init__(self, issues: list[Issue]):
@@ -92,6 +93,10 @@ class SubmissionFormatError(ValueError):
 
     def __reduce__(self):
         return type(self), (self.issues,)
+
+
+class SampleError(SubmissionError):
+    """One sample of a submission cannot be used: missing, wrong dtype or shape, NaN/inf, non-unit quaternions."""
 
 
 @dataclass(frozen=True)
@@ -373,18 +378,18 @@ class Submission:
         """Path of sample ``k`` of ``clip_id``.
 
         Raises:
-            KeyError: no such file in the submission.
+            SampleError: no such file in the submission.
         """
         try:
             return self.samples[clip_id][k]
         except KeyError:
-            raise KeyError(f"{self.folder}: no sample {k} for clip {clip_id!r} "
-                           f"(expected {MOTIONS_DIR}/{clip_id}/{k}{self.info.suffix})") from None
+            raise SampleError(f"{self.folder}: no sample {k} for clip {clip_id!r} "
+                              f"(expected {MOTIONS_DIR}/{clip_id}/{k}{self.info.suffix})") from None
 
     def load_array(self, clip_id: str, k: int) -> np.ndarray:
         """The raw ``.npy`` array of sample ``k`` (``frames39`` or ``qpos``), read without pickle."""
         if self.info.representation == "smplx":
-            raise ValueError(f"{self.folder}: representation smplx stores npz motions; use load_sample")
+            raise SampleError(f"{self.folder}: representation smplx stores npz motions; use load_sample")
         return read_npy(self.sample_path(clip_id, k))
 
     def load_sample(self, clip_id: str, k: int, reference: Any = None, retargeter: Any = None) -> RobotMotion:
@@ -398,9 +403,9 @@ class Submission:
             retargeter: a :class:`~beat2g1.retarget.Retargeter`, required for ``smplx``.
 
         Raises:
-            KeyError: no such sample file.
+            SampleError: no such sample file; wrong dtype or shape, NaN/inf or non-unit quaternions.
             SubmissionFormatError: the file cannot be read without pickle.
-            ValueError: wrong shape, NaN/inf, non-unit quaternions, or a BEAT2 file error (smplx).
+            Beat2Error: a bad BEAT2 file (smplx).
         """
         path = self.sample_path(clip_id, k)
         return load_sample_file(path, self.info.representation, reference, retargeter)
@@ -412,8 +417,8 @@ def load_sample_file(path: str | os.PathLike[str], representation: str, referenc
     path = Path(path)
     if representation == "smplx":
         if retargeter is None:
-            raise ValueError(f"{path}: representation smplx needs a Retargeter (e.g. "
-                             "Retargeter(body_model, preset('default'))) to become robot motion")
+            raise SampleError(f"{path}: representation smplx needs a Retargeter (e.g. "
+                              "Retargeter(body_model, preset('default'))) to become robot motion")
         return retargeter(load_motion(path)).motion
     return motion_from_array(read_npy(path), representation, reference, path)
 
@@ -423,20 +428,17 @@ def motion_from_array(array: np.ndarray, representation: str, reference: Any = N
     """A ``frames39`` or ``qpos`` sample array as robot motion (``reference`` as in :meth:`Submission.load_sample`);
     errors name ``source``."""
     if array.dtype.kind != "f":
-        raise ValueError(f"{source}: dtype: expected float32 or float64, got {array.dtype}")
-    if representation == "frames39":
-        root_pos0 = None if reference is None else np.asarray(reference.qpos, dtype=np.float64)[0, :3]
-        try:
+        raise SampleError(f"{source}: dtype: expected float32 or float64, got {array.dtype}")
+    if representation not in ("frames39", "qpos"):
+        raise SampleError(f"{source}: unknown representation {representation!r}; expected one of "
+                          f"{', '.join(REPRESENTATIONS)}")
+    try:  # the array is the submission's: a shape, NaN or quaternion problem is the submission's problem
+        if representation == "frames39":
+            root_pos0 = None if reference is None else np.asarray(reference.qpos, dtype=np.float64)[0, :3]
             return decode(array.astype(np.float64), SUBMISSION_FPS, root_pos0)
-        except ValueError as error:
-            raise ValueError(f"{source}: {error}") from error
-    if representation == "qpos":
-        try:
-            return RobotMotion.from_qpos(array.astype(np.float64), SUBMISSION_FPS)
-        except ValueError as error:
-            raise ValueError(f"{source}: {error}") from error
-    raise ValueError(f"{source}: unknown representation {representation!r}; expected one of "
-                     f"{', '.join(REPRESENTATIONS)}")
+        return RobotMotion.from_qpos(array.astype(np.float64), SUBMISSION_FPS)
+    except ValueError as error:
+        raise SampleError(f"{source}: {error}") from error
 
 
 def scan_samples(folder: str | os.PathLike[str], suffix: str) -> dict[str, dict[int, Path]]:

@@ -14,6 +14,7 @@ import torch
 
 from benchmark.baselines.sgdit.attention import GlobalLocalCrossAttention
 from benchmark.baselines.sgdit.checkpoint import (
+    CheckpointError,
     CheckpointMeta,
     EncoderSpec,
     load_model,
@@ -278,7 +279,7 @@ def test_checkpoint_round_trip(tmp_path):
     with pytest.raises(ValueError, match="not a safetensors|SGDiT"):
         (tmp_path / "bad.safetensors").write_bytes(b"nonsense")
         read_meta(tmp_path / "bad.safetensors")
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(CheckpointError, match="no such SGDiT checkpoint"):
         read_meta(tmp_path / "missing.safetensors")
 
 

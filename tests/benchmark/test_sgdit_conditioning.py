@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from beat2g1.beat2 import Audio, Word
+from beat2g1.errors import InputFileError
 from benchmark.baselines.sgdit import audio_features as af
 from benchmark.baselines.sgdit.conditioning import (
     AudioEncoder,
@@ -183,7 +184,7 @@ def test_wav2vec2_encoder_on_a_tiny_random_model(tmp_path):
     import torch
     from transformers import Wav2Vec2Config, Wav2Vec2FeatureExtractor, Wav2Vec2Model
 
-    with pytest.raises(FileNotFoundError, match=str(tmp_path / "missing")):
+    with pytest.raises(InputFileError, match=str(tmp_path / "missing")):
         make_audio_encoder("wav2vec2", tmp_path / "missing")
     with pytest.raises(ValueError, match="needs path"):
         make_audio_encoder("wav2vec2")
@@ -258,7 +259,7 @@ def test_qwen_text_encoder_on_a_tiny_random_model(tmp_path):
     assert checked == set(spans)
     np.testing.assert_array_equal(out.embeddings, encoder.encode(transcript, words).embeddings)
     assert encoder.encode("   ", ()).embeddings.shape == (0, 32)
-    with pytest.raises(FileNotFoundError, match="config.json"):
+    with pytest.raises(InputFileError, match="config.json"):
         make_text_encoder("qwen", tmp_path)
 
 

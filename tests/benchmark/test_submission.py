@@ -18,6 +18,7 @@ from beat2g1.robot import JOINT_NAMES
 from benchmark.submission import (
     REPRESENTATIONS,
     SCHEMA_PATH,
+    SampleError,
     Submission,
     SubmissionFormatError,
     check_entry_name,
@@ -119,7 +120,7 @@ def test_reference_submission_is_valid_and_loads_back_exactly(dataset, tmp_path,
             motion = submission.load_sample(clip.clip_id, k, reference=clip)
             assert motion.fps == 30.0 and motion.num_frames == clip.num_frames
             assert_same_motion(motion, clip.qpos)
-    with pytest.raises(KeyError, match="no sample 5"):
+    with pytest.raises(SampleError, match="no sample 5"):
         submission.sample_path(val.clip_ids[0], 5)
     # The default MM requirement (20 samples) only warns.
     warned = validate(tmp_path, dataset)

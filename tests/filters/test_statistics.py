@@ -3,6 +3,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from filters import METADATA_COLUMNS, STATISTICS_VERSION, StatisticsTable, clip_row, clip_statistics, filter_names
+from filters.statistics import StatisticsFileError
 from filters.synthetic import gesture_motion, standing_motion
 from tests.filters.conftest import clip_of
 
@@ -40,10 +41,13 @@ def test_bad_tables(tmp_path, robot, config):
                                          "clip_id": "b"}], config, robot.asset.sha256)
     import pyarrow as pa
     pq.write_table(pa.table({"x": [1]}), tmp_path / "plain.parquet")
-    with pytest.raises(ValueError, match="schema metadata key"):
+    with pytest.raises(StatisticsFileError, match="schema metadata key"):
         StatisticsTable.read_parquet(tmp_path / "plain.parquet")
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(StatisticsFileError, match="statistics table not found"):
         StatisticsTable.read_parquet(tmp_path / "none.parquet")
+    (tmp_path / "text.parquet").write_text("not parquet")
+    with pytest.raises(StatisticsFileError, match="cannot be read as Parquet"):
+        StatisticsTable.read_parquet(tmp_path / "text.parquet")
     table = StatisticsTable.from_rows([row], config, robot.asset.sha256)
     with pytest.raises(KeyError, match="did you mean"):
         table.column("self_collision.max_depth")

@@ -10,10 +10,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from beat2g1.beat2 import Beat2Motion, FrameRateError, MotionFileError, NonFiniteFramesError, save_motion
+from beat2g1.beat2 import Beat2Error, Beat2Motion, save_motion
+from beat2g1.errors import FieldError
 from beat2g1.smplx import (
     ConventionError,
+    NonFiniteParamsError,
     ParamsFileError,
+    ParamsRateError,
     find_params_files,
     joint_fk,
     load_body_model,
@@ -239,7 +242,8 @@ def test_bad_files_raise_typed_errors_naming_file_field_and_fix(tmp_path, body):
     def fails(error, pattern, path, **flags):
         with pytest.raises(error, match=pattern) as caught:
             load_params(path, **flags)
-        assert isinstance(caught.value, MotionFileError) and str(path) in str(caught.value)
+        assert isinstance(caught.value, ParamsFileError) and str(path) in str(caught.value)
+        assert isinstance(caught.value, FieldError) and not isinstance(caught.value, Beat2Error)  # not a BEAT2 file
         assert "Fix: " in str(caught.value)
         assert pickle.loads(pickle.dumps(caught.value)).field == caught.value.field  # survives worker processes
 
@@ -247,12 +251,12 @@ def test_bad_files_raise_typed_errors_naming_file_field_and_fix(tmp_path, body):
     bad[17, 40] = np.nan
     bad[90, 1] = np.inf
     np.save(tmp_path / "nan.npy", bad)
-    fails(NonFiniteFramesError, r"transl \(columns 0:3\), body_pose \(columns 6:69\): NaN/inf values in 2 of 146 "
+    fails(NonFiniteParamsError, r"transl \(columns 0:3\), body_pose \(columns 6:69\): NaN/inf values in 2 of 146 "
           r"frames \(first bad frame 17\)", tmp_path / "nan.npy")
     data = amass_file(tmp_path / "nan.npz")
     data["trans"][5, 2] = np.nan
     np.savez(tmp_path / "nan.npz", **data)
-    fails(NonFiniteFramesError, r"trans: NaN/inf values in 1 of 40 frames \(first bad frame 5\)",
+    fails(NonFiniteParamsError, r"trans: NaN/inf values in 1 of 40 frames \(first bad frame 5\)",
           tmp_path / "nan.npz", body_model=body)
     np.savez(tmp_path / "poses_only.npz", poses=random_poses(10, 156))
     fails(ParamsFileError, "keys: match no supported layout.*the file has poses", tmp_path / "poses_only.npz")
@@ -261,8 +265,8 @@ def test_bad_files_raise_typed_errors_naming_file_field_and_fix(tmp_path, body):
     amass_file(tmp_path / "short_trans.npz", trans=np.zeros((39, 3)))
     fails(ParamsFileError, "trans: has 39 frames but the other arrays have 40", tmp_path / "short_trans.npz")
     amass_file(tmp_path / "zero_rate.npz", fps=0.0)
-    fails(FrameRateError, "mocap_framerate: is 0", tmp_path / "zero_rate.npz")
-    fails(FrameRateError, r"fps \(flag\): is -5", PHUMA, fps=-5)
+    fails(ParamsRateError, "mocap_framerate: is 0", tmp_path / "zero_rate.npz")
+    fails(ParamsRateError, r"fps \(flag\): is -5", PHUMA, fps=-5)
     np.save(tmp_path / "one.npy", bad[:1])
     fails(ParamsFileError, r"frames: the file has 1 frame\(s\); need at least 2", tmp_path / "one.npy")
     np.save(tmp_path / "wrong.npy", np.zeros((10, 72)))

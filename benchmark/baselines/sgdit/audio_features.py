@@ -29,6 +29,8 @@ from math import gcd
 import numpy as np
 import scipy.fft
 
+from beat2g1.errors import InputFileError
+
 from .conditioning import AudioFeatures
 
 SAMPLE_RATE = 16000
@@ -255,10 +257,10 @@ class Wav2Vec2AudioEncoder:
             strides = [int(s) for s in config["conv_stride"]]
             self.dim = int(config["hidden_size"])
         except (KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"{self.path / 'config.json'} is not a wav2vec 2.0 config (needs conv_kernel, "
-                             f"conv_stride, hidden_size): {error}") from error
+            raise InputFileError(f"{self.path / 'config.json'} is not a wav2vec 2.0 config (needs conv_kernel, "
+                                 f"conv_stride, hidden_size): {error}") from error
         if len(kernels) != len(strides) or not kernels:
-            raise ValueError(f"{self.path / 'config.json'}: conv_kernel and conv_stride differ in length")
+            raise InputFileError(f"{self.path / 'config.json'}: conv_kernel and conv_stride differ in length")
         self.hop_samples = int(np.prod(strides))
         self.receptive_field = 1 + int(sum((k - 1) * int(np.prod(strides[:i])) for i, k in enumerate(kernels)))
         self.sample_rate = SAMPLE_RATE
@@ -275,6 +277,9 @@ class Wav2Vec2AudioEncoder:
             import torch  # noqa: F401  (transformers needs it; imported here so the module imports without it)
             from transformers import Wav2Vec2FeatureExtractor, Wav2Vec2Model
 
+            from .conditioning import quiet_transformers
+
+            quiet_transformers()
             if (self.path / "preprocessor_config.json").is_file():
                 self._extractor = Wav2Vec2FeatureExtractor.from_pretrained(self.path, local_files_only=True)
             model = Wav2Vec2Model.from_pretrained(self.path, local_files_only=True)

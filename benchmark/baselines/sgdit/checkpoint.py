@@ -23,9 +23,14 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, safe_open, save_file
 
 from beat2g1.atomic import atomic_path
+from beat2g1.errors import InputFileError
 from beat2g1.motion import NormStats
 from benchmark.baselines.sgdit.config import SGDiTConfig, TrainRecipe
 from benchmark.baselines.sgdit.model import SGDiT
+
+
+class CheckpointError(InputFileError):
+    """An SGDiT checkpoint (or its training state) that is missing or cannot be used."""
 
 CHECKPOINT_FORMAT = "beat2g1-sgdit"
 CHECKPOINT_VERSION = 1
@@ -77,8 +82,8 @@ class CheckpointMeta:
         try:
             data = json.loads(text)
             if data.get("format") != CHECKPOINT_FORMAT or data.get("version") != CHECKPOINT_VERSION:
-                raise ValueError(f"format {data.get('format')!r} version {data.get('version')!r}, expected "
-                                 f"{CHECKPOINT_FORMAT!r} version {CHECKPOINT_VERSION}")
+                raise CheckpointError(f"format {data.get('format')!r} version {data.get('version')!r}, expected "
+                                      f"{CHECKPOINT_FORMAT!r} version {CHECKPOINT_VERSION}")
             return cls(
                 config=SGDiTConfig.from_dict(data["config"]), recipe=TrainRecipe.from_dict(data["recipe"]),
                 audio_encoder=EncoderSpec(**data["audio_encoder"]), text_encoder=EncoderSpec(**data["text_encoder"]),
@@ -88,8 +93,8 @@ class CheckpointMeta:
                 holdout_clip_ids=tuple(data.get("holdout_clip_ids", ())),
             )
         except (json.JSONDecodeError, KeyError, TypeError, AttributeError, ValueError) as error:
-            raise ValueError(f"{source}: malformed SGDiT checkpoint metadata ({error}); was it written by "
-                             "benchmark.baselines.sgdit.train?") from error
+            raise CheckpointError(f"{source}: malformed SGDiT checkpoint metadata ({error}); was it written by "
+                                  "benchmark.baselines.sgdit.train?") from error
 
 
 def _tensors(prefix: str, state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -117,15 +122,15 @@ def read_meta(path: str | os.PathLike[str]) -> CheckpointMeta:
     """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such SGDiT checkpoint (expected a .safetensors file written by "
-                                "'beat2g1 sgdit train', e.g. OUT/best.safetensors)")
+        raise CheckpointError(f"{path}: no such SGDiT checkpoint (expected a .safetensors file written by "
+                              "'beat2g1 sgdit train', e.g. OUT/best.safetensors)")
     try:
         with safe_open(str(path), framework="pt") as handle:
             metadata = handle.metadata() or {}
     except (SafetensorError, OSError) as error:
-        raise ValueError(f"{path}: not a safetensors file ({error})") from error
+        raise CheckpointError(f"{path}: not a safetensors file ({error})") from error
     if METADATA_KEY not in metadata:
-        raise ValueError(f"{path}: safetensors file without {METADATA_KEY!r} metadata; not an SGDiT checkpoint")
+        raise CheckpointError(f"{path}: safetensors file without {METADATA_KEY!r} metadata; not an SGDiT checkpoint")
     return CheckpointMeta.from_json(metadata[METADATA_KEY], str(path))
 
 
@@ -139,7 +144,7 @@ def read_weights(path: str | os.PathLike[str], which: str = "ema") -> dict[str, 
     tensors = load_file(str(path))
     state = {name[len(prefix):]: value for name, value in tensors.items() if name.startswith(prefix)}
     if not state:
-        raise KeyError(f"{path}: no {which!r} weights in this checkpoint")
+        raise CheckpointError(f"{path}: no {which!r} weights in this checkpoint")
     return state
 
 
@@ -154,8 +159,8 @@ def load_model(path: str | os.PathLike[str], which: str = "ema",
     model = SGDiT(meta.config)
     missing, unexpected = model.load_state_dict(read_weights(path, which), strict=False)
     if missing or unexpected:
-        raise ValueError(f"{path}: weights do not fit the stored config (missing {missing[:5]}, unexpected "
-                         f"{unexpected[:5]})")
+        raise CheckpointError(f"{path}: weights do not fit the stored config (missing {missing[:5]}, unexpected "
+                              f"{unexpected[:5]})")
     return model.to(device).eval(), meta
 
 
@@ -166,7 +171,7 @@ def resolve_checkpoint(path: str | os.PathLike[str]) -> Path:
         for name in ("best.safetensors", "last.safetensors"):
             if (path / name).is_file():
                 return path / name
-        raise FileNotFoundError(f"{path}: folder has neither best.safetensors nor last.safetensors; train first")
+        raise CheckpointError(f"{path}: folder has neither best.safetensors nor last.safetensors; train first")
     return path
 
 
@@ -188,7 +193,7 @@ def load_state(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a training state written by :func:`save_state` with ``torch.load(weights_only=True)``."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: training state missing; cannot resume (start without --resume)")
+        raise CheckpointError(f"{path}: training state missing; cannot resume (start without --resume)")
     return torch.load(str(path), map_location="cpu", weights_only=True)
 
 

@@ -29,6 +29,8 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from beat2g1.errors import ConfigurationError, InputFileError
+
 if TYPE_CHECKING:
     from beat2g1.beat2 import Word
 
@@ -190,6 +192,17 @@ def directory_fingerprint(path: str | os.PathLike[str]) -> str:
     return digest.hexdigest()
 
 
+def quiet_transformers() -> None:
+    """Off a terminal, turn off the progress bars transformers draws while loading weights (a redrawn bar repeats
+    in a log: :mod:`beat2g1.progress`)."""
+    from beat2g1.progress import on_terminal
+
+    if not on_terminal():
+        from transformers.utils import logging
+
+        logging.disable_progress_bar()
+
+
 def check_model_dir(path: str | os.PathLike[str] | None, kind: str, what: str) -> Path:
     """The local Hugging Face directory for encoder ``kind``, checked to hold a ``config.json``.
 
@@ -198,15 +211,15 @@ def check_model_dir(path: str | os.PathLike[str] | None, kind: str, what: str) -
         FileNotFoundError: the directory or its ``config.json`` is missing (the message says what to put there).
     """
     if path is None:
-        raise ValueError(f"encoder kind {kind!r} needs path= a local Hugging Face directory holding {what} "
-                         "(nothing is downloaded)")
+        raise InputFileError(f"encoder kind {kind!r} needs path= a local Hugging Face directory holding {what} "
+                             "(nothing is downloaded)")
     root = Path(path).expanduser()
     hint = (f"put {what} there, e.g. with `save_pretrained(dir)` or `huggingface-cli download <repo> "
             f"--local-dir {root}` on a machine with internet access (nothing is downloaded at run time)")
     if not root.is_dir():
-        raise FileNotFoundError(f"{kind} encoder directory {root} does not exist; {hint}")
+        raise InputFileError(f"{kind} encoder directory {root} does not exist; {hint}")
     if not (root / "config.json").is_file():
-        raise FileNotFoundError(f"{kind} encoder directory {root} has no config.json; {hint}")
+        raise InputFileError(f"{kind} encoder directory {root} has no config.json; {hint}")
     return root
 
 
@@ -226,11 +239,11 @@ def make_audio_encoder(kind: str = "offline", path: str | os.PathLike[str] | Non
 
     if kind == "offline":
         if path is not None:
-            raise ValueError(f"audio encoder kind 'offline' takes no path, got {path!r}")
+            raise ConfigurationError(f"audio encoder kind 'offline' takes no path, got {path!r}")
         return audio_features.OfflineAudioEncoder()
     if kind == "wav2vec2":
         return audio_features.Wav2Vec2AudioEncoder(path)
-    raise ValueError(f"unknown audio encoder kind {kind!r}; expected one of {AUDIO_KINDS}")
+    raise ConfigurationError(f"unknown audio encoder kind {kind!r}; expected one of {AUDIO_KINDS}")
 
 
 def make_text_encoder(kind: str = "minilm", path: str | os.PathLike[str] | None = None,
@@ -250,10 +263,10 @@ def make_text_encoder(kind: str = "minilm", path: str | os.PathLike[str] | None 
     from . import text_features
 
     if int(max_tokens) != max_tokens or max_tokens < 1:
-        raise ValueError(f"max_tokens must be a positive integer, got {max_tokens!r}")
+        raise ConfigurationError(f"max_tokens must be a positive integer, got {max_tokens!r}")
     if kind == "minilm":
         return text_features.HFTextEncoder(text_features.minilm_path() if path is None else path,
                                            kind="minilm", max_tokens=int(max_tokens))
     if kind in ("qwen", "hf"):
         return text_features.HFTextEncoder(path, kind=kind, max_tokens=int(max_tokens))
-    raise ValueError(f"unknown text encoder kind {kind!r}; expected one of {TEXT_KINDS}")
+    raise ConfigurationError(f"unknown text encoder kind {kind!r}; expected one of {TEXT_KINDS}")

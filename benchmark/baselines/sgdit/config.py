@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from beat2g1.errors import ConfigurationError
 from benchmark.config_io import dataclass_from_dict
 
 MODALITIES: tuple[str, ...] = ("audio_text", "audio", "text")
@@ -65,22 +66,23 @@ class SGDiTConfig:
                      "time_embed_dim"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"SGDiTConfig.{name}: expected a positive integer, got {value!r}")
+                raise ConfigurationError(f"SGDiTConfig.{name}: expected a positive integer, got {value!r}")
         if self.dim % self.num_heads:
-            raise ValueError(f"SGDiTConfig: dim {self.dim} is not divisible by num_heads {self.num_heads}")
+            raise ConfigurationError(f"SGDiTConfig: dim {self.dim} is not divisible by num_heads {self.num_heads}")
         if self.time_embed_dim % 2:
-            raise ValueError(f"SGDiTConfig.time_embed_dim: expected an even number, got {self.time_embed_dim}")
+            raise ConfigurationError(f"SGDiTConfig.time_embed_dim: expected an even number, got {self.time_embed_dim}")
         object.__setattr__(self, "gamma_range", tuple(float(v) for v in self.gamma_range))
         object.__setattr__(self, "sigma_range", tuple(float(v) for v in self.sigma_range))
         (g0, g1), (s0, s1) = self.gamma_range, self.sigma_range
         if not (0 < g0 <= g1) or not (0 < s0 <= s1):
-            raise ValueError(f"SGDiTConfig: need 0 < low <= high for gamma_range {self.gamma_range} and sigma_range "
-                             f"{self.sigma_range}")
+            raise ConfigurationError(f"SGDiTConfig: need 0 < low <= high for gamma_range {self.gamma_range} and "
+                                     f"sigma_range {self.sigma_range}")
         if self.delta_max < 0 or not (0 <= self.alpha_max <= 1) or self.kappa <= 0 or self.fps <= 0:
-            raise ValueError("SGDiTConfig: need delta_max >= 0, 0 <= alpha_max <= 1, kappa > 0 and fps > 0, got "
-                             f"{self.delta_max}, {self.alpha_max}, {self.kappa}, {self.fps}")
+            raise ConfigurationError("SGDiTConfig: need delta_max >= 0, 0 <= alpha_max <= 1, kappa > 0 and fps > 0, "
+                                     f"got {self.delta_max}, {self.alpha_max}, {self.kappa}, {self.fps}")
         if self.modality not in MODALITIES:
-            raise ValueError(f"SGDiTConfig.modality: expected one of {', '.join(MODALITIES)}, got {self.modality!r}")
+            raise ConfigurationError(f"SGDiTConfig.modality: expected one of {', '.join(MODALITIES)}, got "
+                                     f"{self.modality!r}")
 
     @property
     def head_dim(self) -> int:
@@ -138,15 +140,15 @@ class TrainRecipe:
         for name in ("steps", "batch_size", "max_frames", "val_every", "val_repeats"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"TrainRecipe.{name}: expected a positive integer, got {value!r}")
+                raise ConfigurationError(f"TrainRecipe.{name}: expected a positive integer, got {value!r}")
         if not isinstance(self.holdout_every, int) or self.holdout_every < 0 or self.holdout_every == 1:
-            raise ValueError(f"TrainRecipe.holdout_every: expected 0 (no validation) or an integer >= 2, got "
-                             f"{self.holdout_every!r}")
+            raise ConfigurationError(f"TrainRecipe.holdout_every: expected 0 (no validation) or an integer >= 2, got "
+                                     f"{self.holdout_every!r}")
         if not (self.lr > 0 and self.weight_decay >= 0 and self.grad_clip > 0 and self.lambda_temp >= 0):
-            raise ValueError("TrainRecipe: need lr > 0, weight_decay >= 0, grad_clip > 0 and lambda_temp >= 0")
+            raise ConfigurationError("TrainRecipe: need lr > 0, weight_decay >= 0, grad_clip > 0 and lambda_temp >= 0")
         if not (0 <= self.cond_dropout < 1 and 0 <= self.ema_decay < 1):
-            raise ValueError(f"TrainRecipe: need 0 <= cond_dropout < 1 and 0 <= ema_decay < 1, got "
-                             f"{self.cond_dropout}, {self.ema_decay}")
+            raise ConfigurationError(f"TrainRecipe: need 0 <= cond_dropout < 1 and 0 <= ema_decay < 1, got "
+                                     f"{self.cond_dropout}, {self.ema_decay}")
         object.__setattr__(self, "betas", tuple(float(b) for b in self.betas))
 
     def to_dict(self) -> dict[str, Any]:
@@ -182,7 +184,7 @@ def model_preset(name: str, **overrides: Any) -> SGDiTConfig:
     try:
         base = MODEL_PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown SGDiT preset {name!r}; choose one of {', '.join(MODEL_PRESETS)}") from None
+        raise ConfigurationError(f"unknown SGDiT preset {name!r}; choose one of {', '.join(MODEL_PRESETS)}") from None
     return dataclasses.replace(base, **overrides)
 
 
@@ -191,5 +193,5 @@ def recipe_preset(name: str, **overrides: Any) -> TrainRecipe:
     try:
         base = RECIPE_PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown SGDiT recipe {name!r}; choose one of {', '.join(RECIPE_PRESETS)}") from None
+        raise ConfigurationError(f"unknown SGDiT recipe {name!r}; choose one of {', '.join(RECIPE_PRESETS)}") from None
     return dataclasses.replace(base, **overrides)

@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from beat2g1.errors import InputFileError
+
 from .conditioning import TextTokens, check_model_dir, directory_fingerprint
 
 if TYPE_CHECKING:
@@ -107,7 +109,7 @@ def _config_hidden_size(config: dict, where: Path) -> int:
         size = candidate.get("hidden_size", candidate.get("d_model"))
         if isinstance(size, int) and size > 0:
             return size
-    raise ValueError(f"{where / 'config.json'} states no hidden_size (nor text_config.hidden_size)")
+    raise InputFileError(f"{where / 'config.json'} states no hidden_size (nor text_config.hidden_size)")
 
 
 class HFTextEncoder:
@@ -141,10 +143,13 @@ class HFTextEncoder:
         if self._model is None:
             from transformers import AutoModel, AutoTokenizer
 
+            from .conditioning import quiet_transformers
+
+            quiet_transformers()
             tokenizer = AutoTokenizer.from_pretrained(self.path, local_files_only=True, use_fast=True)
             if not getattr(tokenizer, "is_fast", False):
-                raise ValueError(f"{self.path}: the tokenizer is not a fast (tokenizers-backed) tokenizer, so it has "
-                                 "no character offsets; save a tokenizer.json there")
+                raise InputFileError(f"{self.path}: the tokenizer is not a fast (tokenizers-backed) tokenizer, so it "
+                                     "has no character offsets; save a tokenizer.json there")
             model = AutoModel.from_pretrained(self.path, local_files_only=True)
             self._model = model.float().eval().requires_grad_(False)
             self._tokenizer = tokenizer
@@ -189,8 +194,8 @@ class HFTextEncoder:
             hidden = getattr(output, "last_hidden_state", None)
             hidden = (output.hidden_states[-1] if hidden is None else hidden)[0].float().numpy()
         if hidden.shape[1] != self.dim:
-            raise ValueError(f"{self.path}: the model returns {hidden.shape[1]}-D hidden states, but config.json "
-                             f"says hidden_size {self.dim}")
+            raise InputFileError(f"{self.path}: the model returns {hidden.shape[1]}-D hidden states, but config.json "
+                                 f"says hidden_size {self.dim}")
         tokens = tuple(tokenizer.convert_ids_to_tokens([ids[i] for i in keep]))
         return TextTokens(embeddings=np.ascontiguousarray(hidden[keep], dtype=np.float32),
                           intervals=token_intervals(offsets[keep], spans, times), tokens=tokens)
