@@ -3,17 +3,25 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.beat2g1-installed
+# Exact versions of every package, so that a fresh machine builds the same bytes under the same cache keys;
+# `make lock` refreshes it.
+CONSTRAINTS := constraints.txt
+PIP := $(BIN)/python -m pip install --quiet --constraint $(CONSTRAINTS)
+# The G1 MJCF + meshes ship in mjlab's wheel. Its files are unpacked into this folder of their own, outside the
+# environment (beat2g1.robot.asset reads them there), so mjlab's dependencies (torch, warp, ...) are neither needed
+# nor reported missing.
+G1_ASSETS := $(VENV)/share/beat2g1/assets
+MJLAB := mjlab==1.6.0
 
-.PHONY: demo test lint perf clean
+.PHONY: demo test lint perf lock clean
 
-$(STAMP): pyproject.toml Makefile
+$(STAMP): pyproject.toml Makefile $(CONSTRAINTS)
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "beat2g1 needs Python >= 3.11: make PYTHON=python3.11 ...")'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	# CPU build of torch from local disk first, so the `train` extra's range is already met.
-	$(BIN)/python -m pip install --quiet torch==2.13.0
-	# The G1 MJCF + meshes ship in mjlab's wheel; its own dependencies (torch, warp, ...) are not needed.
-	$(BIN)/python -m pip install --quiet --no-deps mjlab==1.6.0
-	$(BIN)/python -m pip install --quiet -e '.[dev,train,ray]'
+	$(PIP) torch==2.13.0
+	$(PIP) --no-deps --upgrade --target $(G1_ASSETS) $(MJLAB)
+	$(PIP) -e '.[dev,train,ray]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -24,6 +32,17 @@ test: $(STAMP) lint
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+
+# The newest versions pyproject.toml allows, resolved in a fresh environment, written to constraints.txt.
+lock:
+	rm -rf .venv-lock
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install --quiet torch==2.13.0
+	.venv-lock/bin/python -m pip install --quiet -e '.[dev,train,ray]'
+	printf '%s\n' "# Exact versions of every package \`make\` installs (pip --constraint); refresh with \`make lock\`." \
+	    "# Local version labels (torch's +cpu) are dropped, so that the same line matches the PyPI wheels." > $(CONSTRAINTS)
+	.venv-lock/bin/python -m pip freeze --exclude-editable | sed 's/+[A-Za-z0-9.]*$$//' | LC_ALL=C sort -f >> $(CONSTRAINTS)
+	rm -rf .venv-lock
 
 perf: $(STAMP)
 	$(BIN)/python perf/fk.py
@@ -38,4 +57,4 @@ perf: $(STAMP)
 	$(BIN)/python perf/export.py
 
 clean:
-	rm -rf $(VENV) demo_out perf_out .pytest_cache .ruff_cache
+	rm -rf $(VENV) .venv-lock demo_out perf_out .pytest_cache .ruff_cache

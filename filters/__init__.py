@@ -19,7 +19,7 @@ module** (:mod:`~filters.self_collision`, :mod:`~filters.joint_limits`, :mod:`~f
 
 A configuration TOML overrides only what it names (:func:`load_config`; all defaults with units and
 justifications in the generated ``filters/defaults.toml``).  :func:`register` adds a filter from
-elsewhere.  :func:`statistics_fingerprint` identifies the code behind the statistics (for cache keys),
+elsewhere.  :func:`statistics_code` is the code behind the statistics (fingerprinted in cache keys),
 and :func:`filter_folder` (:mod:`filters.folder`) is ``beat2g1 filter``.  This package imports only the
 core of beat2g1 (``beat2g1.robot``, ``beat2g1.motion``, ``beat2g1.arrays``, ``beat2g1.rotations``, ...).
 """
@@ -46,6 +46,7 @@ from filters.registry import (
     filter_names,
     register,
     registered,
+    statistics_code,
     statistics_fingerprint,
     unregister,
 )
@@ -54,6 +55,7 @@ from filters.self_collision import CollisionFrames, SelfCollisionChecker, link_m
 from filters.statistics import (
     METADATA_COLUMNS,
     STATISTICS_VERSION,
+    StatisticsFileError,
     StatisticsTable,
     clip_row,
     clip_statistics,
@@ -63,9 +65,9 @@ from filters.statistics import (
 __all__ = [
     "CONFIG_VERSION", "DEFAULT_CONFIG_PATH", "METADATA_COLUMNS", "STATISTICS_VERSION", "AblationResult",
     "ClipKinematics", "CollisionFrames", "ConfigError", "Decision", "Failure", "Filter", "FilterConfig", "Grid",
-    "Parameter", "Rule", "Section", "SelfCollisionChecker", "Setting", "StatisticsTable", "all_rules",
-    "apply_grid", "clip_row", "clip_statistics", "config_from_dict", "decide", "decide_table", "default_config",
-    "defaults_toml", "filter_folder", "filter_names", "link_meshes", "load_config", "load_grid", "missing_rules",
-    "motion_statistics", "parse_grid", "register", "registered", "rule_fail_masks", "statistics_fingerprint",
-    "unregister", "write_reports",
+    "Parameter", "Rule", "Section", "SelfCollisionChecker", "Setting", "StatisticsFileError", "StatisticsTable",
+    "all_rules", "apply_grid", "clip_row", "clip_statistics", "config_from_dict", "decide", "decide_table",
+    "default_config", "defaults_toml", "filter_folder", "filter_names", "link_meshes", "load_config", "load_grid",
+    "missing_rules", "motion_statistics", "parse_grid", "register", "registered", "rule_fail_masks", "statistics_code",
+    "statistics_fingerprint", "unregister", "write_reports",
 ]

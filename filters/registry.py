@@ -1,6 +1,7 @@
 """The filter registry: one :class:`Filter` declaration per filter module, listed here once.
 
-A filter is one module that declares, at module level, ::
+A filter is one module that declares, at module level, by keyword (the declarations take no positional
+arguments), ::
 
     FILTER = Filter(
         name="smoothness",
@@ -12,8 +13,8 @@ A filter is one module that declares, at module level, ::
 with each parameter's and rule's default, unit and justification.  Everything else derives from the
 declarations: the configuration sections and their defaults (:mod:`filters.config`,
 ``filters/defaults.toml`` is generated from them), the statistics row (:mod:`filters.statistics`), the
-rules that :mod:`filters.decide` and :mod:`filters.ablate` apply, and the code fingerprint of the
-statistics (:func:`statistics_fingerprint`).
+rules that :mod:`filters.decide` and :mod:`filters.ablate` apply, and the code of the statistics
+(:func:`statistics_code`, fingerprinted in the build's cache keys).
 
 Built-in filters are the modules of :data:`BUILTIN`, registered in that order on first use (the order
 of the statistics columns and of every report).  :func:`register` adds another one (appended after the
@@ -26,7 +27,6 @@ from __future__ import annotations
 
 import ast
 import functools
-import hashlib
 import importlib
 import importlib.util
 import inspect
@@ -36,7 +36,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import ModuleType
 
-from beat2g1.fingerprint import imported_modules, module_closure
+from beat2g1.fingerprint import Code, code_of, imported_modules, module_closure, module_code
 from filters.rules import Rule
 
 #: Built-in filter modules (``filters.<name>``, each with a ``FILTER``), in report and column order.
@@ -44,7 +44,7 @@ BUILTIN: tuple[str, ...] = ("self_collision", "joint_limits", "joint_continuity"
                             "foot_contact", "duration", "balance", "torque")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Parameter:
     """A statistic parameter: it changes what is measured, so statistics record it and decisions check it.
 
@@ -71,7 +71,7 @@ class Parameter:
         return type(self.default)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class Filter:
     """One filter: its per-clip statistic, the parameters it is computed with, and the rules on it.
 
@@ -187,18 +187,23 @@ DECISION_MODULES = frozenset({"filters.registry", "filters.config", "filters.rul
 SHARED_MODULES = ("filters.clip", "filters.statistics")
 
 
-def statistics_fingerprint() -> str:
-    """Hex sha256 of all the code that determines the statistics a clip gets.
+def statistics_code() -> Code:
+    """All the code that determines the statistics a clip gets, as one :class:`~beat2g1.fingerprint.Code`.
 
-    It covers, in order, each registered filter's name, its parameters' keys and types, and the source
-    of the module that computes its statistics with its ``Filter(...)`` declaration left out; then
-    :data:`SHARED_MODULES`; then every module of this project those modules import, transitively
-    (e.g. ``beat2g1.motion.contact``, ``beat2g1.robot``), except :data:`DECISION_MODULES`.  Sources are
-    compared as syntax trees without docstrings, so comments, docstrings and formatting do not count.
-    Thresholds and rules live in the declarations, which are left out: changing them never changes the
-    fingerprint.  Computed once per state of the registry (cached).
+    It covers each registered filter's name, its parameters' keys and types, and the normal form of the module that
+    computes its statistics with its ``Filter(...)`` declaration left out; then :data:`SHARED_MODULES`; then every
+    module of this project those modules import, transitively (e.g. ``beat2g1.motion.contact``,
+    ``beat2g1.robot``), except :data:`DECISION_MODULES`.  Sources are compared in the toolkit's one normal form
+    (:func:`beat2g1.fingerprint.normalised_source`), so comments, docstrings and formatting do not count.
+    Thresholds and rules live in the declarations, which are left out: changing them never changes it.  Computed
+    once per state of the registry (cached).
     """
-    return _fingerprint(registered())
+    return _code(registered())
+
+
+def statistics_fingerprint() -> str:
+    """Hex sha256 of :func:`statistics_code`: changes with the code of the statistics, never with a threshold."""
+    return statistics_code().fingerprint
 
 
 def fingerprinted_modules() -> tuple[str, ...]:
@@ -215,15 +220,13 @@ def _covered(declared: tuple[Filter, ...]) -> tuple[str, ...]:
 
 
 @functools.lru_cache(maxsize=16)
-def _fingerprint(declared: tuple[Filter, ...]) -> str:
-    digest = hashlib.sha256()
+def _code(declared: tuple[Filter, ...]) -> Code:
+    code = Code({"filter order": ",".join(f.name for f in declared)})  # the statistics columns' order
     for f in declared:
         parameters = ",".join(f"{p.key}:{p.kind.__name__}" for p in f.parameters)
-        digest.update(f"filter {f.name} ({parameters})\n".encode())
-        digest.update(_normalised(_module_source(f.module, f.statistics), drop_declarations=True).encode())
-    for name in _covered(declared):
-        digest.update(f"module {name}\n".encode() + _normalised(_module_source(name)).encode())
-    return digest.hexdigest()
+        code = code | module_code(f"filter {f.name} ({parameters})", _module_source(f.module, f.statistics),
+                                  leave_out=_is_declaration)  # by filter name: moving the module changes nothing
+    return code | code_of(*_covered(declared), closure=False)
 
 
 def _module_source(name: str, member: object = None) -> str:
@@ -243,17 +246,3 @@ def _is_declaration(node: ast.stmt) -> bool:
     func = value.func
     return (isinstance(func, ast.Name) and func.id == "Filter") or (isinstance(func, ast.Attribute)
                                                                    and func.attr == "Filter")
-
-
-def _normalised(source: str, drop_declarations: bool = False) -> str:
-    tree = ast.parse(source)
-    for node in ast.walk(tree):
-        body = getattr(node, "body", None)
-        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef) and body:
-            first = body[0]
-            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(
-                    first.value.value, str):
-                node.body = body[1:] or [ast.Pass()]
-    if drop_declarations:
-        tree.body = [node for node in tree.body if not _is_declaration(node)]
-    return ast.dump(tree, include_attributes=False)

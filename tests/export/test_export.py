@@ -6,7 +6,6 @@ import ast
 import importlib.util
 import json
 import pickle
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -31,8 +30,9 @@ from beat2g1.export import (
 from beat2g1.export.tracking import qpos_from_mjlab
 from beat2g1.hashing import file_sha256
 from beat2g1.robot import ROBOT_NAME, load_g1
+from beat2g1.robot.asset import mjlab_root
 
-MJLAB = Path(importlib.util.find_spec("mujoco").origin).parents[1] / "mjlab"
+MJLAB = mjlab_root()  # the files of the mjlab wheel the G1 asset comes from
 
 
 @pytest.fixture(scope="module")

@@ -92,7 +92,8 @@ def test_registration_is_checked(toy):
     with pytest.raises(ValueError, match="built in"):
         unregister("duration")
     with pytest.raises(ValueError, match="declared twice"):
-        Filter("twice", toy.statistics, (Parameter("a", 1.0, "1", "x"),), (Rule("a", 1.0, "1", "y"),))
+        Filter(name="twice", statistics=toy.statistics, parameters=(Parameter(key="a", default=1.0, unit="1",
+               why="x"),), rules=(Rule(key="a", default=1.0, unit="1", meaning="y"),))
 
 
 def test_a_statistic_outside_the_filter_namespace_is_refused(tmp_path, robot):

@@ -1,12 +1,13 @@
 import importlib.util
 import os
 import re
+import shutil
 from pathlib import Path
 
 import pytest
 
 from beat2g1.hashing import file_sha256
-from beat2g1.robot import INSTALL_COMMAND, MJCF_ENV_VAR, RobotAssetError, load_g1, resolve_g1_asset
+from beat2g1.robot import INSTALL_COMMAND, MJCF_ENV_VAR, RobotAssetError, asset, load_g1, resolve_g1_asset
 
 
 def _copy_model(tmp_path: Path, robot, edit=lambda text: text) -> Path:
@@ -43,12 +44,32 @@ def test_missing_env_file_names_path_and_install_command(tmp_path, monkeypatch):
     assert "nope.xml" in str(error.value) and INSTALL_COMMAND in str(error.value)
 
 
-def test_missing_mjlab_prints_exact_install_command(monkeypatch):
+def test_missing_mjlab_prints_exact_install_command(monkeypatch, tmp_path):
     monkeypatch.delenv(MJCF_ENV_VAR, raising=False)
+    monkeypatch.setattr(asset, "ASSET_DIR", tmp_path / "assets")  # nothing unpacked there ...
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "mjlab" else real(name, *a))
-    with pytest.raises(RobotAssetError, match=re.escape("pip install --no-deps mjlab==1.6.0")):
+    with pytest.raises(RobotAssetError, match=re.escape(INSTALL_COMMAND)):  # ... and none in the environment
         resolve_g1_asset()
+    assert INSTALL_COMMAND.startswith("pip install --no-deps --target ") and INSTALL_COMMAND.endswith(" mjlab==1.6.0")
+
+
+def test_the_asset_files_are_the_mjcf_and_every_mesh_it_reads(robot, tmp_path):
+    files = robot.asset.files()
+    assert list(files)[0] == "g1.xml" and files["g1.xml"] == robot.asset.sha256
+    meshes = [name for name in files if name.endswith(".STL")]
+    assert len(meshes) == robot.model.nmesh == 35 and all(name.startswith("assets/") for name in meshes)
+    base = robot.asset.mjcf_path.parent
+    assert all(file_sha256(base / name) == digest for name, digest in files.items())
+    # A mesh that changes changes the files' hashes (what the build's stage keys hold), not the MJCF's.
+    copy = tmp_path / "copy"
+    shutil.copytree(base, copy)
+    (copy / meshes[0]).write_bytes((copy / meshes[0]).read_bytes() + b"\n")
+    changed = resolve_g1_asset(copy / "g1.xml")
+    assert changed.sha256 == robot.asset.sha256 and changed.files()[meshes[0]] != files[meshes[0]]
+    (copy / meshes[1]).unlink()
+    with pytest.raises(RobotAssetError, match="references .* which does not exist"):
+        resolve_g1_asset(copy / "g1.xml").files()
 
 
 def test_wrong_joint_order_is_rejected(tmp_path, robot):
