@@ -29,7 +29,7 @@ import filters
 from beat2g1 import __version__
 from beat2g1.dataset import open_dataset, verify
 from beat2g1.motion import canonicalize
-from beat2g1.pipeline import BuildReport, build
+from beat2g1.pipeline import Beat2Source, BuildReport, build
 from beat2g1.preview import contact_sheet, draw_pose
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
@@ -176,7 +176,8 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     written = write_pose_sheet(out, robot)
     root = write_sample_corpus(out / "sample")
     dataset = out / "dataset"
-    report = build(root, dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers, progress=progress)
+    report = build(Beat2Source(root), dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers,
+                   progress=progress)
     first = next(iter(open_dataset(dataset)))
     written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot))
     exports = export_demo(out / "export", dataset, robot)

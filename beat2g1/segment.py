@@ -28,8 +28,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from beat2g1.atomic import atomic_path
-from beat2g1.beat2 import Audio, Beat2Error, Beat2Motion, Take, Word, discover, load_take
+from beat2g1.beat2 import Audio, Beat2Motion, Take, Word, discover, load_take
 from beat2g1.clip_files import ClipRecord, write_clip
+from beat2g1.errors import Beat2g1Error, ConfigurationError
+from beat2g1.progress import track
 
 SEGMENT_CONFIG_VERSION = 1
 
@@ -48,10 +50,10 @@ class SegmentConfig:
 
     def __post_init__(self) -> None:
         if not 0 < self.min_clip_frames <= self.max_clip_frames:
-            raise ValueError(f"SegmentConfig: need 0 < min_clip_frames <= max_clip_frames, got "
-                             f"{self.min_clip_frames} and {self.max_clip_frames}")
+            raise ConfigurationError(f"SegmentConfig: need 0 < min_clip_frames <= max_clip_frames, got "
+                                     f"{self.min_clip_frames} and {self.max_clip_frames}")
         if self.min_pause <= 0 or self.padding < 0 or self.fps <= 0:
-            raise ValueError("SegmentConfig: min_pause and fps must be > 0 and padding >= 0")
+            raise ConfigurationError("SegmentConfig: min_pause and fps must be > 0 and padding >= 0")
 
 
 @dataclass(frozen=True)
@@ -208,24 +210,22 @@ def segment_corpus(
 ) -> list[TakeOutcome]:
     """Segment every take of a BEAT2 tree into ``out/clips/`` and write ``out/segment_report.json``.
 
-    A take that fails to load (a typed :class:`beat2g1.beat2.Beat2Error`) or to segment is quarantined
+    A take that fails to load (a typed :class:`beat2g1.beat2.Beat2Error`) or to segment (a
+    :class:`beat2g1.errors.Beat2g1Error`) is quarantined
     with its error in the report; the run goes on.  Incomplete triples found by discovery are
     reported the same way.
     """
-    from rich.progress import track
-
     corpus = discover(beat2_root)
     out = Path(out)
     clip_dir = out / "clips"
     outcomes = [TakeOutcome(take=_stem(p.path), speaker=_speaker(p.path), error=f"{type(p).__name__}: {p}")
                 for p in corpus.problems]
-    takes = track(corpus.takes, description="segmenting takes") if progress else corpus.takes
-    for files in takes:
+    for files in track(corpus.takes, "segmenting takes", enabled=progress):
         take_id = files.take_id
         try:
             take = load_take(files)
             clips, plan = segment_take(take, config)
-        except (Beat2Error, ValueError, OSError) as error:
+        except Beat2g1Error as error:  # segmentation computes nothing that fails numerically
             outcomes.append(TakeOutcome(str(take_id), take_id.speaker, error=f"{type(error).__name__}: {error}"))
             continue
         for clip in clips:

@@ -40,7 +40,7 @@ from pathlib import Path  # noqa: E402
 from beat2g1.dataset import open_dataset  # noqa: E402
 from beat2g1.dynamics import physical_series  # noqa: E402
 from beat2g1.motion import RobotMotion  # noqa: E402
-from beat2g1.pipeline import build  # noqa: E402
+from beat2g1.pipeline import Beat2Source, build  # noqa: E402
 from beat2g1.retarget import Retargeter  # noqa: E402
 from beat2g1.robot import load_g1  # noqa: E402
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus  # noqa: E402
@@ -71,7 +71,7 @@ def without_filters(names: tuple[str, ...]) -> Iterator[None]:
 
 def timed_build(root: Path, out: Path, body: Path) -> dict:
     start = time.perf_counter()
-    report = build(root, out, str(body), workers=1, progress=False)
+    report = build(Beat2Source(root), out, str(body), workers=1, progress=False)
     seconds = time.perf_counter() - start
     stages = {name: tally["seconds"] for name, tally in report.stages.items()}
     return {"seconds": seconds, "stages": stages, "clips": report.clips, "kept": report.kept}

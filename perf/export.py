@@ -37,11 +37,11 @@ def run(dataset: str, clips: int) -> tuple[int, int, float, int]:
 
 def sample_dataset(root: Path) -> str:
     """The sample corpus's dataset, built under ``root`` (the demo's inputs)."""
-    from beat2g1.pipeline import BuildConfig, build
+    from beat2g1.pipeline import Beat2Source, BuildConfig, build
     from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 
     corpus = write_sample_corpus(root / "sample")
-    build(corpus, root / "dataset", root / "sample" / BODY_MODEL_FILE, BuildConfig(), progress=False)
+    build(Beat2Source(corpus), root / "dataset", root / "sample" / BODY_MODEL_FILE, BuildConfig(), progress=False)
     return str(root / "dataset")
 
 

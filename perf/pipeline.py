@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from beat2g1.pipeline import build
+from beat2g1.pipeline import Beat2Source, build
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 from filters import StatisticsTable
 
@@ -22,7 +22,7 @@ BEAT2_ENGLISH_FRAMES = 6.5e6
 
 def timed_build(root: Path, out: Path, body: Path, workers: int):
     start = time.perf_counter()
-    report = build(root, out, str(body), workers=workers, progress=False)
+    report = build(Beat2Source(root), out, str(body), workers=workers, progress=False)
     return time.perf_counter() - start, report
 
 

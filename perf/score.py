@@ -40,11 +40,11 @@ from benchmark.submission import open_submission, validate
 
 
 def sample_dataset(work: Path) -> Path:
-    from beat2g1.pipeline import build
+    from beat2g1.pipeline import Beat2Source, build
     from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 
     root = write_sample_corpus(work / "sample")
-    build(root, work / "dataset", str(work / "sample" / BODY_MODEL_FILE), progress=False)
+    build(Beat2Source(root), work / "dataset", str(work / "sample" / BODY_MODEL_FILE), progress=False)
     return work / "dataset"
 
 

@@ -1,15 +1,14 @@
-"""``beat2g1 build``: BEAT2 (or the sample) in, a versioned, sharded robot-space dataset out.
+"""``beat2g1 build``: a source (BEAT2, the sample, a folder of SMPL-X parameter files) in, a versioned, sharded
+robot-space dataset out.
 
 discover -> [segment -> retarget (SMPL-X FK, IK, canonicalise, 39-D encode) -> statistics] per take on an
 executor, each stage cached by content (:mod:`beat2g1.pipeline.stages`) -> decide -> split -> shards ->
-manifest, and ``statistics.parquet`` of every clip (kept and dropped) for ``beat2g1 ablate``.  A failed
-take or clip is quarantined in ``run_report.json`` with its stage, error type and message; the run goes
-on.  Everything after the cached stages is a deterministic function of the cache entries and the
-configuration, so a killed and resumed build writes the same bytes as an uninterrupted one.
-
-:func:`build_motions` does the same for a folder of SMPL-X parameter files (``beat2g1 build --motions``): each
-file is cut into equal windows with a flagged silent audio track (:mod:`beat2g1.pipeline.motions`), then
-retargeted, filtered and written exactly like BEAT2 clips.
+manifest, and ``statistics.parquet`` of every clip (kept and dropped) for ``beat2g1 ablate``.  The source
+(:class:`beat2g1.pipeline.source.Source`) finds the takes, lists its own splits and computes the first stage; the
+rest is the same for every source.  A failed take or clip is quarantined in ``run_report.json`` with its stage,
+error type and message; the run goes on; a bug stops it (:mod:`beat2g1.quarantine`).  Everything after the cached
+stages is a deterministic function of the cache entries and the configuration, so a killed and resumed build
+writes the same bytes as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -18,21 +17,24 @@ import functools
 import json
 import os
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from beat2g1 import __version__
 from beat2g1.atomic import atomic_path
-from beat2g1.beat2 import Beat2Corpus, discover, load_audio
+from beat2g1.beat2 import load_audio
 from beat2g1.clip_files import ClipRecord
 from beat2g1.dataset import DatasetClip, build_manifest, write_manifest, write_shards
+from beat2g1.errors import ConfigurationError
 from beat2g1.hashing import file_sha256
 from beat2g1.pipeline.cache import StageCache
 from beat2g1.pipeline.clip_rows import read_row
 from beat2g1.pipeline.executors import make_executor
-from beat2g1.pipeline.motions import SILENT_AUDIO, MotionsConfig, MotionsCorpus, discover_motions, read_motion_splits
 from beat2g1.pipeline.retargeting import REPORT_FILE, load_retargeted
-from beat2g1.pipeline.stages import STAGES, ClipEntry, Job, StageTally, TakeResult, make_job, run_motion, run_take
+from beat2g1.pipeline.source import Source, Take, speaker_order
+from beat2g1.pipeline.stages import STAGE_NAMES, STAGES, ClipEntry, Job, StageTally, TakeResult, make_job, run_take
+from beat2g1.progress import StageProgress
 from beat2g1.quarantine import Quarantined
 from beat2g1.retarget import preset
 from beat2g1.retarget.report import contact_summary
@@ -45,11 +47,13 @@ BUILD_CONFIG_VERSION = 1
 
 @dataclass(frozen=True)
 class SplitConfig:
-    """Train/validation split (version 1).
+    """Train/validation split (version 1), the same for every source.
 
-    ``method = "speakers"``: speaker-held-out, the paper's protocol: ``held_out`` speakers (default: the
-    ``num_held_out`` with the highest speaker ids) form ``val``, all others ``train``.
-    ``method = "csv"``: BEAT2's ``train_test_split.csv`` type of each take (train/val/test/additional).
+    ``method = "speakers"``: speaker-held-out, the paper's protocol: ``held_out`` speakers form ``val``, all
+    others ``train``; by default the last ``num_held_out`` speakers in natural order (BEAT2: the highest speaker
+    ids), but never all of them: a source with one speaker holds nothing out (every clip is ``train``, and the
+    manifest's split says so).  ``method = "csv"``: the source's own split file (:meth:`Source.listed_splits`,
+    BEAT2's ``train_test_split.csv``: train/val/test/additional); takes it does not list are ``unlisted``.
     """
 
     version: int = 1
@@ -57,42 +61,31 @@ class SplitConfig:
     held_out: tuple[str, ...] = ()
     num_held_out: int = 3
 
-    def assign(self, corpus: Beat2Corpus) -> tuple[dict[str, str], dict]:
-        """``{take id: split}`` and the description recorded in the manifest."""
-        if self.method == "csv":
-            return {str(t.take_id): t.split or "unlisted" for t in corpus.takes}, {"method": "csv"}
-        if self.method != "speakers":
-            raise ValueError(f"split.method: expected 'speakers' or 'csv', got {self.method!r}")
-        speakers = sorted({t.take_id.speaker for t in corpus.takes}, key=lambda s: (int(s.split("_")[0]), s))
-        held_out = tuple(self.held_out) or tuple(speakers[-self.num_held_out:])
-        unknown = sorted(set(held_out) - set(speakers))
-        if unknown:
-            raise ValueError(f"split.held_out: speaker {unknown[0]!r} is not in the corpus ({', '.join(speakers)})")
-        splits = {str(t.take_id): "val" if t.take_id.speaker in held_out else "train" for t in corpus.takes}
-        return splits, {"method": "speakers", "val_speakers": list(held_out),
-                        "train_speakers": [s for s in speakers if s not in held_out]}
+    def assign(self, takes: Sequence[Take], source: Source) -> tuple[dict[str, str], dict]:
+        """``{take id: split}`` of ``source``'s ``takes`` and the description recorded in the manifest.
 
-    def assign_motions(self, corpus: MotionsCorpus) -> tuple[dict[str, str], dict]:
-        """``{take id: split}`` for parameter files and the manifest's description (rules in
-        :mod:`beat2g1.pipeline.motions`: default held-out speakers are the last ``num_held_out`` by name, never all;
-        ``csv`` reads ``train_test_split.csv`` of the folder)."""
+        Raises:
+            ConfigurationError: an unknown method, or a held-out speaker the source does not have.
+        """
         if self.method == "csv":
-            listed = read_motion_splits(corpus.root)
-            return {f.take: listed.get(f.take, "unlisted") for f in corpus.files}, {"method": "csv"}
+            listed = source.listed_splits(takes)
+            return {take.id: listed.get(take.id, "unlisted") for take in takes}, {"method": "csv"}
         if self.method != "speakers":
-            raise ValueError(f"split.method: expected 'speakers' or 'csv', got {self.method!r}")
-        speakers = sorted({f.speaker for f in corpus.files})
+            raise ConfigurationError(f"split.method: expected 'speakers' or 'csv', got {self.method!r}")
+        speakers = speaker_order([take.speaker for take in takes])
         count = min(self.num_held_out, len(speakers) - 1) if len(speakers) > 1 else 0
         held_out = tuple(self.held_out) or tuple(speakers[len(speakers) - count:])
         unknown = sorted(set(held_out) - set(speakers))
         if unknown:
-            raise ValueError(f"split.held_out: speaker {unknown[0]!r} is not in the folder ({', '.join(speakers)})")
+            raise ConfigurationError(f"split.held_out: speaker {unknown[0]!r} is not a speaker of the source "
+                                     f"({', '.join(speakers)})")
         info = {"method": "speakers", "val_speakers": list(held_out),
                 "train_speakers": [s for s in speakers if s not in held_out]}
         if not held_out:
-            info["note"] = (f"one speaker ({', '.join(speakers)}): nothing is held out, every clip is train; put "
-                            "each subject's files in its own folder, or use --split csv")
-        return {f.take: "val" if f.speaker in held_out else "train" for f in corpus.files}, info
+            info["note"] = (f"one speaker ({', '.join(speakers)}): nothing is held out, every clip is train; give "
+                            "each speaker's takes their own speaker (for parameter files: their own folder), or use "
+                            "--split csv")
+        return {take.id: "val" if take.speaker in held_out else "train" for take in takes}, info
 
 
 @dataclass(frozen=True)
@@ -123,40 +116,28 @@ class BuildReport:
     stages: dict[str, dict] = field(default_factory=dict)  # stage -> ran, cached, failed, seconds (run_report.json)
 
 
-def _job(config: BuildConfig, cache: Path, body_model: str,
-         motions: MotionsConfig | None = None) -> tuple[Job, FilterConfig]:
+def _job(source: Source, config: BuildConfig, cache: Path, body_model: str) -> tuple[Job, FilterConfig]:
     filters = load_config(config.filters_config)
-    return make_job(cache_root=str(cache), segment=config.segment, retarget=preset(config.retarget_preset),
-                    filters=filters, body_model=str(Path(body_model).resolve()),
-                    body_model_sha256=file_sha256(body_model), robot_asset_sha256=resolve_g1_asset().sha256,
-                    motions=motions), filters
+    return make_job(cache_root=str(cache), source=source, segment=config.segment,
+                    retarget=preset(config.retarget_preset), filters=filters,
+                    body_model=str(Path(body_model).resolve()), body_model_sha256=file_sha256(body_model),
+                    robot_files=resolve_g1_asset().files()), filters
 
 
-def dry_run(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str,
+def dry_run(source: Source, out: str | os.PathLike[str], body_model: str,
             config: BuildConfig = BuildConfig()) -> list[str]:
     """Lines saying, per stage, what a build would run and why (no cache entry for its key) or reuse."""
-    corpus = discover(beat2)
-    job, _ = _job(config, Path(out) / "cache", body_model)
-    return _plan(job, [run_take(files, job, dry=True) for files in corpus.takes])
-
-
-def dry_run_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str,
-                    config: BuildConfig = BuildConfig(), source: MotionsConfig = MotionsConfig()) -> list[str]:
-    """:func:`dry_run` for a folder of SMPL-X parameter files (:func:`build_motions`)."""
-    corpus = discover_motions(motions)
-    job, _ = _job(config, Path(out) / "cache", body_model, source)
-    return _plan(job, [run_motion(file, job, dry=True) for file in corpus.files])
-
-
-def _plan(job: Job, walked: list[TakeResult]) -> list[str]:
-    """Dry-run lines of the takes' dry walks: one per entry to compute, then a summary of the counts."""
-    covers = {stage.name: stage.covers for stage in job.stages}
+    found = source.discover()
+    job, _ = _job(source, config, Path(out) / "cache", body_model)
+    walked = [run_take(take, job, dry=True) for take in found.takes]
+    covers = {stage.name: stage.covers(job) for stage in STAGES}
     lines = []
     for result in walked:
         for step in result.steps:
-            after = "; its clips' later stages run after it" if step.stage == STAGES[0] else ""
+            after = "; its clips' later stages run after it" if step.stage == STAGE_NAMES[0] else ""
             lines.append(f"{step.stage:10s} {step.item}: run (no entry for key {step.key[:12]} of its code, "
-                         f"config and {covers[step.stage]}: one of them changed, or it never ran){after}")
+                         f"libraries, assets, config and {covers[step.stage]}: one of them changed, or it never "
+                         f"ran){after}")
     counts: Counter = Counter()
     for result in walked:
         for name, tally in result.tallies.items():
@@ -167,54 +148,37 @@ def _plan(job: Job, walked: list[TakeResult]) -> list[str]:
     return lines
 
 
-def build(beat2: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str,
-          config: BuildConfig = BuildConfig(), workers: int | None = None, executor: str = "local",
-          address: str | None = None, progress: bool = True) -> BuildReport:
-    """Build the dataset into ``out`` (cache in ``out/cache``); see the module docstring."""
+def build(source: Source, out: str | os.PathLike[str], body_model: str, config: BuildConfig = BuildConfig(),
+          workers: int | None = None, executor: str = "local", address: str | None = None,
+          progress: bool = True) -> BuildReport:
+    """Build the dataset of ``source`` into ``out`` (cache in ``out/cache``); see the module docstring.  The
+    manifest records the source (``stage_configs.source``: :meth:`Source.describe`) and every stage's identity.
+
+    Raises:
+        InputFileError: the source itself is unusable (no such folder, nothing in it).
+        ConfigurationError: the split cannot be made (an unknown held-out speaker, no split file for ``csv``).
+    """
     out = Path(out)
-    corpus = discover(beat2)
-    job, filters = _job(config, out / "cache", body_model)
-    splits, split_info = config.split.assign(corpus)
-    results = _run(corpus.takes, functools.partial(run_take, job=job), workers, executor, address, progress)
-    problems = [{"stage": "discover", "item": str(p.path), "error_type": type(p).__name__, "message": str(p)}
-                for p in corpus.problems]
-    return _assemble(out, len(corpus.takes), problems, job, filters, config, splits, split_info, results)
+    found = source.discover()
+    job, filters = _job(source, config, out / "cache", body_model)
+    splits, split_info = config.split.assign(found.takes, source)
+    results = _run(found.takes, functools.partial(run_take, job=job), workers, executor, address, progress)
+    problems = [Quarantined.of("discover", str(p.path), p).to_dict() for p in found.problems]
+    return _assemble(out, len(found.takes), problems, job, filters, config, splits, split_info, results)
 
 
-def build_motions(motions: str | os.PathLike[str], out: str | os.PathLike[str], body_model: str,
-                  config: BuildConfig = BuildConfig(), source: MotionsConfig = MotionsConfig(),
-                  workers: int | None = None, executor: str = "local", address: str | None = None,
-                  progress: bool = True) -> BuildReport:
-    """Build the dataset from a folder of SMPL-X parameter files (:mod:`beat2g1.pipeline.motions`: one take per
-    file, equal windows, a flagged silent audio track; speakers from the folders); otherwise as :func:`build`.
-    The manifest's ``stage_configs.motions`` records ``source`` and the audio placeholder."""
-    out = Path(out)
-    corpus = discover_motions(motions)
-    job, filters = _job(config, out / "cache", body_model, source)
-    splits, split_info = config.split.assign_motions(corpus)
-    results = _run(corpus.files, functools.partial(run_motion, job=job), workers, executor, address, progress)
-    problems = [{"stage": "discover", "item": str(p.path), "error_type": type(p).__name__, "message": str(p)}
-                for p in corpus.problems]
-    return _assemble(out, len(corpus.files), problems, job, filters, config, splits, split_info, results)
-
-
-def _run(items, task, workers: int | None, executor: str, address: str | None,
+def _run(takes: Sequence[Take], task, workers: int | None, executor: str, address: str | None,
          progress: bool) -> list[TakeResult]:
-    """``task(item)`` for every take on the executor, with progress bars; results sorted by take."""
-    from rich.progress import Progress
-
+    """``task(take)`` for every take on the executor, with progress per stage; results sorted by take."""
     workers = workers or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()) or 1
     results: list[TakeResult] = []
-    stream = make_executor(executor, workers, address).map(task, items)
-    with Progress(disable=not progress) as bar:
-        tasks = {stage: bar.add_task(stage, total=len(items) if stage == "segment" else 0)
-                 for stage in STAGES}
+    stream = make_executor(executor, workers, address).map(task, takes)
+    with StageProgress(STAGE_NAMES, {STAGE_NAMES[0]: len(takes)}, enabled=progress) as bar:
         for result in stream:
             results.append(result)
-            bar.advance(tasks["segment"])
-            for stage in STAGES[1:]:
-                bar.update(tasks[stage], total=bar.tasks[tasks[stage]].total + len(result.clips),
-                           advance=len(result.clips))
+            bar.advance(STAGE_NAMES[0])
+            for stage in STAGE_NAMES[1:]:
+                bar.advance(stage, len(result.clips), grow=True)
     results.sort(key=lambda r: r.take)
     return results
 
@@ -276,17 +240,15 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
     quarantined = [q.to_dict() for r in results for q in r.quarantined] + [q.to_dict() for q in duplicates] + problems
     out.mkdir(parents=True, exist_ok=True)
     shards = write_shards(kept_clips(), out, target_bytes=config.shard_bytes, presorted=True)
-    stage_configs = {"build": asdict(config), "segment": asdict(job.segment), "retarget": asdict(job.retarget),
-                     "filters": filters.to_dict()}
-    if job.motions is not None:
-        stage_configs["motions"] = asdict(job.motions) | {"audio": SILENT_AUDIO}
+    stage_configs = {"build": asdict(config), "source": job.source.describe(), "segment": asdict(job.segment),
+                     "retarget": asdict(job.retarget), "filters": filters.to_dict()}
     manifest = build_manifest(out, shards, dataset_version=config.dataset_version, code_version=__version__,
                               robot_asset_sha256=robot.asset.sha256, body_model_sha256=job.body_model_sha256,
-                              stage_configs=stage_configs, split=split_info)
+                              stage_configs=stage_configs, split=split_info, stages=job.identities)
     write_manifest(out, manifest)
     if rows:
         StatisticsTable.from_rows(rows, filters, robot.asset.sha256).write_parquet(out / "statistics.parquet")
-    tallies = {name: StageTally() for name in STAGES}
+    tallies = {name: StageTally() for name in STAGE_NAMES}
     for result in results:
         for name, tally in result.tallies.items():
             tallies[name].add(tally)

@@ -1,9 +1,10 @@
 """Content-addressed stage cache: one directory per (stage, key), published atomically.
 
-A key is the sha256 of the stage name, the fingerprint of its code, its configuration (canonical JSON)
-and the keys or content hashes of its inputs.  An entry is filled in a temporary directory and renamed
-into place, so a build killed at any moment leaves either a complete entry or none; a rerun finds the
-complete ones and redoes only the rest.
+A key is the sha256 of the stage name, its identity (the fingerprint of its code, the versions of the libraries
+under it, the hashes of the asset files it reads: :meth:`beat2g1.pipeline.stages.Stage.identity`), its
+configuration (canonical JSON) and the keys or content hashes of its inputs.  An entry is filled in a temporary
+directory and renamed into place, so a build killed at any moment leaves either a complete entry or none; a rerun
+finds the complete ones and redoes only the rest.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
-def stage_key(stage: str, code: str, config: object, *inputs: str) -> str:
-    """sha256 of the stage name, its code fingerprint (:mod:`beat2g1.pipeline.fingerprint`), its config (JSON,
-    sorted keys) and its input keys/hashes."""
-    payload = json.dumps({"stage": stage, "code": code, "config": config, "inputs": list(inputs)},
+def stage_key(stage: str, identity: object, config: object, *inputs: str) -> str:
+    """sha256 of the stage name, its identity (code fingerprint, dependency versions, asset hashes), its config
+    (JSON, sorted keys) and its input keys/hashes."""
+    payload = json.dumps({"stage": stage, "identity": identity, "config": config, "inputs": list(inputs)},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()
 

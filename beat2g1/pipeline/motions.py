@@ -1,4 +1,5 @@
-"""A folder of SMPL-X parameter files as a ``beat2g1 build`` source (``--motions DIR``) beside BEAT2.
+"""A folder of SMPL-X parameter files as a ``beat2g1 build`` source (``--motions DIR``) beside BEAT2:
+:class:`MotionsSource`, a :class:`beat2g1.pipeline.source.Source`.
 
 Files.  Every ``.npy``/``.npz`` below ``DIR`` (dotfiles skipped), read by :func:`beat2g1.smplx.load_params` (PHUMA,
 AMASS, smplx-package or BEAT2 layout) with the :class:`MotionsConfig` flags.  A file's **take id** is its path below
@@ -23,16 +24,16 @@ like lengths and passes), flagged as such in every clip's ``provenance.audio`` (
 manifest's ``stage_configs.motions.audio``.  Silent FLAC costs a few bytes per second.  Audio-conditioned models and
 the beat-alignment metric have nothing to learn from such clips: keep motion-only datasets apart from speech.
 
-Cache key of the segment stage (:data:`beat2g1.pipeline.stages.MOTIONS_SEGMENT`): the code fingerprint of this
-module (the loader's included), :class:`MotionsConfig` (flags included), the segment configuration and
-:func:`motion_segment_inputs`: the file's sha256, its take id, speaker and relative path and the body model's sha256
-(the exact Z-up conversion uses its rest pelvis); the retarget and statistics stages are BEAT2's.
+Cache key of the segment stage: the code fingerprint of this module (the loader's included), :class:`MotionsConfig`
+(flags included), the segment configuration and :func:`motion_segment_inputs`: the file's sha256, its take id,
+speaker and relative path and the body model's sha256 (the exact Z-up conversion uses its rest pelvis); the retarget
+and statistics stages are BEAT2's.
 
-Split (:meth:`beat2g1.pipeline.SplitConfig.assign_motions`).  ``speakers``: the ``held_out`` speakers, by default
-the last ``num_held_out`` (3) by name but never all of them, form ``val``; a folder with one speaker (all files
-directly in ``DIR``) holds nothing out (every clip is ``train``, and the manifest's split says so).  ``csv``:
-``DIR/train_test_split.csv`` with columns ``id,type`` (id = take id, type one of train/val/test/additional);
-unlisted files are ``unlisted``.
+Split (:meth:`beat2g1.pipeline.SplitConfig.assign`, as for every source).  ``speakers``: the ``held_out`` speakers,
+by default the last ``num_held_out`` (3) in natural order but never all of them, form ``val``; a folder with one
+speaker (all files directly in ``DIR``) holds nothing out (every clip is ``train``, and the manifest's split says
+so).  ``csv``: ``DIR/train_test_split.csv`` with columns ``id,type`` (id = take id, type one of
+train/val/test/additional); unlisted files are ``unlisted``.
 """
 
 from __future__ import annotations
@@ -40,15 +41,19 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from beat2g1.beat2 import AUDIO_SAMPLE_RATE, SPLIT_FILE, SPLITS, Audio, Beat2Error, SplitFileError
+from beat2g1.beat2 import AUDIO_SAMPLE_RATE, SPLIT_FILE, SPLITS, Audio, SplitFileError
 from beat2g1.beat2.corpus import read_split_file
 from beat2g1.clip_files import UNKNOWN_EMOTION, ClipRecord, write_clip
+from beat2g1.errors import ConfigurationError
 from beat2g1.hashing import file_sha256
+from beat2g1.pipeline.source import Discovery, Take
 from beat2g1.pipeline.takes import write_take_index
 from beat2g1.segment import SegmentConfig
 from beat2g1.smplx import UP_AXES, BodyModel, ParamsFileError, find_params_files, load_params, speaker_of
@@ -82,11 +87,11 @@ class MotionsConfig:
 
     def __post_init__(self) -> None:
         if self.up_axis is not None and self.up_axis not in UP_AXES:
-            raise ValueError(f"MotionsConfig.up_axis: expected one of {UP_AXES} or None, got {self.up_axis!r}")
+            raise ConfigurationError(f"MotionsConfig.up_axis: expected one of {UP_AXES} or None, got {self.up_axis!r}")
         if self.fps is not None and not (math.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"MotionsConfig.fps: expected a positive frame rate or None, got {self.fps!r}")
+            raise ConfigurationError(f"MotionsConfig.fps: expected a positive frame rate or None, got {self.fps!r}")
         if self.min_frames < 2:
-            raise ValueError(f"MotionsConfig.min_frames: expected at least 2 frames, got {self.min_frames}")
+            raise ConfigurationError(f"MotionsConfig.min_frames: expected at least 2 frames, got {self.min_frames}")
 
 
 @dataclass(frozen=True)
@@ -113,7 +118,7 @@ class MotionsCorpus:
 
     root: Path
     files: tuple[MotionFile, ...]
-    problems: tuple[Beat2Error, ...]
+    problems: tuple[ParamsFileError, ...]
 
 
 def take_id(relative: str | os.PathLike[str]) -> str:
@@ -208,3 +213,37 @@ def segment_motion_file(file: MotionFile, motions: MotionsConfig, segment: Segme
                    extra={"source": source.to_dict(), "audio": SILENT_AUDIO})
         clips.append(record.clip_id)
     write_take_index(folder, clips, [])
+
+
+
+@dataclass(frozen=True)
+class MotionsSource:
+    """A folder of SMPL-X parameter files, read with ``config`` (module docstring)."""
+
+    root: str | os.PathLike[str]
+    config: MotionsConfig = MotionsConfig()
+    kind = "smplx-params"
+    code = ("beat2g1.pipeline.motions",)
+    covers = "the file, its take id, speaker and path, the body model"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root", Path(self.root))
+
+    def discover(self) -> Discovery:
+        corpus = discover_motions(self.root)
+        return Discovery(tuple(Take(f.take, f.speaker, f) for f in corpus.files), corpus.problems)
+
+    def listed_splits(self, takes: Sequence[Take]) -> Mapping[str, str]:
+        return read_motion_splits(self.root)
+
+    def segment_config(self, segment: SegmentConfig) -> dict:
+        return {"source": self.kind, "motions": asdict(self.config), "segment": asdict(segment)}
+
+    def segment_inputs(self, take: Take, body_model_sha256: str) -> tuple[str, ...]:
+        return motion_segment_inputs(take.files, body_model_sha256)
+
+    def segment(self, take: Take, segment: SegmentConfig, folder: Path, body_model: Callable[[], Any]) -> None:
+        segment_motion_file(take.files, self.config, segment, body_model(), folder)
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, **asdict(self.config), "audio": SILENT_AUDIO}

@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 
-from beat2g1.quarantine import Quarantined
 from filters import StatisticsTable, filter_folder, motion_statistics
 from filters.synthetic import gesture_motion
 
@@ -19,7 +18,10 @@ def test_filter_folder_uses_the_statistics_stage_and_quarantines_like_the_build(
         (clips / f"{clip_id}.json").write_text(json.dumps({"clip": record}))
     (clips / "broken.json").write_text("{}")
     table, decisions, quarantined = filter_folder(tmp_path / "g1", tmp_path / "out", config, progress=False)
-    assert quarantined == [Quarantined("statistics", "broken", "KeyError", "'clip'")]
+    [broken] = quarantined
+    assert (broken.stage, broken.item, broken.error_type) == ("statistics", "broken", "ClipFileError")
+    assert broken.message.startswith(f"{clips / 'broken.json'}: retargeted clip: cannot be read (KeyError: 'clip')")
+    assert "Fix: re-run `beat2g1 retarget`" in broken.message
     assert [d.clip_id for d in decisions] == list(motions) and (clips / "c-0.decision.json").is_file()
     stored = StatisticsTable.read_parquet(tmp_path / "out" / "statistics.parquet")
     for i, (clip_id, motion) in enumerate(motions.items()):

@@ -14,8 +14,21 @@ import numpy as np
 import pytest
 
 from beat2g1.dataset import open_dataset, verify
+from beat2g1.errors import ConfigurationError
 from beat2g1.fingerprint import module_closure
-from beat2g1.pipeline import EXECUTORS, BuildConfig, LocalPool, SplitConfig, build, dry_run, make_executor, stages
+from beat2g1.pipeline import (
+    EXECUTORS,
+    Beat2Source,
+    BuildConfig,
+    LocalPool,
+    SplitConfig,
+    beat2_source,
+    build,
+    dry_run,
+    make_executor,
+    speaker_order,
+    stages,
+)
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 from filters import load_config
 from tests.pipeline.helpers import digests
@@ -40,7 +53,7 @@ def corpus(tmp_path_factory):
 def reference(corpus, tmp_path_factory):
     root, body = corpus
     out = tmp_path_factory.mktemp("reference")
-    report = build(root, out, str(body), CONFIG, workers=2, progress=False)
+    report = build(Beat2Source(root), out, str(body), CONFIG, workers=2, progress=False)
     return out, report
 
 
@@ -67,11 +80,11 @@ def test_rebuild_is_cached_and_byte_identical(corpus, reference, tmp_path):
     root, body = corpus
     out, _ = reference
     before = digests(out)
-    again = build(root, out, str(body), CONFIG, workers=1, progress=False)
+    again = build(Beat2Source(root), out, str(body), CONFIG, workers=1, progress=False)
     assert again.ran == {} and digests(out) == before
     assert again.cached == {"segment": 2, "retarget": again.clips, "statistics": again.clips}
     elsewhere = tmp_path / "other"
-    build(root, elsewhere, str(body), CONFIG, workers=1, progress=False)
+    build(Beat2Source(root), elsewhere, str(body), CONFIG, workers=1, progress=False)
     assert digests(elsewhere) == before  # same inputs and config, same bytes
 
 
@@ -84,11 +97,11 @@ def test_changing_a_stage_config_reruns_it_and_later_stages_only(corpus, referen
     changed = tmp_path / "filters.toml"
     changed.write_text(toml.read_text().replace("cutoff_hz = 6.0", "cutoff_hz = 7.0"))
     config = BuildConfig(split=CONFIG.split, filters_config=str(changed))
-    plan = dry_run(root, work, str(body), config)
+    plan = dry_run(Beat2Source(root), work, str(body), config)
     assert plan[-1].startswith("summary:") and f"statistics run {report.clips}" in plan[-1]
     # Failures are not cached: the quarantined take is tried again, the two good ones are reused.
     assert "retarget cached" in plan[-1] and "segment cached 2, segment run 1" in plan[-1]
-    rerun = build(root, work, str(body), config, workers=1, progress=False)
+    rerun = build(Beat2Source(root), work, str(body), config, workers=1, progress=False)
     assert rerun.ran == {"statistics": report.clips}
     manifest = json.loads((work / "manifest.json").read_text())
     assert manifest["stage_configs"]["filters"]["high_frequency"]["cutoff_hz"] == 7.0
@@ -109,7 +122,7 @@ def test_killed_build_resumes_to_identical_shards(corpus, reference, tmp_path):
     os.killpg(process.pid, signal.SIGKILL)  # mid-build: some clips retargeted, the rest not
     process.wait()
     assert not (out / "manifest.json").exists()
-    resumed = build(root, out, str(body), CONFIG, workers=1, progress=False)
+    resumed = build(Beat2Source(root), out, str(body), CONFIG, workers=1, progress=False)
     assert 0 < resumed.ran.get("retarget", 0) < resumed.clips  # cached stages were not redone
     assert digests(out) == digests(reference[0])
 
@@ -119,7 +132,7 @@ def test_ray_executor_gives_the_same_shards(corpus, reference, tmp_path):
     root, body = corpus
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
     try:
-        build(root, tmp_path, str(body), CONFIG, executor="ray", progress=False)
+        build(Beat2Source(root), tmp_path, str(body), CONFIG, executor="ray", progress=False)
     finally:
         ray.shutdown()
     assert digests(tmp_path) == digests(reference[0])
@@ -128,17 +141,24 @@ def test_ray_executor_gives_the_same_shards(corpus, reference, tmp_path):
 def test_split_rules(tmp_path):
     from beat2g1.beat2 import discover
 
-    corpus = discover(write_sample_corpus(tmp_path))
-    splits, info = SplitConfig().assign(corpus)
+    root = write_sample_corpus(tmp_path)
+    corpus, source = discover(root), Beat2Source(root)
+    takes = source.discover().takes
+    splits, info = SplitConfig().assign(takes, source)
     assert info["val_speakers"] == ["4_dario", "5_eun", "6_farid"]  # the three highest speaker ids
     assert {splits[str(t.take_id)] for t in corpus.takes if t.take_id.speaker == "1_ada"} == {"train"}
-    csv, info = SplitConfig(method="csv").assign(corpus)
+    csv, info = SplitConfig(method="csv").assign(takes, source)
     assert info == {"method": "csv"} and {csv[str(t.take_id)] for t in corpus.takes} == {"train", "val", "test"}
     assert all(csv[str(t.take_id)] == t.split for t in corpus.takes)
-    with pytest.raises(ValueError, match="not in the corpus"):
-        SplitConfig(held_out=("9_nobody",)).assign(corpus)
-    with pytest.raises(ValueError, match="split.method"):
-        SplitConfig(method="random").assign(corpus)
+    with pytest.raises(ConfigurationError, match="speaker '9_nobody' is not a speaker of the source"):
+        SplitConfig(held_out=("9_nobody",)).assign(takes, source)
+    with pytest.raises(ConfigurationError, match="split.method"):
+        SplitConfig(method="random").assign(takes, source)
+    # Natural order (runs of digits as numbers), and never every speaker: a source of three holds out two.
+    few = [t for t in takes if t.speaker in ("1_ada", "2_bram", "3_cleo")]
+    assert SplitConfig().assign(few, source)[1]["val_speakers"] == ["2_bram", "3_cleo"]
+    assert speaker_order(["10_kieks", "2_scott", "subject10", "subject2"]) == ["2_scott", "10_kieks", "subject2",
+                                                                              "subject10"]
 
 
 def test_shards_are_plain_parquet_for_duckdb(reference):
@@ -150,14 +170,16 @@ def test_shards_are_plain_parquet_for_duckdb(reference):
 
 
 def test_each_stage_fingerprints_its_own_code_and_never_a_later_stage(corpus):
-    segment, retarget = module_closure(*stages.BEAT2_SEGMENT.code), module_closure(*stages.RETARGET.code)
+    source = Beat2Source(corpus[0])
+    segment, retarget = module_closure(*source.code), module_closure("beat2g1.pipeline.retargeting")
     assert "beat2g1.segment" in segment and "beat2g1.beat2.textgrid" in segment
-    assert not any(m.startswith(("beat2g1.retarget", "filters")) for m in segment)
+    assert not any(m.startswith(("beat2g1.retarget", "filters", "beat2g1.pipeline.stages")) for m in segment)
     assert "beat2g1.retarget.solver" in retarget and "beat2g1.smplx.kinematics" in retarget
     assert not any(m.startswith("filters") for m in retarget)
-    job = stages.make_job("cache", CONFIG.segment, stages.RetargetConfig(), load_config(), str(corpus[1]),
-                          "body", "robot")
-    assert len(set(job.fingerprints.values())) == 3 and all(len(f) >= 64 for f in job.fingerprints.values())
+    job = stages.make_job("cache", source, CONFIG.segment, stages.RetargetConfig(), load_config(), str(corpus[1]),
+                          "body", {"g1.xml": "robot"})
+    codes = {name: identity["code"] for name, identity in job.identities.items()}
+    assert len(set(codes.values())) == 3 and all(len(code) == 64 for code in codes.values())
 
 
 def test_a_new_statistic_reruns_only_the_statistics_stage(corpus, reference, tmp_path):
@@ -168,9 +190,9 @@ def test_a_new_statistic_reruns_only_the_statistics_stage(corpus, reference, tmp
     shutil.copytree(out / "cache", tmp_path / "cache")
     register(Filter(name="toy_statistic", statistics=toy_statistics))
     try:
-        plan = dry_run(root, tmp_path, str(body), CONFIG)[-1]
+        plan = dry_run(Beat2Source(root), tmp_path, str(body), CONFIG)[-1]
         assert f"statistics run {report.clips}" in plan and "retarget run" not in plan and "segment run 1" in plan
-        rebuilt = build(root, tmp_path, str(body), CONFIG, workers=1, progress=False)
+        rebuilt = build(Beat2Source(root), tmp_path, str(body), CONFIG, workers=1, progress=False)
     finally:
         unregister("toy_statistic")
     assert rebuilt.ran == {"statistics": report.clips}  # segment and retarget entries found in the cache
@@ -193,15 +215,15 @@ def test_a_copied_take_gets_its_own_clips_and_a_duplicate_id_is_quarantined(corp
     out = tmp_path / "out"
     shutil.copytree(reference[0] / "cache", out / "cache")
     config = BuildConfig(split=SplitConfig(held_out=("1_ada",)))
-    built = build(copied, out, str(body), config, workers=1, progress=False)
+    built = build(Beat2Source(copied), out, str(body), config, workers=1, progress=False)
     clips = [c.clip_id for c in open_dataset(out)]
     assert built.quarantined == () and built.ran["segment"] == 1  # the copy has its own entry, the original cached
     assert len(clips) == len(set(clips)) == built.kept and {c.split("-")[0] for c in clips} == {"1_ada_0_1_1",
                                                                                               "1_ada_0_99_99"}
     # The old key (file contents only) shared one entry: the copy's clips came back named after the original and the
     # build died in write_shards with "duplicate clip id".  A duplicate id is now quarantined; the build completes.
-    monkeypatch.setattr(stages, "segment_inputs", _contents_only)
-    shared = build(copied, tmp_path / "shared", str(body), config, workers=1, progress=False)
+    monkeypatch.setattr(beat2_source, "segment_inputs", _contents_only)
+    shared = build(Beat2Source(copied), tmp_path / "shared", str(body), config, workers=1, progress=False)
     assert shared.ran["segment"] == 1 and {q["error_type"] for q in shared.quarantined} == {"DuplicateClipId"}
     assert len(shared.quarantined) == built.clips // 2 and "1_ada_0_99_99" in shared.quarantined[0]["message"]
     assert verify(tmp_path / "shared") == []
@@ -227,13 +249,13 @@ def test_executors_share_one_interface_and_a_third_is_one_class(corpus, referenc
         make_executor("spark", 1)
     monkeypatch.setitem(EXECUTORS, "reversed", Reversed)
     shutil.copytree(reference[0] / "cache", tmp_path / "cache")
-    build(root, tmp_path, str(body), CONFIG, executor="reversed", progress=False)
+    build(Beat2Source(root), tmp_path, str(body), CONFIG, executor="reversed", progress=False)
     assert digests(tmp_path) == digests(reference[0])
 
 
 def test_build_and_beat2g1_retarget_write_the_same_record(corpus, reference, tmp_path):
     from beat2g1.retarget import preset
-    from beat2g1.retarget.run import retarget_folder
+    from beat2g1.retarget.run import SegmentedClips, retarget_clips
 
     out, _ = reference
     clip = next(iter(open_dataset(out)))
@@ -243,10 +265,71 @@ def test_build_and_beat2g1_retarget_write_the_same_record(corpus, reference, tmp
         shutil.copy(segment / f"{clip.clip_id}{suffix}", tmp_path / f"{clip.clip_id}{suffix}")
     cached = json.loads((entry / "report.json").read_text())
     assert cached["canonicalization"]["ground_method"] and cached["clip"]["clip_id"] == clip.clip_id
-    rows = retarget_folder(tmp_path, tmp_path / "g1", corpus[1], preset("default"), progress=False)
+    rows = retarget_clips(SegmentedClips(tmp_path), tmp_path / "g1", corpus[1], preset("default"), progress=False)
     assert rows[0]["error"] is None
     assert json.loads((tmp_path / "g1" / "clips" / f"{clip.clip_id}.json").read_text()) == cached
     with np.load(tmp_path / "g1" / "clips" / f"{clip.clip_id}.npz") as folder, np.load(entry / "motion.npz") as cached:
         assert sorted(folder.files) == sorted(cached.files)
         for name in cached.files:
             np.testing.assert_array_equal(folder[name], cached[name])
+
+
+def test_every_key_holds_the_code_the_libraries_and_the_asset_files_of_its_stage(corpus, reference, robot):
+    """A stage's identity (in its key and the manifest): its code, the installed versions of the libraries it runs
+    (mink, mujoco, qpsolvers, daqp, numpy, scipy for the IK; pinocchio, python-fcl, trimesh for the statistics) and
+    the sha256 of every robot file it reads (the MJCF and its 35 meshes)."""
+    from importlib.metadata import version
+
+    out, _ = reference
+    manifest = json.loads((out / "manifest.json").read_text())
+    identities = manifest["stages"]
+    assert set(identities) == {"segment", "retarget", "statistics"}
+    retarget, statistics = identities["retarget"]["dependencies"], identities["statistics"]["dependencies"]
+    assert {name: retarget[name] for name in ("mink", "mujoco", "qpsolvers", "daqp", "numpy", "scipy")} == {
+        name: version(name) for name in ("mink", "mujoco", "qpsolvers", "daqp", "numpy", "scipy")}
+    assert {"pin", "python-fcl", "trimesh", "scipy", "numpy", "mujoco"} <= set(statistics)
+    assert "mink" not in identities["segment"]["dependencies"] and "python" in identities["segment"]["dependencies"]
+    assert identities["retarget"]["assets"] == identities["statistics"]["assets"] == robot.asset.files()
+    assert len(identities["retarget"]["assets"]) == 36 and identities["segment"]["assets"] == {}
+    assert all(len(identity["code"]) == 64 for identity in identities.values())
+
+
+def test_a_library_version_is_in_the_keys_of_the_stages_that_run_it(corpus, reference, monkeypatch):
+    from beat2g1 import dependencies
+
+    root, body = corpus
+    out, report = reference
+    assert dry_run(Beat2Source(root), out, str(body), CONFIG)[-1].startswith("summary: segment cached 2, segment run 1")
+    installed = dependencies._distributions()
+    mink = installed["mink"]
+
+    class Upgraded:  # mink as a newer release would report itself
+        metadata, requires, files, read_text = mink.metadata, mink.requires, mink.files, mink.read_text
+        version = mink.version + ".post1"
+
+    monkeypatch.setitem(installed, "mink", Upgraded)
+    dependencies._versions.cache_clear()
+    try:
+        plan = dry_run(Beat2Source(root), out, str(body), CONFIG)[-1]
+    finally:
+        monkeypatch.undo()
+        dependencies._versions.cache_clear()
+    # The IK runs again (and the statistics, whose key holds the retarget key); segmentation does not use mink.
+    assert f"retarget run {report.clips}" in plan and "segment cached 2" in plan and "retarget cached" not in plan
+
+
+def test_comments_and_docstrings_never_rerun_a_stage_and_a_changed_constant_does():
+    """One normal form for every stage's code (beat2g1.fingerprint): the syntax tree without docstrings."""
+    from beat2g1.fingerprint import normalised_source
+
+    module = '"""Stops when every target is close."""\nTOLERANCE = 0.005  # m\n\n\ndef done(error):\n' \
+             '    """Whether the error (m) is within the tolerance."""\n    return error < TOLERANCE\n'
+    reworded = module.replace("# m", "# metres, see the paper").replace("Whether the error", "True when the error")
+    reformatted = module.replace("\n\n\ndef", "\n# spacing\n\n\n\ndef").replace("error < TOLERANCE",
+                                                                       "(error < TOLERANCE)")
+    assert normalised_source(reworded) == normalised_source(reformatted) == normalised_source(module)
+    assert normalised_source(module.replace("0.005", "0.004")) != normalised_source(module)
+    assert normalised_source(module.replace("<", "<=")) != normalised_source(module)
+    solver = (Path(__file__).resolve().parents[2] / "beat2g1" / "retarget" / "solver.py").read_text()
+    commented = "# a comment on top\n" + solver.replace('"""', '"""Reworded: ', 1)
+    assert normalised_source(commented) == normalised_source(solver)

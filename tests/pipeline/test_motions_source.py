@@ -11,8 +11,9 @@ from scipy.spatial.transform import Rotation
 
 from beat2g1.cli import main
 from beat2g1.dataset import load_manifest, open_dataset, verify
-from beat2g1.pipeline import SILENT_AUDIO, BuildConfig, MotionsConfig, SplitConfig, build_motions, dry_run_motions
-from beat2g1.pipeline.motions import discover_motions, plan_windows, take_id
+from beat2g1.errors import ConfigurationError
+from beat2g1.pipeline import SILENT_AUDIO, BuildConfig, MotionsConfig, MotionsSource, SplitConfig, build, dry_run
+from beat2g1.pipeline.motions import plan_windows, take_id
 from beat2g1.segment import SegmentConfig
 from beat2g1.smplx import Y_UP_TO_Z_UP, load_body_model, rest_joints, write_standin_body_model
 from tests.pipeline.helpers import digests
@@ -47,7 +48,7 @@ def folder(tmp_path_factory):
 def built(folder, tmp_path_factory):
     root, body = folder
     out = tmp_path_factory.mktemp("dataset")
-    return out, build_motions(root, out, str(body), CONFIG, workers=1, progress=False)
+    return out, build(MotionsSource(root), out, str(body), CONFIG, workers=1, progress=False)
 
 
 def test_windows_and_take_ids():
@@ -69,8 +70,8 @@ def test_build_from_parameter_files(folder, built):
     assert quarantined["subjB_broken"]["error_type"] == "ParamsFileError"
     assert verify(out) == []
     manifest = load_manifest(out)
-    assert manifest.stage_configs["motions"] == {"version": 1, "up_axis": None, "fps": None, "min_frames": 32,
-                                                 "audio": SILENT_AUDIO}
+    assert manifest.stage_configs["source"] == {"kind": "smplx-params", "version": 1, "up_axis": None, "fps": None,
+                                                "min_frames": 32, "audio": SILENT_AUDIO}
     assert manifest.split == {"method": "speakers", "val_speakers": ["subjB"], "train_speakers": ["subjA"]}
     run = json.loads((out / "run_report.json").read_text())
     assert sorted(q["item"] for q in run["quarantined"]) == ["subjB_broken", "subjB_tiny"]
@@ -100,50 +101,56 @@ def test_rebuild_is_cached_and_byte_identical(folder, built, tmp_path):
     root, body = folder
     out, _ = built
     before = digests(out)
-    again = build_motions(root, out, str(body), CONFIG, workers=1, progress=False)
+    again = build(MotionsSource(root), out, str(body), CONFIG, workers=1, progress=False)
     assert again.ran == {} and digests(out) == before
     moved = tmp_path / "copy"  # the same files elsewhere: relative paths only, so the same cache keys and bytes
     shutil.copytree(root, moved)
     shutil.copytree(out / "cache", tmp_path / "out" / "cache")
-    elsewhere = build_motions(moved, tmp_path / "out", str(body), CONFIG, workers=1, progress=False)
+    elsewhere = build(MotionsSource(moved), tmp_path / "out", str(body), CONFIG, workers=1, progress=False)
     assert elsewhere.ran == {} and digests(tmp_path / "out") == before
 
 
 def test_loader_flags_and_window_config_are_in_the_cache_key(folder, built):
     root, body = folder
     out, _ = built
-    same = dry_run_motions(root, out, str(body), CONFIG)[-1]
+    same = dry_run(MotionsSource(root), out, str(body), CONFIG)[-1]
     assert "segment cached 3, segment run 2" in same and "retarget cached 4" in same  # failures are not cached
-    flagged = dry_run_motions(root, out, str(body), CONFIG, MotionsConfig(fps=30.0))[-1]
+    flagged = dry_run(MotionsSource(root, MotionsConfig(fps=30.0)), out, str(body), CONFIG)[-1]
     assert "segment run 5" in flagged and "segment cached" not in flagged
-    windows = dry_run_motions(root, out, str(body), BuildConfig(segment=SegmentConfig(max_clip_frames=120)))[-1]
+    windows = dry_run(MotionsSource(root), out, str(body), BuildConfig(segment=SegmentConfig(max_clip_frames=120)))[-1]
     assert "segment run 5" in windows
 
 
 def test_split_rules_for_parameter_files(folder, tmp_path):
     root, _ = folder
-    corpus = discover_motions(root)
-    splits, info = SplitConfig(held_out=("subjA",)).assign_motions(corpus)
+    source = MotionsSource(root)
+    takes = source.discover().takes
+    splits, info = SplitConfig(held_out=("subjA",)).assign(takes, source)
     assert info["val_speakers"] == ["subjA"] and splits["subjA_kick"] == "val" and splits["subjB_short"] == "train"
-    with pytest.raises(ValueError, match="speaker 'nobody' is not in the folder"):
-        SplitConfig(held_out=("nobody",)).assign_motions(corpus)
+    with pytest.raises(ConfigurationError, match="speaker 'nobody' is not a speaker of the source"):
+        SplitConfig(held_out=("nobody",)).assign(takes, source)
     flat = tmp_path / "flat"
     flat.mkdir()
     shutil.copy(PHUMA, flat / "a.npy")
     shutil.copy(PHUMA, flat / "b.npy")
-    splits, info = SplitConfig().assign_motions(discover_motions(flat))
+    splits, info = SplitConfig().assign(*_takes(flat))
     assert splits == {"a": "train", "b": "train"} and info["val_speakers"] == [] and "nothing is held out" in info[
         "note"]
     from beat2g1.beat2 import SplitFileError
 
     with pytest.raises(SplitFileError, match=r"train_test_split\.csv: file: does not exist"):
-        SplitConfig(method="csv").assign_motions(discover_motions(flat))
+        SplitConfig(method="csv").assign(*_takes(flat))
     (flat / "train_test_split.csv").write_text("id,type\na,val\n")
-    splits, info = SplitConfig(method="csv").assign_motions(discover_motions(flat))
+    splits, info = SplitConfig(method="csv").assign(*_takes(flat))
     assert splits == {"a": "val", "b": "unlisted"} and info == {"method": "csv"}
     (flat / "train_test_split.csv").write_text("id,type\na,holdout\n")
     with pytest.raises(SplitFileError, match="line 2: type: 'holdout'"):
-        SplitConfig(method="csv").assign_motions(discover_motions(flat))
+        SplitConfig(method="csv").assign(*_takes(flat))
+
+
+def _takes(folder):
+    source = MotionsSource(folder)
+    return source.discover().takes, source
 
 
 def test_build_cli_takes_motions(folder, built, capsys):
