@@ -8,7 +8,8 @@ so the two cannot disagree about what is valid) and raises :class:`InputError` n
 fix; the command line prints it and exits 2.  Per-take and per-clip problems are not checked here: they stay
 quarantined by the stages.
 
-Pipeline level: imports the core and ``filters`` only.
+Pipeline level: imports the core, and ``filters`` only in :func:`check_filters` (the benchmark's commands check
+their shared inputs here too).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from urllib.parse import urlsplit
 
 from beat2g1.beat2 import Beat2Corpus, Beat2Error, discover
 from beat2g1.clip_files import list_clips
+from beat2g1.errors import ConfigurationError
 from beat2g1.retarget import RetargetConfig, preset
 from beat2g1.robot import G1, MJCF_ENV_VAR, RobotAssetError, load_g1
 from beat2g1.smplx import (
@@ -31,14 +33,13 @@ from beat2g1.smplx import (
     find_params_files,
     load_body_model,
 )
-from filters import ConfigError, FilterConfig, load_config
 
 RAY_INSTALL = "pip install 'beat2g1[ray]'"
 RAY_SPECIAL_ADDRESSES = ("auto", "local")  # ray.init's names for "the running cluster" and "start one here"
 RAY_CLIENT_SCHEME = "ray"  # ray://host:port, Ray Client
 
 
-class InputError(ValueError):
+class InputError(ConfigurationError):
     """A shared input is unusable; ``flag`` is the option (or environment variable) that gave it.
 
     The message reads ``"<flag> <value>: <what is wrong>; <the fix>"``.
@@ -151,16 +152,18 @@ def check_retargeted(folder: str | os.PathLike[str], flag: str = "--g1") -> Path
     return clips
 
 
-def check_filters(path: str | os.PathLike[str] | None, flag: str = "--filters") -> FilterConfig:
+def check_filters(path: str | os.PathLike[str] | None, flag: str = "--filters"):
     """The filter configuration every statistics row and decision reads (:func:`filters.load_config`; ``None``:
     the defaults).
 
     Raises:
         InputError: the TOML is missing, not valid TOML, or has an unknown or bad key (the message names it).
     """
+    from filters import load_config  # the filters package only where a command has filters
+
     try:
         return load_config(path)
-    except ConfigError as error:
+    except ConfigurationError as error:
         raise InputError(flag, str(error)) from None
 
 
@@ -172,7 +175,7 @@ def check_preset(name: str, flag: str = "--preset") -> RetargetConfig:
     """
     try:
         return preset(name)
-    except ValueError as error:
+    except ConfigurationError as error:
         raise InputError(flag, str(error)) from None
 
 
@@ -185,7 +188,7 @@ def check_robot() -> G1:
     """
     try:
         return load_g1()
-    except (RobotAssetError, ValueError) as error:
+    except RobotAssetError as error:
         source = f"${MJCF_ENV_VAR}" if os.environ.get(MJCF_ENV_VAR) else "robot asset (the mjlab wheel's G1)"
         raise InputError(source, str(error)) from None
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
-from beat2g1.dataset import Dataset
+from beat2g1.dataset import Dataset, open_dataset
+from beat2g1.errors import SubmissionError
 from beat2g1.export import ExportClip, ExportError, ExportMotion, select_clip_ids, speech_clip
 from benchmark.submission import Submission, SubmissionFormatError, open_submission
 
@@ -71,7 +73,7 @@ def submission_clips(submission: Submission, dataset: Dataset, clip_ids: Sequenc
         for k in range(samples):
             try:
                 motion = submission.load_sample(clip_id, k, reference)
-            except (KeyError, ValueError, SubmissionFormatError) as error:
+            except SubmissionError as error:
                 raise ExportError(f"SOURCE: {error}") from None
             motions.append(ExportMotion(clip_id if samples == 1 else f"{clip_id}.{k}", k, motion.qpos))
         yield speech_clip(reference, tuple(motions), {"split": reference.split})
@@ -83,3 +85,32 @@ def submission_source_record(submission: Submission, dataset: Dataset) -> dict:
     return {"kind": "submission", "path": str(submission.folder), "method": info.method,
             "representation": info.representation, "samples_per_input": info.samples_per_input,
             "dataset": str(dataset.root), "dataset_manifest_sha256": dataset.manifest_sha256}
+
+
+class SubmissionExport:
+    """A benchmark submission (a folder with ``submission.json``): sample 0 of each input, or the first N / all,
+    with the speech of the dataset it was made for (``--dataset``)."""
+
+    kind = "a benchmark submission (submission.json)"
+
+    def matches(self, folder: Path) -> bool:
+        return (folder / "submission.json").is_file()
+
+    def open(self, folder: Path, *, dataset: str | None, split: str | None, clip_ids: Sequence[str] | None,
+             samples: int | str) -> tuple[Iterator[ExportClip], dict]:
+        """The motions to export.
+
+        Raises:
+            ExportError: no ``dataset``, an unreadable or smplx submission, too few samples, unknown clips.
+        """
+        if dataset is None:
+            raise ExportError("--dataset: SOURCE is a submission; name the dataset it was made for (its speech and "
+                              "reference clips), e.g. --dataset demo_out/dataset")
+        data, submission = open_dataset(dataset), open_for_export(folder)
+        count = submission_samples(submission, samples)
+        chosen = select_submission_clips(submission, data, split, clip_ids, count)
+        return submission_clips(submission, data, chosen, count), submission_source_record(submission, data)
+
+
+#: The submission source of ``beat2g1 export``.
+SUBMISSION = SubmissionExport()

@@ -52,7 +52,6 @@ import argparse
 import csv
 import math
 import os
-import sys
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -382,24 +381,23 @@ def write_reports(result: AblationResult, out: str | os.PathLike[str], table: St
 # --------------------------------------------------------------------------------------------------
 # Command line
 def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add ``--stats STATS --grid GRID.toml [--out DIR]`` and set ``run`` as the command's handler."""
-    parser.description = __doc__.splitlines()[0]
+    """Add ``--stats STATS --grid GRID.toml [--out DIR]`` (the ``ablate`` command: :data:`filters.cli.ABLATE`)."""
     parser.add_argument("--stats", required=True, metavar="STATS", help="statistics table (Parquet)")
     parser.add_argument("--grid", required=True, metavar="GRID.toml", help="threshold grid (filters/example_grid.toml)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="output folder (default: <STATS stem>_ablation beside STATS)")
-    parser.set_defaults(run=run)
     return parser
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run an ablation from parsed arguments; print a summary; 0 on success, 2 on a bad input."""
-    try:
-        table = StatisticsTable.read_parquet(args.stats)
-        grid = load_grid(args.grid, table.config)
-    except (ConfigError, FileNotFoundError, ValueError) as error:
-        print(f"ablate: {error}", file=sys.stderr)
-        return 2
+    """Run an ablation from parsed arguments and print a summary.
+
+    Raises:
+        StatisticsFileError, ConfigError: an unreadable statistics table or a bad grid (the command line prints
+            them and exits 2).
+    """
+    table = StatisticsTable.read_parquet(args.stats)
+    grid = load_grid(args.grid, table.config)
     result = apply_grid(table, grid)
     stats = Path(args.stats)
     out = Path(args.out) if args.out else stats.with_name(f"{stats.stem}_ablation")

@@ -4,6 +4,7 @@ import cv2
 import pytest
 
 from beat2g1.cli import build_parser, main
+from beat2g1.robot import INSTALL_COMMAND
 
 
 def test_demo_outputs(demo_run, robot):
@@ -31,7 +32,7 @@ def test_robot_prints_hash_and_joints(robot, capsys):
 
 def test_missing_asset_is_a_clean_error(tmp_path, capsys):
     assert main(["robot", "--mjcf", str(tmp_path / "missing.xml")]) == 2
-    assert "pip install --no-deps mjlab==1.6.0" in capsys.readouterr().err
+    assert INSTALL_COMMAND in capsys.readouterr().err
 
 
 def test_sample_then_segment(tmp_path, capsys):
@@ -233,7 +234,7 @@ def test_missing_robot_asset_is_a_usage_error_before_any_work(sample, tmp_path, 
     out = tmp_path / "out"
     monkeypatch.setenv("BEAT2G1_G1_MJCF", str(tmp_path / "g1.xml"))
     usage_error(["build", "--beat2", root, "--out", out, "--body-model", body], capsys,
-                "$BEAT2G1_G1_MJCF", tmp_path / "g1.xml", "pip install --no-deps mjlab")
+                "$BEAT2G1_G1_MJCF", tmp_path / "g1.xml", INSTALL_COMMAND)
     assert not out.exists()
 
 

@@ -3,9 +3,24 @@
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Protocol
 
-from beat2g1.dataset import Dataset, DatasetClip
+from beat2g1.dataset import MANIFEST_NAME, Dataset, DatasetClip, open_dataset
 from beat2g1.export.export import ExportClip, ExportError, ExportMotion
+
+
+class ExportSource(Protocol):
+    """What ``beat2g1 export`` can read: a folder that :meth:`matches`, :meth:`open`-ed into the clips to export and
+    the manifest's record of the source.  :data:`DATASET` is one; ``benchmark.export_source.SUBMISSION`` another."""
+
+    #: what the folder is, for messages ("a dataset")
+    kind: str
+
+    def matches(self, folder: Path) -> bool: ...
+
+    def open(self, folder: Path, *, dataset: str | None, split: str | None, clip_ids: Sequence[str] | None,
+             samples: int | str) -> tuple[Iterator[ExportClip], dict]: ...
 
 
 def select_clip_ids(dataset: Dataset, split: str | None, clip_ids: Sequence[str] | None) -> tuple[str, ...]:
@@ -47,4 +62,30 @@ def dataset_source_record(dataset: Dataset) -> dict:
     return {"kind": "dataset", "path": str(dataset.root), "manifest_sha256": dataset.manifest_sha256}
 
 
-__all__ = ["dataset_clips", "dataset_source_record", "select_clip_ids", "speech_clip"]
+class DatasetExport:
+    """A built dataset (a folder with ``manifest.json``): one motion per clip, its stored qpos."""
+
+    kind = "a dataset (manifest.json)"
+
+    def matches(self, folder: Path) -> bool:
+        return (folder / MANIFEST_NAME).is_file()
+
+    def open(self, folder: Path, *, dataset: str | None, split: str | None, clip_ids: Sequence[str] | None,
+             samples: int | str) -> tuple[Iterator[ExportClip], dict]:
+        """The clips of ``split`` / ``clip_ids``.
+
+        Raises:
+            ExportError: ``dataset`` or ``samples`` given (they apply to a submission), an unknown split or clip.
+        """
+        if dataset is not None or samples != 1:
+            raise ExportError("--dataset/--samples: SOURCE is a dataset (one motion per clip); they apply to a "
+                              "submission")
+        data = open_dataset(folder)
+        return dataset_clips(data, select_clip_ids(data, split, clip_ids)), dataset_source_record(data)
+
+
+#: The dataset source of ``beat2g1 export``.
+DATASET = DatasetExport()
+
+__all__ = ["DATASET", "DatasetExport", "ExportSource", "dataset_clips", "dataset_source_record", "select_clip_ids",
+           "speech_clip"]

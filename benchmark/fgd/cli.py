@@ -3,23 +3,22 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
+from beat2g1.command import Command
+from beat2g1.errors import ConfigurationError
 from benchmark.fgd import ENCODER_FILE
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add ``--dataset DIR [--out PATH] [--epochs N] [--split NAME] [--quiet]`` and set ``run`` as the handler."""
-    parser.description = __doc__.splitlines()[0]
+    """Add ``--dataset DIR [--out PATH] [--epochs N] [--split NAME] [--quiet]``."""
     parser.add_argument("--dataset", required=True, metavar="DIR", help="dataset folder (with manifest.json)")
     parser.add_argument("--out", default=None, metavar="PATH", help=f"encoder file (default: DIR/{ENCODER_FILE})")
     parser.add_argument("--epochs", type=int, default=None, metavar="N", help="training epochs (default: recipe)")
     parser.add_argument("--split", default="train", help="split to train on (default: %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no per-epoch progress")
-    parser.set_defaults(run=run)
     return parser
 
 
@@ -31,22 +30,18 @@ def default_recipe():
 
 
 def run(args: argparse.Namespace) -> int:
-    """Train from parsed arguments; print path, sha256, losses and seconds; 0 on success, 2 on a bad input."""
+    """Train from parsed arguments; print path, sha256, losses and seconds (a bad input raises a
+    :class:`~beat2g1.errors.Beat2g1Error`: exit 2)."""
     from benchmark.fgd.encoder import train_encoder
 
     recipe = default_recipe()
     if args.epochs is not None:
         if args.epochs < 1:
-            print(f"fgd-train: --epochs must be >= 1, got {args.epochs}", file=sys.stderr)
-            return 2
+            raise ConfigurationError(f"--epochs must be >= 1, got {args.epochs}")
         recipe = replace(recipe, epochs=args.epochs)
     out = Path(args.out) if args.out else Path(args.dataset) / ENCODER_FILE
     started = time.perf_counter()
-    try:
-        encoder = train_encoder(args.dataset, out, recipe=recipe, split=args.split, progress=not args.quiet)
-    except (FileNotFoundError, ValueError) as error:
-        print(f"fgd-train: {error}", file=sys.stderr)
-        return 2
+    encoder = train_encoder(args.dataset, out, recipe=recipe, split=args.split, progress=not args.quiet)
     seconds = time.perf_counter() - started
     initial, final = encoder.losses["initial"], encoder.losses["final"]
     print(f"wrote {encoder.path} (sidecar {encoder.path.with_suffix('.json')})")
@@ -55,3 +50,7 @@ def run(args: argparse.Namespace) -> int:
           f"frame-difference L1 {final['difference_l1']:.4f}) on {encoder.losses['windows']} windows")
     print(f"{seconds:.1f} s")
     return 0
+
+
+FGD_TRAIN = Command(name="fgd-train", help="train the FGD encoder on a dataset's training split (safetensors + sha256)",
+                    description=__doc__.splitlines()[0], arguments=configure_parser, run=run)

@@ -1,4 +1,4 @@
-"""``beat2g1 score`` and ``beat2g1 baselines``: argument parsers and their commands."""
+"""``beat2g1 score`` and ``beat2g1 baselines``: their parsers and what they run (:data:`SCORE`, :data:`BASELINES`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,10 @@ import sys
 import time
 from pathlib import Path
 
+from beat2g1.command import Command
+from beat2g1.errors import InputFileError
 from benchmark.fgd import ENCODER_FILE
+from benchmark.scoring.metric_set import METRIC_SET
 from benchmark.scoring.result import results_table
 from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 from benchmark.scoring.score import ScoreConfig, ScoreError, prepare_reference
@@ -25,7 +28,7 @@ def _encoder(args: argparse.Namespace):
     try:
         encoder = load_encoder(path)
         warning = encoder_warning(args.dataset, path, encoder.sha256)
-    except ValueError as error:
+    except InputFileError as error:  # a bad encoder file, or a dataset without a readable manifest
         raise ScoreError(str(error)) from error
     if warning:
         print(f"warning: {warning}", file=sys.stderr)
@@ -99,3 +102,25 @@ def run_baselines(args: argparse.Namespace) -> int:
     if records:
         _print(records)
     return 0
+
+
+def _check_score_inputs(args: argparse.Namespace) -> None:
+    from beat2g1.inputs import check_body_model, check_preset, check_robot
+
+    if args.body_model:
+        check_body_model(args.body_model)
+        check_preset(args.retarget_preset, "--retarget-preset")
+    check_robot()
+
+
+SCORE = Command(
+    name="score", help="score a submission: every metric of the paper with 95%% intervals, written as a result file",
+    description="Validate SUBMISSION against the dataset's split, score it (" + ", ".join(m.label for m in METRIC_SET)
+                + ") with 95%% intervals, print the table and write RESULT.json with per-clip values in "
+                  "RESULT.clips.parquet and preview animations in RESULT.previews/.",
+    arguments=configure_score_parser, run=run_score, check_inputs=_check_score_inputs)
+BASELINES = Command(
+    name="baselines", help="write (and score) the reference rows: ground truth, mean pose, random clip, audio energy",
+    description="Write the ground truth and the simple baselines of benchmark.baselines.simple as submissions under "
+                "OUT/<id>/, and with --results score each into RESULTS/<id>.json.",
+    arguments=configure_baselines_parser, run=run_baselines)

@@ -12,6 +12,7 @@ import torch
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
+from beat2g1.command import build_parser, run_command_line
 from beat2g1.dataset import MANIFEST_NAME, open_dataset
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
@@ -30,7 +31,6 @@ from benchmark.fgd import (
     tree_distances,
     windows,
 )
-from benchmark.fgd.cli import configure_parser
 from benchmark.metrics import fixed_base_positions, frechet_distance, gaussian
 from tests.conftest import random_motion
 
@@ -200,15 +200,16 @@ def test_cli_trains_and_reports(dataset_dir, tmp_path, capsys, monkeypatch):
     import benchmark.fgd.cli as cli
 
     monkeypatch.setattr(cli, "default_recipe", lambda: TINY)  # the default recipe takes a minute
-    parser = configure_parser(argparse.ArgumentParser())
-    args = parser.parse_args(["--dataset", str(dataset_dir), "--out", str(tmp_path / "e.safetensors"),
-                              "--epochs", "1", "--quiet"])
-    assert args.run(args) == 0
+    parser = build_parser("beat2g1", "", (cli.FGD_TRAIN,))
+    assert run_command_line(parser, ["fgd-train", "--dataset", str(dataset_dir), "--out",
+                                     str(tmp_path / "e.safetensors"), "--epochs", "1", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert str(tmp_path / "e.safetensors") in out and file_sha256(tmp_path / "e.safetensors") in out
     assert load_encoder(tmp_path / "e.safetensors").recipe.epochs == 1
-    args = parser.parse_args(["--dataset", str(tmp_path / "missing")])
-    assert args.run(args) == 2
+    assert run_command_line(parser, ["fgd-train", "--dataset", str(tmp_path / "missing")]) == 2
+    assert "beat2g1 fgd-train: " in capsys.readouterr().err
+    assert run_command_line(parser, ["fgd-train", "--dataset", str(dataset_dir), "--epochs", "0"]) == 2
+    assert "--epochs must be >= 1" in capsys.readouterr().err
 
 
 # --- bad files -----------------------------------------------------------------------------------------------

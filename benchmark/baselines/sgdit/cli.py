@@ -11,6 +11,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from beat2g1.command import Command, run_command_line
 from benchmark.baselines.sgdit.config import MODEL_PRESETS, RECIPE_PRESETS
 
 
@@ -42,6 +43,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     train.add_argument("--device", default="cpu", help="torch device (cpu, cuda)")
     train.add_argument("--resume", action="store_true", help="continue from OUT/last.safetensors")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(command_name="sgdit train")
 
     predict = commands.add_parser("predict", help="sample SGDiT into a frames39 benchmark submission",
                                   description="Generate motions for every clip of a split with K Euler steps and "
@@ -64,20 +66,14 @@ def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     predict.add_argument("--cache", type=Path, default=None, help="feature cache folder (default: none)")
     predict.add_argument("--device", default="cpu", help="torch device (cpu, cuda)")
     predict.add_argument("--quiet", action="store_true", help="no progress bar")
+    predict.set_defaults(command_name="sgdit predict")
     return parser
 
 
 def run(args: argparse.Namespace) -> int:
-    """Execute parsed ``train`` / ``predict`` arguments; returns 0 on success, 2 on a usage or data error."""
-    try:
-        if args.sgdit_command == "train":
-            return _train(args)
-        if args.sgdit_command == "predict":
-            return _predict(args)
-    except (ValueError, FileNotFoundError, KeyError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    raise ValueError(f"unknown sgdit command {args.sgdit_command!r}")
+    """Execute parsed ``train`` / ``predict`` arguments; returns the exit status (a bad input raises a
+    :class:`~beat2g1.errors.Beat2g1Error`, which the command line prints with exit 2)."""
+    return {"train": _train, "predict": _predict}[args.sgdit_command](args)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -112,11 +108,19 @@ def _predict(args: argparse.Namespace) -> int:
     return 0
 
 
+SGDIT = Command(name="sgdit", help="the reference SGDiT baseline: train, predict into a submission",
+                description="Train the paper's SGDiT with rectified flow matching on a dataset's train split, and "
+                            "sample it into a benchmark submission.",
+                arguments=configure_parser, run=run)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m benchmark.baselines.sgdit.cli train|predict ...``."""
-    parser = configure_parser(argparse.ArgumentParser(prog="sgdit", description="SGDiT reference baseline"))
-    return run(parser.parse_args(argv))
+    parser = configure_parser(argparse.ArgumentParser(prog="python -m benchmark.baselines.sgdit.cli",
+                                                      description=SGDIT.description))
+    parser.set_defaults(run=run)
+    return run_command_line(parser, argv)
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

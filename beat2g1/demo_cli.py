@@ -1,0 +1,65 @@
+"""``beat2g1 demo``: the main job end to end on the embedded sample corpus (:mod:`beat2g1.demo`), and what it
+prints."""
+
+from __future__ import annotations
+
+import argparse
+
+from beat2g1.command import Command
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from beat2g1.demo import run_demo
+    from beat2g1.pipeline.cli import print_build_summary
+
+    result = run_demo(args.out)
+    for path in result.written:
+        print(f"wrote {path}")
+    print(f"sample corpus in {args.out}/sample: {_sample_traits(f'{args.out}/sample/beat2g1_sample.json')}")
+    print_build_summary(result.build)
+    print("(the quarantined takes are the sample corpus's deliberately broken files)")
+    print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
+    for line in result.exports:
+        print(line)
+    print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
+          f"reports in {args.out}/dataset/ablation")
+    if result.benchmark is not None:
+        from rich.console import Console
+
+        from benchmark.scoring import results_table
+
+        Console(width=max(160, Console().width)).print(results_table(result.benchmark.records))
+        print(f"results in {args.out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
+        print(f"leaderboard: open {result.benchmark.site_index}")
+    return 0 if not result.problems else 1
+
+
+def _sample_traits(path: str) -> str:
+    """One line on what the sample corpus's clean takes do (from its ``beat2g1_sample.json``)."""
+    import json
+
+    meta = json.loads(open(path).read())
+    clean = [t for t in meta["takes"] if "defect" not in t and "broken" not in t]
+    steps = [s for t in clean for s in t["motion"]["steps"]]
+    floors = sorted({t["motion"]["floor_offset_m"] for t in clean} - {0.0})
+    return (f"version {meta['sample_version']}, {len(meta['takes'])} takes; the {len(clean)} clean ones take "
+            f"{len(steps)} steps (lift {min(s['height'] for s in steps) * 100:.0f}-"
+            f"{max(s['height'] for s in steps) * 100:.0f} cm, {min(s['length_m'] for s in steps) * 100:.0f}-"
+            f"{max(s['length_m'] for s in steps) * 100:.0f} cm long), dip "
+            f"{min(t['motion']['dip']['depth'] for t in clean) * 100:.0f}-"
+            f"{max(t['motion']['dip']['depth'] for t in clean) * 100:.0f} cm, one glitch frame each, floors at "
+            + ", ".join(f"{f:+.2f} m" for f in floors) + " besides 0")
+
+
+COMMAND = Command(
+    name="demo", help="run the end-to-end demo on the embedded sample corpus",
+    description="Load the G1 and write stick-figure previews of a few poses (with the robot asset's sha256), "
+                "generate the sample corpus in BEAT2 format, segment it into utterance clips, retarget them to the "
+                "G1, quality-filter them and run a threshold ablation; then train the FGD encoder, score the "
+                "reference rows and a small SGDiT trained for a few minutes, and build the leaderboard site, all "
+                "under OUT.",
+    arguments=_arguments, run=_run)
