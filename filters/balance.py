@@ -55,20 +55,21 @@ FILTER = Filter(
     name="balance",
     statistics=statistics,
     parameters=(
-        Parameter("window_frames", _DEFAULT.window_frames, "frames", minimum=3,
+        Parameter(key="window_frames", default=_DEFAULT.window_frames, unit="frames", minimum=3,
                   why="Savitzky-Golay window of the velocity/acceleration differences: 7 frames (0.23 s) with "
                       "order 3 passes gestures (< 3 Hz) and cuts at 4.8 Hz the 30 fps noise a second "
                       "difference amplifies ~900x"),
-        Parameter("polynomial_order", _DEFAULT.polynomial_order, "", minimum=2,
+        Parameter(key="polynomial_order", default=_DEFAULT.polynomial_order, unit="", minimum=2,
                   why="cubic fit: exact for constant-jerk motion, so accelerations are unbiased"),
     ),
     rules=(
-        Rule("com_outside_share", 0.15, "1", "the centre of mass is outside the feet for too long (a sustained lean)",
+        Rule(key="com_outside_share", default=0.15, unit="1",
+             meaning="the centre of mass is outside the feet for too long (a sustained lean)",
              why="PHUMA's static proxy (pelvis within 6 cm of the base of support) holds per frame; at step "
                  "transitions the CoM of clean sample clips passes up to 11 cm outside the single support foot "
                  "for at most 7.5 % of the frames, so the rule bounds the share (2x that) and not the worst frame; "
                  "the sample's sustained_lean take measures 0.93-1, a real kick (PHUMA, single support) 0.23"),
-        Rule("zmp_outside_share", 0.2, "1", "the ZMP is outside the support polygon too often",
+        Rule(key="zmp_outside_share", default=0.2, unit="1", meaning="the ZMP is outside the support polygon too often",
              why="the ZMP of clean sample clips leaves the soles at step transitions for at most 7.5 % of the "
                  "frames; outside for a fifth of the clip needs the robot to tip (sustained_lean: 0.93-1, the "
                  "PHUMA kick: 0.27)"),

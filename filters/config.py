@@ -25,6 +25,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from beat2g1.errors import ConfigurationError
 from filters import registry
 
 CONFIG_VERSION = 1
@@ -32,7 +33,7 @@ DEFAULT_CONFIG_PATH = Path(__file__).with_name("defaults.toml")
 DEFAULT_SOURCE = "filter defaults (declared in filters/<filter>.py)"
 
 
-class ConfigError(ValueError):
+class ConfigError(ConfigurationError):
     """A configuration or grid file is malformed: the message names the file, the key and the fix."""
 
 
@@ -283,7 +284,10 @@ def _toml_value(value: object) -> str:
 
 def defaults_toml() -> str:
     """The text of ``filters/defaults.toml``: every registered filter's defaults with unit and justification."""
-    lines = [_TOML_HEADER.rstrip("\n"), f"version = {CONFIG_VERSION}"]
+    digest = default_config().sha256
+    lines = [_TOML_HEADER.rstrip("\n"),
+             f"# The configuration's sha256 (recorded with every statistics table and dataset): {digest}",
+             f"version = {CONFIG_VERSION}"]
     for f in registry.registered():
         lines += ["", f"[{f.name}]"]
         for item in f.items:

@@ -29,7 +29,7 @@ FILTER = Filter(
     name="duration",
     statistics=statistics,
     rules=(
-        Rule("frame_difference", 1.0, "frames", "audio and motion lengths differ",
+        Rule(key="frame_difference", default=1.0, unit="frames", meaning="audio and motion lengths differ",
              why="the paper keeps pairs whose audio and motion durations differ by at most one frame"),
     ),
 )

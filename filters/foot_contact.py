@@ -50,21 +50,22 @@ FILTER = Filter(
     name="foot_contact",
     statistics=statistics,
     parameters=(
-        Parameter("contact_height_m", 0.02, "m",
+        Parameter(key="contact_height_m", default=0.02, unit="m",
                   why="a foot is on the ground when its lowest sole point is within 2 cm (a planted G1 foot of a "
                       "canonicalised clip is within a few mm; GMD uses 5 cm for human joints)"),
-        Parameter("contact_speed_m_s", 1.0, "m/s",
+        Parameter(key="contact_speed_m_s", default=1.0, unit="m/s",
                   why="a foot moving faster than 1 m/s is swinging, not sliding (the detector must not hide "
                       "sliding)"),
-        Parameter("min_contact_frames", 3, "frames", minimum=1,
+        Parameter(key="min_contact_frames", default=3, unit="frames", minimum=1,
                   why="contact intervals shorter than 3 frames (0.1 s) are touch-downs during a swing"),
     ),
     rules=(
-        Rule("penetration_m", 0.01, "m", "a sole point goes below the ground",
+        Rule(key="penetration_m", default=0.01, unit="m", meaning="a sole point goes below the ground",
              why="1 cm below the ground; canonicalised clips have their lowest sole point at 0"),
-        Rule("longest_float_s", 0.5, "s", "both feet are off the ground for too long (the robot floats)",
+        Rule(key="longest_float_s", default=0.5, unit="s",
+             meaning="both feet are off the ground for too long (the robot floats)",
              why="a co-speech speaker stands; both feet off the ground for 0.5 s is a retargeting error"),
-        Rule("slide_mean_m_s", 0.2, "m/s", "planted feet slide over the ground",
+        Rule(key="slide_mean_m_s", default=0.2, unit="m/s", meaning="planted feet slide over the ground",
              why="4x the paper's human-retargeted C-Slide (0.050 m/s), above its generative baselines (0.16)"),
     ),
 )

@@ -58,20 +58,23 @@ FILTER = Filter(
     name="joint_continuity",
     statistics=statistics,
     rules=(
-        Rule("max_jump_rad", 1.25, "rad/frame", "a joint angle jumps between two frames (a glitch)",
+        Rule(key="max_jump_rad", default=1.25, unit="rad/frame",
+             meaning="a joint angle jumps between two frames (a glitch)",
              why="a discontinuity, not a motion: no G1 motor turns a joint this far in one frame (the fastest, "
                  "37 rad/s, turns 1.23 rad at 30 fps); the sample's retargeting flips (beyond_reach) jump "
                  "1.6-1.9, its clean takes at most 0.31, its too-fast hand flaps (fast_wrists) 0.92-0.96 and a "
                  "real kick (PHUMA) 0.86: "
                  "continuous motion that is only too fast for its joint's motor is the torque filter's "
                  "(velocity_peak_ratio, each joint against its own motor)"),
-        Rule("max_speed_rad_s", math.inf, "rad/s", "a joint moves faster than this (any joint, central difference)",
+        Rule(key="max_speed_rad_s", default=math.inf, unit="rad/s",
+             meaning="a joint moves faster than this (any joint, central difference)",
              why="off (inf): speed against the robot's motors is the torque filter's velocity_peak_ratio, each "
                  "joint against its own motor's limit (one motor table); a single-frame glitch shows at full "
                  "size in max_jump_rad and only halved here.  The statistic stays for ablations"),
-        Rule("root_max_jump_m", 0.1, "m/frame", "the pelvis teleports between two frames",
+        Rule(key="root_max_jump_m", default=0.1, unit="m/frame", meaning="the pelvis teleports between two frames",
              why="the pelvis of a standing speaker never moves 3 m/s (0.1 m at 30 fps)"),
-        Rule("root_max_turn_rad", 0.5, "rad/frame", "the pelvis orientation flips between two frames",
+        Rule(key="root_max_turn_rad", default=0.5, unit="rad/frame",
+             meaning="the pelvis orientation flips between two frames",
              why="0.5 rad of base rotation in one frame (15 rad/s) is an orientation flip"),
     ),
 )

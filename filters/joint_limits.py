@@ -48,13 +48,14 @@ FILTER = Filter(
     name="joint_limits",
     statistics=statistics,
     parameters=(
-        Parameter("margin_rad", 0.02, "rad", why='"near a limit" margin, about 1 degree'),
+        Parameter(key="margin_rad", default=0.02, unit="rad", why='"near a limit" margin, about 1 degree'),
     ),
     rules=(
-        Rule("max_violation_rad", 0.01, "rad", "a joint goes past its position limit by more than the tolerance",
+        Rule(key="max_violation_rad", default=0.01, unit="rad",
+             meaning="a joint goes past its position limit by more than the tolerance",
              why="0.01 rad (0.6 degree) tolerates IK/solver round-off at a limit; more is an infeasible pose"),
-        Rule("near_limit_fraction", math.inf, "1",
-             "joints sit within the margin of a limit in too large a share of the frames",
+        Rule(key="near_limit_fraction", default=math.inf, unit="1",
+             meaning="joints sit within the margin of a limit in too large a share of the frames",
              why="a share of frames; off: resting near a limit is legal (e.g. knees near straight)"),
     ),
 )

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Rule:
     """``statistic <= threshold`` or the clip is dropped.
 

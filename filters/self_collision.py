@@ -523,18 +523,19 @@ FILTER = Filter(
     name="self_collision",
     statistics=statistics,
     parameters=(
-        Parameter("geometry", "convex_hull", "", choices=GEOMETRIES,
+        Parameter(key="geometry", default="convex_hull", unit="", choices=GEOMETRIES,
                   why="link geometry; convex hulls give a GJK/EPA penetration depth (module docstring: measured "
                       "choice)"),
-        Parameter("pairs", PAIR_POLICIES[0], "", choices=PAIR_POLICIES,
+        Parameter(key="pairs", default=PAIR_POLICIES[0], unit="", choices=PAIR_POLICIES,
                   why="link pairs checked; parent-child pairs overlap at the joint, and pairs whose hulls touch in "
                       "the standing pose (knee/ankle_roll, waist_yaw/torso) are structural, not defects"),
     ),
     rules=(
-        Rule("max_depth_m", 0.02, "m", "links penetrate deeper than the allowed depth",
+        Rule(key="max_depth_m", default=0.02, unit="m", meaning="links penetrate deeper than the allowed depth",
              why="deeper than the hulls' over-approximation where the meshes do not touch (measured <= 12.5 mm, "
                  "p99 10.8 mm, perf/quality_filters.py), well below a hand or forearm through the body (4-10 cm)"),
-        Rule("collision_fraction", math.inf, "1", "links touch in too large a share of the frames",
+        Rule(key="collision_fraction", default=math.inf, unit="1",
+             meaning="links touch in too large a share of the frames",
              why="a share of frames; off: touching hulls without depth are not a defect by themselves"),
     ),
 )

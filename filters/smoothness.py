@@ -41,10 +41,10 @@ FILTER = Filter(
     name="smoothness",
     statistics=statistics,
     rules=(
-        Rule("jerk_mean_m_s3", 150.0, "m/s^3", "the motion is jerky on average",
+        Rule(key="jerk_mean_m_s3", default=150.0, unit="m/s^3", meaning="the motion is jerky on average",
              why="mean body jerk; synthetic smooth gestures (filters/synthetic.py) measure 10-13, the same with a "
                  "3-5 degree 9-13 Hz tremor on 4-6 arm joints 240-820"),
-        Rule("jerk_p99_m_s3", 800.0, "m/s^3", "the motion has jerky bursts",
+        Rule(key="jerk_p99_m_s3", default=800.0, unit="m/s^3", meaning="the motion has jerky bursts",
              why="99th-percentile body jerk; synthetic smooth gestures measure 73-105, the tremors above "
                  "1,200-4,400, a 3 degree 10 Hz tremor of one shoulder alone 2,400"),
     ),

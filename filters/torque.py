@@ -47,18 +47,19 @@ FILTER = Filter(
     name="torque",
     statistics=statistics,
     parameters=(
-        Parameter("window_frames", _DEFAULT.window_frames, "frames", minimum=3,
+        Parameter(key="window_frames", default=_DEFAULT.window_frames, unit="frames", minimum=3,
                   why="the balance filter's Savitzky-Golay window (one derivative filter for both)"),
-        Parameter("polynomial_order", _DEFAULT.polynomial_order, "", minimum=2,
+        Parameter(key="polynomial_order", default=_DEFAULT.polynomial_order, unit="", minimum=2,
                   why="the balance filter's polynomial order"),
-        Parameter("friction_mu", _DEFAULT.friction_mu, "1", minimum=0.5,
+        Parameter(key="friction_mu", default=_DEFAULT.friction_mu, unit="1", minimum=0.5,
                   why="rubber soles on a floor: mu 0.7-1.0 (physical-feasibility.md); 0.8, inscribed pyramid"),
     ),
     rules=(
-        Rule("torque_peak_ratio", 1.0, "1", "a joint needs more torque than its motor's peak",
+        Rule(key="torque_peak_ratio", default=1.0, unit="1", meaning="a joint needs more torque than its motor's peak",
              why="the motor table's effort limits are peak torques (mjlab effort_limit); above 1 the reference "
                  "cannot be tracked.  Clean sample clips peak at 0.89 (an ankle pitch), the sustained lean at 0.72"),
-        Rule("velocity_peak_ratio", 1.0, "1", "a joint moves faster than its motor's speed limit",
+        Rule(key="velocity_peak_ratio", default=1.0, unit="1",
+             meaning="a joint moves faster than its motor's speed limit",
              why="the motor table's velocity limits (mjlab velocity_limit) on Savitzky-Golay speeds (no "
                  "single-frame spikes); the one speed check of the toolkit (joint_continuity bounds jumps "
                  "only).  Clean sample clips peak at 0.42, the fast_wrists take's 3.5 Hz hand flaps at 1.26-1.28"),

@@ -1,10 +1,15 @@
-"""Per-clip plots of one result as inline SVG strings (matplotlib, Agg backend, no XML prolog)."""
+"""Per-clip plots of one result as inline SVG strings (matplotlib, Agg backend, no XML prolog).
+
+Which panels there are comes from the result schema (each metric's ``x-plot``, generated from its declaration in
+the benchmark): a metric declared with a plot gets its panel on every entry page whose per-clip file has its columns.
+"""
 
 from __future__ import annotations
 
 import io
 import re
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import matplotlib
@@ -15,6 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
+
+from leaderboard.schema import result_schema  # noqa: E402
 
 PREDICTION, REFERENCE = "#2f6fb0", "#d1762b"
 _METADATA = re.compile(r"<metadata>.*?</metadata>\s*", re.S)
@@ -31,19 +38,13 @@ class PlotSpec:
     axis: str
 
 
-#: Panels drawn from the per-clip Parquet, keyed to the metric they explain.
-PLOTS: tuple[PlotSpec, ...] = (
-    PlotSpec("delta_div", "Diversity per clip (ΔDiv is the gap of the means)", "div", "ref_div", "Div"),
-    PlotSpec("mm", "Multimodality per clip", "mm", None, "MM"),
-    PlotSpec("delta_ba", "Beat alignment per clip (ΔBA is the gap)", "ba", "ref_ba", "BA"),
-    PlotSpec("delta_jerk", "Mean jerk per clip (ΔJerk is the gap)", "jerk", "ref_jerk", "jerk (m/s³)"),
-    PlotSpec("foot_error", "Foot-ground error per clip", "foot_error", None, "m"),
-    PlotSpec("contact_sliding", "Contact sliding per clip", "contact_sliding", None, "m/s"),
-    PlotSpec("zmp_outside", "Share of frames with the ZMP outside the support polygon, per clip", "zmp_outside",
-             "ref_zmp_outside", "share of frames"),
-    PlotSpec("over_limit", "Share of frames over a torque or speed limit, per clip", "over_limit",
-             "ref_over_limit", "share of frames"),
-)
+@cache
+def declared_plots() -> tuple[PlotSpec, ...]:
+    """The panels drawn from the per-clip Parquet, keyed to the metric they explain, in table order: every metric of
+    the result schema with an ``x-plot`` (generated from the benchmark's metric declarations)."""
+    metrics = result_schema()["properties"]["metrics"]["properties"]
+    return tuple(PlotSpec(key, entry["x-plot"]["title"], entry["x-plot"]["column"], entry["x-plot"]["reference"],
+                          entry["x-plot"]["axis"]) for key, entry in metrics.items() if "x-plot" in entry)
 
 
 @dataclass(frozen=True)
@@ -119,14 +120,14 @@ def plots_for(parquet: Path, sha256: str) -> tuple[Plot, ...]:
 
 
 def per_clip_plots(parquet: Path, salt: str) -> list[Plot]:
-    """Every panel of :data:`PLOTS` whose columns exist and hold at least one finite value.
+    """Every panel of :func:`declared_plots` whose columns exist and hold at least one finite value.
 
     ``salt`` seeds the SVG element ids (each panel adds its metric key, so panels on one page never collide).
     """
     table = pq.read_table(parquet)
     names = set(table.column_names)
     plots = []
-    for spec in PLOTS:
+    for spec in declared_plots():
         if spec.column not in names or (spec.reference is not None and spec.reference not in names):
             continue
         prediction = np.asarray(table.column(spec.column).to_numpy(zero_copy_only=False), dtype=float)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from beat2g1.hashing import file_sha256
+from benchmark.scoring import BENCHMARK_VERSION, METRIC_SET
 from leaderboard.schema import validate as check_result_schema
 
 
@@ -86,7 +87,7 @@ def test_physical_feasibility_columns_beside_the_papers(demo_benchmark):
     _, result = demo_benchmark
     rows = _by_id(result.records)
     for record in rows.values():
-        assert record["benchmark_version"] == 2 and list(record["metrics"])[-2:] == ["zmp_outside", "over_limit"]
+        assert record["benchmark_version"] == BENCHMARK_VERSION and list(record["metrics"]) == list(METRIC_SET.keys())
         for key in ("zmp_outside", "over_limit"):
             assert 0.0 <= record["metrics"][key]["value"] <= 1.0
             assert record["statistics"]["reference"][key] == rows["ground-truth"]["metrics"][key]["value"]

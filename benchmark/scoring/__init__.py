@@ -9,9 +9,9 @@ The protocol is in :mod:`benchmark.scoring.score`.
 
 from benchmark.scoring.aggregation import DatasetLevel, Gap, Measured, ScoringRun, WeightedMean
 from benchmark.scoring.clip_scores import ClipInput
-from benchmark.scoring.declaration import Metric, MetricGroup, MetricRegistry
+from benchmark.scoring.declaration import Metric, MetricGroup, MetricRegistry, PerClipPlot, display_unit
 from benchmark.scoring.intervals import cluster_bootstrap, cluster_weights, percentile_interval, subset_interval
-from benchmark.scoring.metric_set import METRIC_SET, register_metric, unregister_metric
+from benchmark.scoring.metric_set import BENCHMARK_VERSION, METRIC_SET, register_metric, unregister_metric
 from benchmark.scoring.previews import PreviewConfig, pick_preview_clips, render_preview
 from benchmark.scoring.result import (
     PER_CLIP_SUFFIX,
@@ -24,7 +24,6 @@ from benchmark.scoring.result import (
 )
 from benchmark.scoring.run import score_to_file
 from benchmark.scoring.score import (
-    BENCHMARK_VERSION,
     ReferenceData,
     ScoreConfig,
     ScoreError,
@@ -37,9 +36,9 @@ from benchmark.scoring.score import (
 
 __all__ = [
     "BENCHMARK_VERSION", "METRIC_SET", "PER_CLIP_SUFFIX", "PREVIEWS_SUFFIX", "ClipInput", "DatasetLevel", "Gap",
-    "Measured", "Metric", "MetricGroup", "MetricRegistry", "PreviewConfig", "ReferenceData", "ScoreConfig",
-    "ScoreError", "ScoreResult", "ScoringRun", "WeightedMean", "cluster_bootstrap", "cluster_weights", "entry_slug",
-    "format_value", "percentile_interval", "pick_preview_clips", "prepare_reference", "read_result",
-    "register_metric", "render_preview", "result_paths", "results_table", "score_submission", "score_to_file",
-    "subset_interval", "submission_sha256", "unregister_metric", "write_result",
+    "Measured", "Metric", "MetricGroup", "MetricRegistry", "PerClipPlot", "PreviewConfig", "ReferenceData",
+    "ScoreConfig", "ScoreError", "ScoreResult", "ScoringRun", "WeightedMean", "cluster_bootstrap", "cluster_weights",
+    "display_unit", "entry_slug", "format_value", "percentile_interval", "pick_preview_clips", "prepare_reference",
+    "read_result", "register_metric", "render_preview", "result_paths", "results_table", "score_submission",
+    "score_to_file", "subset_interval", "submission_sha256", "unregister_metric", "write_result",
 ]

@@ -136,7 +136,7 @@ def _ratio_or_none(num: float, den: float) -> float | None:
     return num / den if den > 0 else None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class WeightedMean:
     """``sum (value x weight) / sum weight`` over the clips with a finite value.
 
@@ -197,7 +197,7 @@ class WeightedMean:
         return Measured(value, interval, run.bootstrap_method, n, self.parameters(run))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Gap:
     """``|P - R|``: the gap between the prediction's and the reference's weighted means of a statistic.
 
@@ -252,7 +252,7 @@ def recorded_statistic(aggregate: Aggregation) -> str | None:
     return getattr(aggregate, "statistic", None)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DatasetLevel:
     """A metric computed from the whole run at once (no per-clip columns): ``function(run) -> Measured``."""
 

@@ -1,11 +1,13 @@
 """A metric declaration and the registry of them: the one place a metric is described.
 
-A :class:`Metric` says what the metric is called and shown as (key, label, column group, direction, unit,
-decimals, description), how one clip's values are computed (:attr:`Metric.per_clip`) and how they aggregate
-with which interval (:attr:`Metric.aggregate`, :mod:`benchmark.scoring.aggregation`).  Everything else
-derives from the registered declarations, in registration order: the scorer's per-clip table and metric
-objects, the result file, the result JSON Schema (:mod:`benchmark.scoring.schema`), the terminal table and,
-through the result files and the schema, the leaderboard's columns.
+A :class:`Metric` (declared by keyword only) says what the metric is called and shown as (key, label, column
+group, direction, unit, decimals, description), the benchmark version that introduced it (``since``), how one
+clip's values are computed (:attr:`Metric.per_clip`) and how they aggregate with which interval
+(:attr:`Metric.aggregate`, :mod:`benchmark.scoring.aggregation`), and the leaderboard's per-clip panel of it
+(:attr:`Metric.plot`, a :class:`PerClipPlot`).  Everything else derives from the registered declarations, in
+registration order: the scorer's per-clip table and metric objects, the result file, the result JSON Schema
+(:mod:`benchmark.scoring.schema`: every metric's per-clip columns, unit and panel too), the terminal table and,
+through the result files and the schema, the leaderboard's columns and per-clip panels.
 """
 
 from __future__ import annotations
@@ -24,9 +26,18 @@ KEY = re.compile(r"[a-z][a-z0-9_]{0,63}")
 DIRECTIONS = ("lower", "higher")
 #: Per-clip columns of every run, which no metric may declare.
 RESERVED_COLUMNS = frozenset({"clip_id", "take", "speaker", FRAMES})
+#: Unit spellings of the declarations (plain ASCII, as in result files) -> how a plot writes them.
+_SUPERSCRIPTS = {"^2": "²", "^3": "³", "^-1": "⁻¹", "^-2": "⁻²"}
 
 
-@dataclass(frozen=True)
+def display_unit(unit: str) -> str:
+    """``unit`` as a figure writes it: powers as superscripts (``m/s^3`` -> ``m/s³``)."""
+    for ascii_power, superscript in _SUPERSCRIPTS.items():
+        unit = unit.replace(ascii_power, superscript)
+    return unit
+
+
+@dataclass(frozen=True, kw_only=True)
 class MetricGroup:
     """A column group of the table (``key`` in the result files, ``title`` above its columns)."""
 
@@ -34,9 +45,30 @@ class MetricGroup:
     title: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
+class PerClipPlot:
+    """The leaderboard's per-clip panel of a metric: its clips' values as dots, the prediction's (the aggregation's
+    first value column) above the reference's (its second, when it has one).
+
+    Attributes:
+        title: the panel's title.
+        axis: the x-axis label; ``{unit}`` in it is replaced by the metric's unit as a figure writes it
+            (:func:`display_unit`), e.g. ``"jerk ({unit})"`` -> ``jerk (m/s³)``.
+    """
+
+    title: str
+    axis: str
+
+    def to_schema(self, metric: Metric) -> dict[str, Any]:
+        """The panel as the result schema carries it (``x-plot``): title, prediction and reference columns, axis."""
+        values = metric.aggregate.value_columns()
+        return {"title": self.title, "column": values[0], "reference": values[1] if len(values) > 1 else None,
+                "axis": self.axis.format(unit=display_unit(metric.unit))}
+
+
+@dataclass(frozen=True, kw_only=True)
 class Metric:
-    """One metric, declared once.
+    """One metric, declared once, by keyword.
 
     Attributes:
         key: result-file key (``[a-z][a-z0-9_]*``).
@@ -50,8 +82,11 @@ class Metric:
             as integers; ``frames`` is given); None for dataset-level metrics.
         multi_sample: ``per_clip`` reads :meth:`ClipInput.samples` (several samples per input) instead of the
             primary sample only; such columns follow the others in the per-clip table.
-        since: the benchmark version that introduced the metric; result files of older versions do not have
-            it and still validate (the result schema requires it from this version on).
+        since: the benchmark version that introduced the metric (required, checked at registration: at most the
+            registry's version).  Result files of older versions do not have it and still validate (the result
+            schema requires it from this version on); a metric new to this toolkit is ``BENCHMARK_VERSION + 1``,
+            with ``BENCHMARK_VERSION`` raised to it (``benchmark/scoring/metric_set.py``).
+        plot: its per-clip panel on the leaderboard's entry pages, or None.
     """
 
     key: str
@@ -62,9 +97,10 @@ class Metric:
     decimals: int
     description: str
     aggregate: Aggregation
+    since: int
     per_clip: Callable[[ClipInput], Mapping[str, float]] | None = None
     multi_sample: bool = False
-    since: int = 1
+    plot: PerClipPlot | None = None
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -96,14 +132,16 @@ class Metric:
 
 
 class MetricRegistry:
-    """The registered metrics in table order, and their column groups.
+    """The registered metrics in table order, their column groups and the benchmark ``version`` they make up.
 
     :meth:`register` checks a declaration against the others (unique key and per-clip columns, known group,
-    the per-clip function present exactly when the aggregation reads per-clip columns).
+    the per-clip function present exactly when the aggregation reads per-clip columns, ``since`` not after
+    ``version``, a panel only of per-clip values).
     """
 
-    def __init__(self, groups: tuple[MetricGroup, ...]):
+    def __init__(self, groups: tuple[MetricGroup, ...], version: int):
         self.groups = groups
+        self.version = version
         self._metrics: dict[str, Metric] = {}
 
     def register(self, metric: Metric) -> Metric:
@@ -122,13 +160,18 @@ class MetricRegistry:
                              f"{[g.key for g in self.groups]}")
         if metric.direction not in DIRECTIONS:
             raise ValueError(f"{where}: direction must be one of {DIRECTIONS}, got {metric.direction!r}")
-        if metric.since < 1:
-            raise ValueError(f"{where}: since must be a benchmark version >= 1, got {metric.since}")
+        if not isinstance(metric.since, int) or not 1 <= metric.since <= self.version:
+            raise ValueError(f"{where}: since must be a benchmark version from 1 to the current {self.version}, got "
+                             f"{metric.since!r}; a metric new to the benchmark is since={self.version + 1} with "
+                             f"BENCHMARK_VERSION raised to {self.version + 1} (benchmark/scoring/metric_set.py), so "
+                             "that the result files of earlier versions, which lack it, still validate")
         if metric.decimals < 0:
             raise ValueError(f"{where}: decimals must be >= 0, got {metric.decimals}")
         if (metric.per_clip is None) != (not metric.columns):
             raise ValueError(f"{where}: per_clip must be given exactly when the aggregation reads per-clip "
                              f"columns (it reads {list(metric.columns)})")
+        if metric.plot is not None and not metric.aggregate.value_columns():
+            raise ValueError(f"{where}: plot needs per-clip values; a dataset-level metric has none, set plot=None")
         taken = {column: m.key for m in self._metrics.values() for column in m.columns}
         for column in metric.columns:
             if column in RESERVED_COLUMNS or column in taken:

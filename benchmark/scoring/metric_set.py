@@ -37,13 +37,14 @@ from benchmark.metrics import (
 )
 from benchmark.scoring.aggregation import DatasetLevel, Gap, Measured, ScoringRun, WeightedMean
 from benchmark.scoring.clip_scores import ClipInput, clip_multimodality
-from benchmark.scoring.declaration import Metric, MetricGroup, MetricRegistry
+from benchmark.scoring.declaration import Metric, MetricGroup, MetricRegistry, PerClipPlot
 from benchmark.scoring.intervals import subset_interval
 
 MIB_TO_MB = 2**20 / 1e6
 
-GROUPS = (MetricGroup("co-speech", "Co-speech characteristics"), MetricGroup("robot", "Robot motion quality"),
-          MetricGroup("efficiency", "Efficiency"), MetricGroup("physical", "Physical feasibility"))
+GROUPS = (MetricGroup(key="co-speech", title="Co-speech characteristics"),
+          MetricGroup(key="robot", title="Robot motion quality"), MetricGroup(key="efficiency", title="Efficiency"),
+          MetricGroup(key="physical", title="Physical feasibility"))
 
 _FIXED_BASE = {"bodies": "all 30 G1 bodies", "positions": "fixed base (root at the origin, unrotated)"}
 
@@ -217,75 +218,93 @@ def _parameters(**constant: Any):
     return lambda run: constant
 
 
-METRIC_SET = MetricRegistry(GROUPS)
+#: The benchmark version the declarations below make up (recorded in every result file).  1: the paper's metrics;
+#: 2: the physical-feasibility metrics, and BA onsets detected on the trimmed audio (BA version 2).  A new metric
+#: raises it and declares ``since`` = the new version, so that result files of earlier versions still validate.
+BENCHMARK_VERSION = 2
+
+METRIC_SET = MetricRegistry(GROUPS, version=BENCHMARK_VERSION)
 #: The public extension point: ``register_metric(Metric(...))`` adds a metric after the registered ones.
 register_metric = METRIC_SET.register
 unregister_metric = METRIC_SET.unregister
 
 for _metric in (
-    Metric("fgd", "FGD", "co-speech", "lower", "", 3,
-           "Fréchet distance between Gaussians fitted to the FGD encoder's features of every window of the "
-           "predictions and of the references (squared latent units, dimensionless)",
-           DatasetLevel(_fgd, "repeated fixed-size clip subsets")),
-    Metric("delta_div", "ΔDiv", "co-speech", "lower", "m", 3,
-           "absolute gap between the frame-weighted L1 diversity (m) of the predictions and of the references, "
-           "fixed-base positions of all 30 bodies",
-           Gap("div", "ref_div", "frames", "div",
-               parameters=_parameters(**_FIXED_BASE, distance="L1 over 90 coordinates, m", weighting="frames")),
-           _div),
-    Metric("mm", "MM", "co-speech", "higher", "m", 3,
-           "mean pairwise L1 distance (m) among the first 20 samples of each input, fixed-base positions, "
-           "mean over inputs",
-           WeightedMean("mm", empty_note="needs {mm_samples} samples per input; the submission has "
-                                         "{samples_per_input}",
-                        parameters=lambda run: {
-                            "samples": run.config.mm_samples,
-                            "pairs": run.config.mm_samples * (run.config.mm_samples - 1) // 2,
-                            "distance": "mean over frames of L1 over 90 fixed-base coordinates, m",
-                            "aggregation": "mean over inputs"}),
-           _mm, multi_sample=True),
-    Metric("delta_ba", "ΔBA", "co-speech", "lower", "", 3,
-           "absolute gap between the prediction's and the reference's beat alignment (score in [0, 1]), "
-           "weighted by trimmed frames",
-           Gap("ba", "ref_ba", "ba_frames", "ba", parameters=_ba_parameters, note=_ba_note), _ba),
-    Metric("delta_jerk", "ΔJerk", "robot", "lower", "m/s^3", 3,
-           "absolute gap between the mean jerk magnitude (m/s^3) of the predictions and of the references over "
-           "valid frame-body pairs, world positions",
-           Gap("jerk", "ref_jerk", "jerk_pairs", "jerk", parameters=_parameters(
-               bodies="all 30 G1 bodies", positions="reconstructed world motion",
-               difference="third finite difference x fps^3", weighting="valid frame-body pairs")),
-           _jerk),
-    Metric("foot_error", "Foot Err.", "robot", "lower", "m", 3,
-           "frame-weighted mean |height| (m) of the lowest sole point above the ground plane z = 0",
-           WeightedMean("foot_error", "frames", parameters=_parameters(
-               sole_points="14 per foot on the ankle-roll collision capsules", ground="z = 0",
-               distance="|lowest sole point z|, mean over frames")),
-           _foot),
-    Metric("contact_sliding", "C-Slide", "robot", "lower", "m/s", 3,
-           "the largest horizontal sole-point speed (m/s) of each detected contact interval, mean over intervals",
-           WeightedMean("contact_sliding", "contact_intervals", counts="weight",
-                        empty_note="no contact interval detected", parameters=lambda run: {
-                            **asdict(run.config.contact),
-                            "value": "max horizontal sole speed per contact interval, mean over intervals"}),
-           _slide),
-    Metric("ms_per_frame", "ms/frame", "efficiency", "lower", "ms/frame", 2,
-           "end-to-end inference time per output frame (ms), batch size one, after warm-up",
-           DatasetLevel(_efficiency("ms_per_frame", "ms_per_frame", 1.0))),
-    Metric("peak_ram_delta_mb", "Peak RAM Δ", "efficiency", "lower", "MB", 0,
-           "peak system-memory use during the request window above the idle baseline (MB = 10^6 bytes)",
-           DatasetLevel(_efficiency("peak_used_increase_mib", "peak_ram_mib", MIB_TO_MB))),
-    Metric("zmp_outside", "ZMP out", "physical", "lower", "", 3,
-           "share of frames (0-1) whose zero-moment point (from inverse dynamics of the floating base) is outside "
-           "the support polygon of the feet in contact, no support counted as outside; frame-weighted",
-           WeightedMean("zmp_outside", "zmp_frames", reference="ref_zmp_outside", statistic="zmp_outside",
-                        parameters=_dynamics_parameters("share of frames with ZMP margin < 0")),
-           _physical(_zmp_outside, "zmp_outside", "zmp_frames"), since=2),
-    Metric("over_limit", "Over limit", "physical", "lower", "", 3,
-           "share of frames (0-1) where some joint needs more torque (contact wrenches split between the feet) "
-           "or more speed than its G1 motor's limit; frame-weighted",
-           WeightedMean("over_limit", "limit_frames", reference="ref_over_limit", statistic="over_limit",
-                        parameters=_dynamics_parameters("share of frames with max_j |tau|/tau_max > 1 or "
-                                                        "max_j |v|/v_max > 1")),
-           _physical(_over_limit, "over_limit", "limit_frames"), since=2),
+    Metric(key="fgd", label="FGD", group="co-speech", direction="lower", unit="", decimals=3, since=1,
+           description="Fréchet distance between Gaussians fitted to the FGD encoder's features of every window of "
+                       "the predictions and of the references (squared latent units, dimensionless)",
+           aggregate=DatasetLevel(function=_fgd, interval="repeated fixed-size clip subsets")),
+    Metric(key="delta_div", label="ΔDiv", group="co-speech", direction="lower", unit="m", decimals=3, since=1,
+           description="absolute gap between the frame-weighted L1 diversity (m) of the predictions and of the "
+                       "references, fixed-base positions of all 30 bodies",
+           aggregate=Gap(prediction="div", reference="ref_div", weight="frames", statistic="div",
+                         parameters=_parameters(**_FIXED_BASE, distance="L1 over 90 coordinates, m",
+                                                weighting="frames")),
+           per_clip=_div, plot=PerClipPlot(title="Diversity per clip (ΔDiv is the gap of the means)", axis="Div")),
+    Metric(key="mm", label="MM", group="co-speech", direction="higher", unit="m", decimals=3, since=1,
+           description="mean pairwise L1 distance (m) among the first 20 samples of each input, fixed-base "
+                       "positions, mean over inputs",
+           aggregate=WeightedMean(value="mm", empty_note="needs {mm_samples} samples per input; the submission has "
+                                                         "{samples_per_input}",
+                                  parameters=lambda run: {
+                                      "samples": run.config.mm_samples,
+                                      "pairs": run.config.mm_samples * (run.config.mm_samples - 1) // 2,
+                                      "distance": "mean over frames of L1 over 90 fixed-base coordinates, m",
+                                      "aggregation": "mean over inputs"}),
+           per_clip=_mm, multi_sample=True, plot=PerClipPlot(title="Multimodality per clip", axis="MM")),
+    Metric(key="delta_ba", label="ΔBA", group="co-speech", direction="lower", unit="", decimals=3, since=1,
+           description="absolute gap between the prediction's and the reference's beat alignment (score in [0, 1]), "
+                       "weighted by trimmed frames",
+           aggregate=Gap(prediction="ba", reference="ref_ba", weight="ba_frames", statistic="ba",
+                         parameters=_ba_parameters, note=_ba_note),
+           per_clip=_ba, plot=PerClipPlot(title="Beat alignment per clip (ΔBA is the gap)", axis="BA")),
+    Metric(key="delta_jerk", label="ΔJerk", group="robot", direction="lower", unit="m/s^3", decimals=3, since=1,
+           description="absolute gap between the mean jerk magnitude (m/s^3) of the predictions and of the "
+                       "references over valid frame-body pairs, world positions",
+           aggregate=Gap(prediction="jerk", reference="ref_jerk", weight="jerk_pairs", statistic="jerk",
+                         parameters=_parameters(bodies="all 30 G1 bodies", positions="reconstructed world motion",
+                                                difference="third finite difference x fps^3",
+                                                weighting="valid frame-body pairs")),
+           per_clip=_jerk, plot=PerClipPlot(title="Mean jerk per clip (ΔJerk is the gap)", axis="jerk ({unit})")),
+    Metric(key="foot_error", label="Foot Err.", group="robot", direction="lower", unit="m", decimals=3, since=1,
+           description="frame-weighted mean |height| (m) of the lowest sole point above the ground plane z = 0",
+           aggregate=WeightedMean(value="foot_error", weight="frames",
+                                  parameters=_parameters(sole_points="14 per foot on the ankle-roll collision capsules",
+                                                         ground="z = 0",
+                                                         distance="|lowest sole point z|, mean over frames")),
+           per_clip=_foot, plot=PerClipPlot(title="Foot-ground error per clip", axis="{unit}")),
+    Metric(key="contact_sliding", label="C-Slide", group="robot", direction="lower", unit="m/s", decimals=3, since=1,
+           description="the largest horizontal sole-point speed (m/s) of each detected contact interval, mean over "
+                       "intervals",
+           aggregate=WeightedMean(value="contact_sliding", weight="contact_intervals", counts="weight",
+                                  empty_note="no contact interval detected", parameters=lambda run: {
+                                      **asdict(run.config.contact),
+                                      "value": "max horizontal sole speed per contact interval, mean over intervals"}),
+           per_clip=_slide, plot=PerClipPlot(title="Contact sliding per clip", axis="{unit}")),
+    Metric(key="ms_per_frame", label="ms/frame", group="efficiency", direction="lower", unit="ms/frame", decimals=2,
+           since=1, description="end-to-end inference time per output frame (ms), batch size one, after warm-up",
+           aggregate=DatasetLevel(function=_efficiency("ms_per_frame", "ms_per_frame", 1.0))),
+    Metric(key="peak_ram_delta_mb", label="Peak RAM Δ", group="efficiency", direction="lower", unit="MB", decimals=0,
+           since=1, description="peak system-memory use during the request window above the idle baseline (MB = "
+                                "10^6 bytes)",
+           aggregate=DatasetLevel(function=_efficiency("peak_used_increase_mib", "peak_ram_mib", MIB_TO_MB))),
+    Metric(key="zmp_outside", label="ZMP out", group="physical", direction="lower", unit="", decimals=3, since=2,
+           description="share of frames (0-1) whose zero-moment point (from inverse dynamics of the floating base) is "
+                       "outside the support polygon of the feet in contact, no support counted as outside; "
+                       "frame-weighted",
+           aggregate=WeightedMean(value="zmp_outside", weight="zmp_frames", reference="ref_zmp_outside",
+                                  statistic="zmp_outside",
+                                  parameters=_dynamics_parameters("share of frames with ZMP margin < 0")),
+           per_clip=_physical(_zmp_outside, "zmp_outside", "zmp_frames"),
+           plot=PerClipPlot(title="Share of frames with the ZMP outside the support polygon, per clip",
+                            axis="share of frames")),
+    Metric(key="over_limit", label="Over limit", group="physical", direction="lower", unit="", decimals=3, since=2,
+           description="share of frames (0-1) where some joint needs more torque (contact wrenches split between the "
+                       "feet) or more speed than its G1 motor's limit; frame-weighted",
+           aggregate=WeightedMean(value="over_limit", weight="limit_frames", reference="ref_over_limit",
+                                  statistic="over_limit",
+                                  parameters=_dynamics_parameters("share of frames with max_j |tau|/tau_max > 1 or "
+                                                                  "max_j |v|/v_max > 1")),
+           per_clip=_physical(_over_limit, "over_limit", "limit_frames"),
+           plot=PerClipPlot(title="Share of frames over a torque or speed limit, per clip", axis="share of frames")),
 ):
     register_metric(_metric)

@@ -5,11 +5,13 @@ package).  Its metric parts are generated here from :data:`benchmark.scoring.MET
 dataset, encoder, ...) is the hand-written result format and is kept as it is:
 
 * ``properties.metrics``: every declared metric pinned to its label, group, direction and unit, with its
-  definition (``description``), display precision (``x-decimals``) and the benchmark version that
-  introduced it (``x-since``); the version-1 metrics are required of every file, a later metric from its
-  version on (``allOf``: one ``if benchmark_version >= v`` rule per later version), so version-1 result
-  files still validate; any other key (an extension metric) is accepted in the generic metric shape;
-* ``properties.benchmark_version``: at most :data:`benchmark.scoring.BENCHMARK_VERSION`;
+  definition (``description``), display precision (``x-decimals``), the benchmark version that introduced it
+  (``x-since``), the columns it adds to the per-clip table (``x-columns``) and its per-clip panel (``x-plot``:
+  title, prediction and reference columns, axis label; the leaderboard draws its panels from these); the
+  version-1 metrics are required of every file, a later metric from its version on (``allOf``: one ``if
+  benchmark_version >= v`` rule per later version), so version-1 result files still validate; any other key
+  (an extension metric) is accepted in the generic metric shape;
+* ``properties.benchmark_version``: at most the registry's version (:data:`benchmark.scoring.BENCHMARK_VERSION`);
 * ``$defs.metric.properties.group``: the declared column groups, each with its ``title``;
 * ``$defs.statistics``: the means every declared gap metric (and every weighted mean with a reference) is
   computed from, required by the same versions as their metrics.
@@ -29,7 +31,6 @@ from typing import Any
 from benchmark.scoring.aggregation import recorded_statistic
 from benchmark.scoring.declaration import KEY, MetricRegistry
 from benchmark.scoring.metric_set import METRIC_SET
-from benchmark.scoring.score import BENCHMARK_VERSION
 
 #: The checked-in schema (package data of ``leaderboard``), found beside this package in the source tree.
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "leaderboard" / "schema" / "result.schema.json"
@@ -43,7 +44,10 @@ def metrics_schema(registry: MetricRegistry = METRIC_SET) -> dict[str, Any]:
         pinned = {"label": {"const": m.label}, "group": {"const": m.group}, "direction": {"const": m.direction},
                   "unit": {"const": m.unit}}
         properties[m.key] = {"title": m.label, "description": m.description, "x-decimals": m.decimals,
-                             "x-since": m.since, "allOf": [{"$ref": "#/$defs/metric"}, {"properties": pinned}]}
+                             "x-since": m.since, "x-columns": list(m.columns),
+                             "allOf": [{"$ref": "#/$defs/metric"}, {"properties": pinned}]}
+        if m.plot is not None:
+            properties[m.key]["x-plot"] = m.plot.to_schema(m)
     return {"type": "object",
             "description": "One object per metric, in table order. The declared metrics are pinned to their "
                            "label, group, direction and unit (x-decimals: places shown) and required from the "
@@ -88,7 +92,7 @@ def result_schema(template: dict[str, Any], registry: MetricRegistry = METRIC_SE
     """``template`` (the result schema) with its metric parts generated from ``registry``."""
     schema = json.loads(json.dumps(template))
     schema["properties"]["metrics"] = metrics_schema(registry)
-    schema["properties"]["benchmark_version"]["maximum"] = BENCHMARK_VERSION
+    schema["properties"]["benchmark_version"]["maximum"] = registry.version
     schema["$defs"]["statistics"] = statistics_schema(registry)
     rules = version_rules(registry)
     if rules:

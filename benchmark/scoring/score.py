@@ -40,6 +40,7 @@ import pyarrow as pa
 from beat2g1.beat2 import Audio
 from beat2g1.dataset import Dataset, open_dataset
 from beat2g1.dynamics import DynamicsConfig
+from beat2g1.errors import ScoringError
 from beat2g1.motion import RobotMotion
 from beat2g1.motion.contact import ContactDetector
 from beat2g1.robot import G1, load_g1
@@ -47,22 +48,21 @@ from benchmark.metrics import BeatAlignmentConfig, clip_onsets
 from benchmark.scoring.aggregation import FRAMES, ScoringRun, recorded_statistic
 from benchmark.scoring.clip_scores import ClipInput, mean_body_speeds
 from benchmark.scoring.declaration import Metric
-from benchmark.scoring.metric_set import METRIC_SET
+from benchmark.scoring.metric_set import BENCHMARK_VERSION, METRIC_SET
 from benchmark.submission import MIN_SAMPLES_FOR_MM, Submission, open_submission, retarget_record, validate
 
-#: Version 2: the physical-feasibility metrics; BA onsets detected on the trimmed audio (BA version 2).
-BENCHMARK_VERSION = 2
 #: The split whose motion gives BA's speed normaliser.
 TRAIN_SPLIT = "train"
 
 
-class ScoreError(ValueError):
+class ScoreError(ScoringError):
     """The submission cannot be scored (validation errors, or nothing scorable)."""
 
 
 @dataclass(frozen=True)
 class ScoreConfig:
-    """Scoring protocol parameters (version = :data:`BENCHMARK_VERSION`)."""
+    """Scoring protocol parameters (``version``: :data:`benchmark.scoring.metric_set.BENCHMARK_VERSION`, the version
+    the registered metrics make up)."""
 
     version: int = BENCHMARK_VERSION
     split: str = "val"
@@ -235,7 +235,7 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
     columns = {name: np.array([row[name] for row in rows], dtype=np.float64) for name in rows[0]}
     run = ScoringRun(config, reference, clips, np.array([reference.takes[c] for c in clip_ids]), columns, encoder,
                      robot, submission, efficiency)
-    metrics = {m.key: m.entry(m.aggregate.score(run), BENCHMARK_VERSION) for m in declared}
+    metrics = {m.key: m.entry(m.aggregate.score(run), config.version) for m in declared}
     sided = [m.aggregate for m in declared if recorded_statistic(m.aggregate) is not None]
     means = [aggregate.statistics(run) for aggregate in sided]
     statistics = {side: {recorded_statistic(a): mean[k] for a, mean in zip(sided, means, strict=True)}

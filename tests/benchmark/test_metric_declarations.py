@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import json
@@ -12,8 +13,10 @@ import pytest
 
 from benchmark.baselines.simple import write_ground_truth, write_mean_pose
 from benchmark.scoring import (
+    BENCHMARK_VERSION,
     METRIC_SET,
     Metric,
+    PerClipPlot,
     ScoreConfig,
     WeightedMean,
     prepare_reference,
@@ -34,8 +37,9 @@ def _root_height(clip) -> dict[str, float]:
 
 
 #: A toy metric: the frame-weighted mean base height (m) of the prediction.
-TOY = Metric("root_height", "Root z", "robot", "higher", "m", 3, "frame-weighted mean base height (m)",
-             WeightedMean("root_height", "frames"), _root_height)
+TOY = Metric(key="root_height", label="Root z", group="robot", direction="higher", unit="m", decimals=3,
+             since=BENCHMARK_VERSION, description="frame-weighted mean base height (m)",
+             aggregate=WeightedMean(value="root_height", weight="frames"), per_clip=_root_height)
 
 
 @pytest.fixture(scope="module")
@@ -77,13 +81,32 @@ def test_registry_refuses_bad_declarations(toy):
     with pytest.raises(ValueError, match="column 'root_height' is already declared by root_height"):
         register_metric(dataclasses.replace(TOY, key="other"))
     with pytest.raises(ValueError, match="column 'frames' is already declared by every run"):
-        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean("frames")))
+        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean(value="frames")))
     with pytest.raises(ValueError, match="key must match"):
         register_metric(dataclasses.replace(TOY, key="Bad-Key"))
     with pytest.raises(ValueError, match="per_clip must be given"):
-        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean("x"), per_clip=None))
+        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean(value="x"), per_clip=None))
+    with pytest.raises(ValueError, match=f"since must be a benchmark version from 1 to the current "
+                                         f"{BENCHMARK_VERSION}, got {BENCHMARK_VERSION + 1}.*BENCHMARK_VERSION raised"):
+        register_metric(dataclasses.replace(TOY, key="other", aggregate=WeightedMean(value="x"),
+                                            per_clip=lambda clip: {"x": 1.0}, since=BENCHMARK_VERSION + 1))
+    with pytest.raises(ValueError, match="plot needs per-clip values"):
+        register_metric(dataclasses.replace(METRIC_SET["fgd"], key="other", plot=PerClipPlot(title="t", axis="a")))
     with pytest.raises(KeyError, match="not registered"):
         unregister_metric("other")
+
+
+def test_declarations_take_keywords_and_a_metric_states_its_version():
+    with pytest.raises(TypeError):
+        Metric("x", "X", "robot", "lower", "", 3, "a metric", WeightedMean(value="x"), 1)  # positional: refused
+    with pytest.raises(TypeError, match="since"):
+        Metric(key="x", label="X", group="robot", direction="lower", unit="", decimals=3, description="d",
+               aggregate=WeightedMean(value="x"))
+    from filters import Filter, Parameter, Rule
+
+    for declaration in (Filter, Parameter, Rule):
+        with pytest.raises(TypeError):
+            declaration("x", 1.0)
 
 
 def test_a_registered_metric_is_scored_validated_and_shown(toy, dataset, reference, tmp_path):
@@ -160,11 +183,81 @@ def test_metrics_of_a_later_version_are_required_from_that_version_on():
     fields = {p.field for p in validate(claimed)}
     assert {"metrics.zmp_outside", "metrics.over_limit", "statistics.prediction.zmp_outside",
             "statistics.reference.over_limit"} <= fields
-    assert "benchmark_version" in {p.field for p in validate({**stored, "benchmark_version": 3})}
+    assert "benchmark_version" in {p.field for p in validate({**stored, "benchmark_version": BENCHMARK_VERSION + 1})}
 
 
 def test_a_weighted_mean_records_a_reference_only_with_its_statistic():
     with pytest.raises(ValueError, match="give reference and statistic together"):
-        WeightedMean("x", reference="ref_x")
-    both = WeightedMean("x", "frames", reference="ref_x", statistic="x")
+        WeightedMean(value="x", reference="ref_x")
+    both = WeightedMean(value="x", weight="frames", reference="ref_x", statistic="x")
     assert both.value_columns() == ("x", "ref_x") and both.weight_columns() == ("frames",)
+
+
+@contextlib.contextmanager
+def leaderboard_schema(schema: dict):
+    """The leaderboard reading ``schema`` instead of the checked-in file (what regenerating it would give)."""
+    import leaderboard.columns
+    import leaderboard.plots
+    import leaderboard.schema
+
+    cached = (leaderboard.schema._validator, leaderboard.columns.declared_columns, leaderboard.columns.group_titles,
+              leaderboard.columns.statistic_titles, leaderboard.plots.declared_plots)
+    modules = (leaderboard.schema, leaderboard.columns, leaderboard.plots)
+    originals = [module.result_schema for module in modules]
+    for module in modules:
+        module.result_schema = lambda: schema
+    for function in cached:
+        function.cache_clear()
+    leaderboard.plots._CACHE.clear()
+    try:
+        yield
+    finally:
+        for module, original in zip(modules, originals, strict=True):
+            module.result_schema = original
+        for function in cached:
+            function.cache_clear()
+        leaderboard.plots._CACHE.clear()
+
+
+def test_a_metric_of_the_next_version_keeps_every_stored_result(dataset, reference, tmp_path, monkeypatch):
+    """Adding a metric as the README says: declared with since = BENCHMARK_VERSION + 1, the version raised to it, the
+    schema regenerated.  Every stored result of the earlier versions (v1 and v2, checked in) still validates and
+    still appears on the built site, each in its own comparability group, beside a result of the new version that
+    has the new column and its per-clip panel."""
+    from leaderboard import build_site
+    from leaderboard.schema import validate
+
+    from ..leaderboard.conftest import STORED_V1, STORED_V2
+
+    new = BENCHMARK_VERSION + 1
+    monkeypatch.setattr(METRIC_SET, "version", new)
+    metric = dataclasses.replace(TOY, since=new, plot=PerClipPlot(title="Base height per clip", axis="z ({unit})"))
+    register_metric(metric)
+    try:
+        schema = result_schema(json.loads(SCHEMA_PATH.read_text(encoding="utf-8")))
+        assert schema["properties"]["metrics"]["properties"]["root_height"]["x-plot"]["axis"] == "z (m)"
+        results = tmp_path / "results"
+        for stored in (STORED_V1, STORED_V2):
+            (results / stored.parent.name).mkdir(parents=True)
+            for path in (stored, stored.with_suffix(".clips.parquet")):
+                (results / stored.parent.name / path.name).write_bytes(path.read_bytes())
+        write_mean_pose(dataset, tmp_path / "mean")
+        score_to_file(tmp_path / "mean", reference, WindowStatistics(), results / "next" / "mean-pose-next.json",
+                      dataclasses.replace(FAST, version=new), previews=0, entry_id="mean-pose-next", kind="baseline")
+        with leaderboard_schema(schema):
+            records = {path.stem: json.loads(path.read_text()) for path in results.rglob("*.json")}
+            assert {stem: (r["benchmark_version"], validate(r)) for stem, r in records.items()} == {
+                "mean-pose-v1": (1, []), "mean-pose-v2": (2, []), "mean-pose-next": (new, [])}
+            assert "root_height" in records["mean-pose-next"]["metrics"]
+            assert "root_height" not in records["mean-pose-v2"]["metrics"]
+            report = build_site(results, tmp_path / "site")
+            pages = {page.stem: page.read_text(encoding="utf-8")
+                     for page in (tmp_path / "site" / "entries").glob("*.html")}
+    finally:
+        unregister_metric(metric.key)
+    assert not report.skipped and sorted(report.entries) == ["mean-pose-next", "mean-pose-v1", "mean-pose-v2"]
+    assert sorted(group.split("-")[0] for group in report.groups) == ["v1", "v2", f"v{new}"]
+    index = report.index.read_text(encoding="utf-8")
+    assert all(f"v{version}" in index for version in (1, 2, new)) and "Root z" in index
+    assert "Base height per clip" in pages["mean-pose-next"] and "Base height per clip" not in pages["mean-pose-v2"]
+    assert "Diversity per clip" in pages["mean-pose-v2"]  # the declared panels, from the schema

@@ -21,6 +21,7 @@ from benchmark.baselines.simple import (
 )
 from benchmark.metrics import fixed_base_positions
 from benchmark.scoring import (
+    BENCHMARK_VERSION,
     METRIC_SET,
     ScoreConfig,
     ScoreError,
@@ -256,7 +257,7 @@ def test_ground_truth_scores_the_physical_metrics_as_its_reference(tmp_path, dat
     write_ground_truth(dataset, tmp_path / "gt")
     result = score_submission(tmp_path / "gt", reference, WindowStatistics(), FAST, kind="reference")
     record, table = result.record, result.per_clip
-    assert record["benchmark_version"] == 2
+    assert record["benchmark_version"] == BENCHMARK_VERSION >= 2
     for key, weight in (("zmp_outside", "zmp_frames"), ("over_limit", "limit_frames")):
         metric = record["metrics"][key]
         assert metric["group"] == "physical" and 0.0 <= metric["value"] <= 1.0, key

@@ -43,12 +43,13 @@ def test_defaults_load_and_every_threshold_has_exactly_one_rule(config):
     assert all(rule.column == rule.name == f"{rule.filter}.{rule.key}" for rule in all_rules())
     assert config.self_collision.collision_fraction == math.inf
     assert config.high_frequency.cutoff_hz == 6.0
-    # The reference configuration's hash (outputs of builds record it): 3554c44d... before the balance and
-    # torque filters (issue 16) were added, 8d9e6223... with them as first added; then the speed check moved
-    # from joint_continuity (max_jump_rad 0.5 -> 1.25, max_speed_rad_s 15 -> inf) to the torque filter's
-    # per-motor velocity_peak_ratio rule (1.0), whose over_limit_share rule went (implied by the two peaks).
+    # The speed check moved from joint_continuity (max_jump_rad 0.5 -> 1.25, max_speed_rad_s 15 -> inf) to the
+    # torque filter's per-motor velocity_peak_ratio rule (1.0), whose over_limit_share rule went (implied by the two
+    # peaks).  The configuration's sha256 (outputs of builds record it) is written into defaults.toml by the command
+    # that writes the file, so a change to it shows in that file's diff (and the test below keeps the file current).
     assert config.joint_continuity.max_speed_rad_s == math.inf and config.torque.velocity_peak_ratio == 1.0
-    assert config.sha256 == "4040380eb320d3480c5067e0cdcbc088be6bc654e8f7b82313a4d49904afe3e1"
+    assert f"sha256 (recorded with every statistics table and dataset): {config.sha256}\n" in \
+        DEFAULT_CONFIG_PATH.read_text()
 
 
 def test_defaults_toml_is_generated_from_the_declarations():

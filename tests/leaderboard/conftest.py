@@ -29,6 +29,9 @@ DEFAULT_VALUES = {"fgd": 2.5, "delta_div": 0.3, "mm": 1.5, "delta_ba": 0.1, "del
 #: A result file written by benchmark version 1 (the pristine code before the physical metrics): ``beat2g1
 #: score`` of the mean-pose baseline on the sample build, with a stand-in FGD encoder (sha256 ``f...f``).
 STORED_V1 = Path(__file__).parent / "data" / "v1" / "mean-pose-v1.json"
+#: A result file written by benchmark version 2 (the code at 69d6e31): the demo's mean-pose row (entry id and per-clip
+#: file renamed ``mean-pose-v2``, preview animations left out).
+STORED_V2 = Path(__file__).parent / "data" / "v2" / "mean-pose-v2.json"
 
 
 def metric(key: str, value: float | None) -> dict[str, Any]:
