@@ -25,14 +25,17 @@ import platform
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
-from beat2g1.dataset import open_dataset
-from beat2g1.motion import FPS
+from beat2g1.dataset import DatasetClip, open_dataset
+from beat2g1.errors import ConfigurationError
+from beat2g1.motion import FPS, NormStats
 from beat2g1.motion.frame39 import JOINTS
-from beat2g1.robot import JOINT_NAMES, ROBOT_NAME, load_g1
+from beat2g1.progress import track
+from beat2g1.robot import G1, JOINT_NAMES, ROBOT_NAME, load_g1
 from benchmark.baselines.sgdit.checkpoint import CheckpointMeta, load_model
 from benchmark.baselines.sgdit.data import Batch, collate
 from benchmark.baselines.sgdit.flow import euler_sample, guided
@@ -59,8 +62,8 @@ def encoders_from_meta(meta: CheckpointMeta, audio_path: str | None = None, text
     """
     audio, text = meta.audio_encoder, meta.text_encoder
     if "custom" in (audio.kind, text.kind):
-        raise ValueError(f"the checkpoint was trained with custom encoder objects ({audio.name}, {text.name}); "
-                         "pass the same encoders to predict(encoders=...)")
+        raise ConfigurationError(f"the checkpoint was trained with custom encoder objects ({audio.name}, {text.name}); "
+                                 "pass the same encoders to predict(encoders=...)")
     built = make_encoders(audio.kind, audio_path or audio.path, text.kind, text_path or text.path,
                           text.max_tokens or 256)
     check_encoders(meta, built)
@@ -71,8 +74,9 @@ def check_encoders(meta: CheckpointMeta, encoders: Encoders) -> None:
     """Raise ValueError when ``encoders`` are not the ones the checkpoint was trained with (by name)."""
     for stored, now in ((meta.audio_encoder, encoders.audio_spec), (meta.text_encoder, encoders.text_spec)):
         if stored.name != now.name:
-            raise ValueError(f"encoder mismatch: the checkpoint was trained with {stored.name!r}, got {now.name!r}; "
-                             "point --audio-encoder-path / --text-encoder-path at the training encoder")
+            raise ConfigurationError(f"encoder mismatch: the checkpoint was trained with {stored.name!r}, got "
+                                     f"{now.name!r}; point --audio-encoder-path / --text-encoder-path at the "
+                                     "training encoder")
 
 
 def smooth_frames(frames: np.ndarray, sigma: float) -> np.ndarray:
@@ -108,6 +112,50 @@ def sample_batch(model: SGDiT, batch: Batch, noise: torch.Tensor, steps: int = 8
     return euler_sample(guided(conditional, None if cfg_scale == 1.0 else unconditional, cfg_scale), noise, steps)
 
 
+def sample_clip(model: SGDiT, clip: DatasetClip, conditions: Any, seeds: Sequence[int], steps: int,
+                cfg_scale: float, norm_stats: NormStats, smooth_sigma: float, batch_size: int, device: str,
+                robot: G1) -> list[np.ndarray]:
+    """The ``frames39`` samples of one clip (float32, ``(T, 39)`` each, ``T`` = the clip's length capped at the
+    model's ``max_frames``), one per seed: the noise of :func:`sample_seed` ``(seed, clip_id)``, :func:`sample_batch`
+    in batches of ``batch_size``, denormalised, low-passed (``smooth_sigma``) and joint angles clipped to the limits.
+    """
+    config = model.config
+    frames = min(clip.num_frames, config.max_frames)
+    batch = collate([clip_example(clip, conditions, None, num_frames=frames)], config.fps)
+    arrays: list[np.ndarray] = []
+    for first in range(0, len(seeds), batch_size):
+        chunk = seeds[first:first + batch_size]
+        noise = torch.stack([sample_noise(frames, config.motion_dim, sample_seed(s, clip.clip_id)) for s in chunk])
+        x = sample_batch(model, batch.repeat(len(chunk)).to(device), noise.to(device), steps, cfg_scale)
+        raw = smooth_frames(norm_stats.denormalize(x.cpu().double().numpy()), smooth_sigma)
+        raw[..., JOINTS] = np.clip(raw[..., JOINTS], robot.joint_lower, robot.joint_upper)
+        arrays.extend(raw.astype(np.float32))
+    return arrays
+
+
+def submission_info(meta: CheckpointMeta, manifest_sha: str, seeds: Sequence[int], steps: int, cfg_scale: float,
+                    smooth_sigma: float, batch_size: int, device: str, ms_per_frame: float, method: str,
+                    authors: Sequence[str]) -> SubmissionInfo:
+    """The ``submission.json`` of a prediction: method (named smoothed when ``smooth_sigma``), training data (the
+    checkpoint's dataset and step), hardware and the self-reported generation time per frame."""
+    trained_on = meta.dataset_manifest_sha256
+    note = "" if trained_on == manifest_sha else f" (NOTE: scored dataset manifest sha256 {manifest_sha[:12]}...)"
+    smoothing = f"Gaussian smoothing of the output, sigma {smooth_sigma:g} frames" if smooth_sigma else ""
+    return SubmissionInfo(
+        method=f"{method}, smoothed (sigma {smooth_sigma:g} frames)" if smoothing else method,
+        authors=tuple(authors), robot=ROBOT_NAME, joint_order=tuple(JOINT_NAMES), fps=int(FPS),
+        representation="frames39", samples_per_input=len(seeds), seeds=tuple(seeds),
+        training_data=(f"beat2g1 dataset train split (manifest sha256 {trained_on}), "
+                       f"{len(meta.holdout_clip_ids)} train clips held out for checkpoint selection; step "
+                       f"{meta.step}, {meta.config.num_blocks}x{meta.config.dim}{note}"),
+        hardware=f"{platform.machine()} {platform.processor() or ''} torch {torch.__version__} {device}".strip(),
+        runtime=Runtime(ms_per_frame=ms_per_frame,
+                        notes=f"motion generation only ({steps} Euler steps, cfg {cfg_scale}, batches of up to "
+                              f"{batch_size} samples{'; ' + smoothing if smoothing else ''}); feature encoding "
+                              "excluded"),
+    )
+
+
 def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[str], split: str = "val",
             samples: int = 20, out: str | os.PathLike[str] = "submission", steps: int = 8, cfg_scale: float = 1.0,
             seed: int = 0, *, smooth_sigma: float = 0.0, encoders: Encoders | None = None,
@@ -117,6 +165,9 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
             progress: bool = True, method: str = "SGDiT (beat2g1 reference)",
             authors: Sequence[str] = ("beat2g1 reference baseline",)) -> Path:
     """Generate ``samples`` motions per clip of ``split`` and write a ``frames39`` submission folder ``out``.
+
+    Steps: check the arguments, load the model, the split and the encoders; :func:`sample_clip` for every clip;
+    :func:`submission_info` and :func:`benchmark.submission.write_submission`.
 
     Args:
         checkpoint: a ``.safetensors`` checkpoint or a training output folder (its ``best`` or ``last``).
@@ -134,77 +185,48 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
         batch_size: samples of one clip generated together.
         clip_ids: only these clips (default: the whole split).
         device: torch device.
-        progress: show a progress bar.
+        progress: show progress (a bar on a terminal, a line now and then in a log).
         method, authors: written to ``submission.json``.
 
     Returns:
         The submission folder.
 
     Raises:
-        ValueError: bad arguments, an unknown split or clip, or encoders that differ from the training ones.
+        ConfigurationError: bad arguments, an unknown clip, or encoders that differ from the training ones.
+        DatasetError: an unknown split.
     """
     if samples < 1 or steps < 1 or batch_size < 1:
-        raise ValueError(f"predict: samples, steps and batch_size must be >= 1, got {samples}, {steps}, {batch_size}")
+        raise ConfigurationError(f"predict: samples, steps and batch_size must be >= 1, got {samples}, {steps}, "
+                                 f"{batch_size}")
     if smooth_sigma < 0:
-        raise ValueError(f"predict: smooth_sigma must be >= 0 frames, got {smooth_sigma}")
+        raise ConfigurationError(f"predict: smooth_sigma must be >= 0 frames, got {smooth_sigma}")
     model, meta = load_model(checkpoint, device=device)
-    config = model.config
     dataset = open_dataset(dataset_dir)
     chosen = dataset.split(split)
     ids = chosen.clip_ids if clip_ids is None else tuple(clip_ids)
     unknown = [i for i in ids if i not in chosen]
     if unknown:
-        raise ValueError(f"predict: clips {unknown[:5]} are not in split {split!r} of {dataset_dir}")
+        raise ConfigurationError(f"predict: clips {unknown[:5]} are not in split {split!r} of {dataset_dir}")
     if encoders is None:
         encoders = encoders_from_meta(meta, audio_encoder_path, text_encoder_path)
     else:
         check_encoders(meta, encoders)
-    source = condition_source(encoders, cache_dir)
-    robot = load_g1()
-    lower, upper = robot.joint_lower, robot.joint_upper
+    source, robot = condition_source(encoders, cache_dir), load_g1()
     seeds = tuple(seed + k for k in range(samples))
     results: dict[str, list[np.ndarray]] = {}
     generation_seconds, frames_out = 0.0, 0
-
-    from tqdm.auto import tqdm
-
-    for clip_id in tqdm(ids, desc=f"SGDiT predict {split}", unit="clip", disable=not progress):
+    for clip_id in track(ids, f"SGDiT predict {split}", enabled=progress):
         clip = chosen[clip_id]
-        frames = min(clip.num_frames, config.max_frames)
-        example = clip_example(clip, source(clip), None, num_frames=frames)
-        batch = collate([example], config.fps)
+        conditions = source(clip)
         started = time.perf_counter()
-        arrays: list[np.ndarray] = []
-        for first in range(0, samples, batch_size):
-            chunk = seeds[first:first + batch_size]
-            noise = torch.stack([sample_noise(frames, config.motion_dim, sample_seed(s, clip_id)) for s in chunk])
-            noise = noise.to(device)
-            x = sample_batch(model, batch.repeat(len(chunk)).to(device), noise, steps, cfg_scale)
-            raw = smooth_frames(meta.norm_stats.denormalize(x.cpu().double().numpy()), smooth_sigma)
-            raw[..., JOINTS] = np.clip(raw[..., JOINTS], lower, upper)
-            arrays.extend(raw.astype(np.float32))
+        results[clip_id] = sample_clip(model, clip, conditions, seeds, steps, cfg_scale, meta.norm_stats,
+                                       smooth_sigma, batch_size, device, robot)
         generation_seconds += time.perf_counter() - started
-        frames_out += frames * samples
-        results[clip_id] = arrays
-    manifest_sha = dataset.manifest_sha256
-    trained_on = meta.dataset_manifest_sha256
-    note = "" if trained_on == manifest_sha else f" (NOTE: scored dataset manifest sha256 {manifest_sha[:12]}...)"
-    smoothing = f"Gaussian smoothing of the output, sigma {smooth_sigma:g} frames" if smooth_sigma else ""
-    info = SubmissionInfo(
-        method=f"{method}, smoothed (sigma {smooth_sigma:g} frames)" if smoothing else method,
-        authors=tuple(authors), robot=ROBOT_NAME, joint_order=tuple(JOINT_NAMES), fps=int(FPS),
-        representation="frames39", samples_per_input=samples, seeds=seeds,
-        training_data=(f"beat2g1 dataset train split (manifest sha256 {trained_on}), "
-                       f"{len(meta.holdout_clip_ids)} train clips held out for checkpoint selection; step "
-                       f"{meta.step}, {meta.config.num_blocks}x{meta.config.dim}{note}"),
-        hardware=f"{platform.machine()} {platform.processor() or ''} torch {torch.__version__} {device}".strip(),
-        runtime=Runtime(ms_per_frame=1000.0 * generation_seconds / max(frames_out, 1),
-                        notes=f"motion generation only ({steps} Euler steps, cfg {cfg_scale}, batches of up to "
-                              f"{batch_size} samples{'; ' + smoothing if smoothing else ''}); feature encoding "
-                              "excluded"),
-    )
+        frames_out += min(clip.num_frames, model.config.max_frames) * samples
+    info = submission_info(meta, dataset.manifest_sha256, seeds, steps, cfg_scale, smooth_sigma, batch_size, device,
+                           1000.0 * generation_seconds / max(frames_out, 1), method, authors)
     return write_submission(out, info, results)
 
 
-__all__ = ["check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_noise",
-           "sample_seed", "smooth_frames"]
+__all__ = ["check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_clip", "sample_noise",
+           "sample_seed", "smooth_frames", "submission_info"]

@@ -22,15 +22,17 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from beat2g1.dataset import Dataset, DatasetClip, open_dataset
+from beat2g1.dataset import Dataset, DatasetClip, DatasetError, open_dataset
+from beat2g1.errors import ConfigurationError
 from beat2g1.motion import NormStats
+from beat2g1.progress import Progress
 from benchmark.baselines.sgdit.checkpoint import (
     CheckpointMeta,
     EncoderSpec,
@@ -122,8 +124,8 @@ def holdout_split(clip_ids: Sequence[str], every: int) -> tuple[tuple[str, ...],
     held = ids[::every]
     kept = tuple(i for n, i in enumerate(ids) if n % every)
     if not kept or not held:
-        raise ValueError(f"holdout_every={every} leaves no training or no held-out clip among {len(ids)} clips; "
-                         "use holdout_every=0 to train on all clips without validation")
+        raise ConfigurationError(f"holdout_every={every} leaves no training or no held-out clip among {len(ids)} "
+                                 "clips; use holdout_every=0 to train on all clips without validation")
     return kept, held
 
 
@@ -202,17 +204,143 @@ def _write_history(path: Path, rows: Sequence[dict]) -> None:
 def _check_resume(meta: CheckpointMeta, config: SGDiTConfig, recipe: TrainRecipe, manifest_sha: str,
                   encoders: Encoders, where: Path) -> None:
     if meta.config != config:
-        raise ValueError(f"{where}: cannot resume: the checkpoint's model config {meta.config} differs from the "
-                         f"requested {config}; use the same --preset and flags, or a new --out folder")
+        raise ConfigurationError(f"{where}: cannot resume: the checkpoint's model config {meta.config} differs from "
+                                 f"the requested {config}; use the same --preset and flags, or a new --out folder")
     if replace(meta.recipe, steps=recipe.steps) != recipe:
-        raise ValueError(f"{where}: cannot resume: the checkpoint's recipe {meta.recipe} differs from the requested "
-                         f"{recipe} (only steps may change)")
+        raise ConfigurationError(f"{where}: cannot resume: the checkpoint's recipe {meta.recipe} differs from the "
+                                 f"requested {recipe} (only steps may change)")
     if meta.dataset_manifest_sha256 != manifest_sha:
-        raise ValueError(f"{where}: cannot resume: trained on a dataset with manifest sha256 "
-                         f"{meta.dataset_manifest_sha256[:12]}..., this one has {manifest_sha[:12]}...")
+        raise ConfigurationError(f"{where}: cannot resume: trained on a dataset with manifest sha256 "
+                                 f"{meta.dataset_manifest_sha256[:12]}..., this one has {manifest_sha[:12]}...")
     for stored, now in ((meta.audio_encoder, encoders.audio_spec), (meta.text_encoder, encoders.text_spec)):
         if stored.name != now.name:
-            raise ValueError(f"{where}: cannot resume: trained with encoder {stored.name!r}, now {now.name!r}")
+            raise ConfigurationError(f"{where}: cannot resume: trained with encoder {stored.name!r}, now {now.name!r}")
+
+
+@dataclass(frozen=True)
+class TrainingData:
+    """What training reads, prepared once (:func:`prepare_training`): the dataset, the resolved model config and
+    recipe, the encoders, and the examples of the training clips and of the held-out ones."""
+
+    dataset: Dataset
+    config: SGDiTConfig
+    recipe: TrainRecipe
+    encoders: Encoders
+    train: tuple[Example, ...]
+    held: tuple[Example, ...]
+    held_ids: tuple[str, ...]
+
+
+def prepare_training(dataset_dir: str | os.PathLike[str], config: SGDiTConfig | str, recipe: TrainRecipe | str,
+                     encoders: Encoders | None, cache_dir: str | os.PathLike[str] | None,
+                     say: Callable[[str], None]) -> TrainingData:
+    """Step 1 of :func:`train`: open the dataset, resolve the presets (``audio_dim`` / ``text_dim`` from the
+    encoders), hold out every ``holdout_every``-th training clip and compute every clip's conditions.
+
+    Raises:
+        DatasetError: no norm stats in the manifest (no training split).
+        ConfigurationError: the recipe's crops are longer than the model's positional embedding.
+    """
+    dataset: Dataset = open_dataset(dataset_dir)
+    if dataset.norm_stats is None:
+        raise DatasetError(f"{dataset_dir}: manifest has no norm_stats (no training split); cannot normalise motion")
+    recipe = recipe_preset(recipe) if isinstance(recipe, str) else recipe
+    encoders = encoders if encoders is not None else make_encoders()
+    config = model_preset(config) if isinstance(config, str) else config
+    config = replace(config, audio_dim=encoders.audio_spec.dim, text_dim=encoders.text_spec.dim)
+    if recipe.max_frames > config.max_frames:
+        raise ConfigurationError(f"recipe max_frames {recipe.max_frames} exceeds the model's positional embedding "
+                                 f"({config.max_frames} frames)")
+    train_split = dataset.split("train")
+    kept_ids, held_ids = holdout_split(train_split.clip_ids, recipe.holdout_every)
+    source = condition_source(encoders, cache_dir)
+    say(f"SGDiT: preparing conditions for {len(train_split)} training clips ({len(held_ids)} held out for "
+        f"validation) with {encoders.audio_spec.name} + {encoders.text_spec.name}")
+    examples = {clip.clip_id: clip_example(clip, source(clip), dataset.norm_stats) for clip in train_split}
+    return TrainingData(dataset, config, recipe, encoders, tuple(examples[i] for i in kept_ids),
+                        tuple(examples[i] for i in held_ids), held_ids)
+
+
+@dataclass
+class TrainingState:
+    """Everything that changes while training (:func:`new_state`, :func:`resume_state`, :func:`save_state_files`):
+    the model and its EMA, the optimiser and schedule, both random generators, the step, the best EMA validation
+    loss and the loss history."""
+
+    model: SGDiT
+    ema: SGDiT
+    optimizer: torch.optim.Optimizer
+    scheduler: Any
+    rng: np.random.Generator
+    generator: torch.Generator
+    step: int = 0
+    best_val: float | None = None
+    history: list[dict] = field(default_factory=list)
+
+
+def new_state(data: TrainingData, device: torch.device) -> TrainingState:
+    """Step 2 of :func:`train`: the seeded model (``torch.manual_seed(seed)`` first), its EMA copy, AdamW with the
+    cosine schedule, and the numpy and torch generators of the recipe's seed."""
+    recipe = data.recipe
+    torch.manual_seed(recipe.seed)
+    model = SGDiT(data.config).to(device)
+    ema = copy.deepcopy(model).requires_grad_(False)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=recipe.lr, betas=recipe.betas,
+                                  weight_decay=recipe.weight_decay)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: cosine_factor(s, recipe.steps))
+    return TrainingState(model, ema, optimizer, scheduler, np.random.default_rng(recipe.seed),
+                         torch.Generator().manual_seed(recipe.seed))
+
+
+def resume_state(state: TrainingState, data: TrainingData, last_path: Path) -> None:
+    """Load ``last_path`` and its training state into ``state`` (checked to match ``data`` but for ``steps``)."""
+    meta = read_meta(last_path)
+    _check_resume(meta, data.config, data.recipe, data.dataset.manifest_sha256, data.encoders, last_path)
+    state.model.load_state_dict(read_weights(last_path, "model"))
+    state.ema.load_state_dict(read_weights(last_path, "ema"))
+    stored = load_state(state_path(last_path))
+    state.optimizer.load_state_dict(stored["optimizer"])
+    state.scheduler.load_state_dict(stored["scheduler"])
+    state.rng.bit_generator.state = json.loads(stored["numpy_rng"])
+    state.generator.set_state(stored["torch_rng"])
+    state.step, state.best_val = meta.step, meta.best_val_loss
+
+
+def save_state_files(state: TrainingState, data: TrainingData, out: Path, losses: dict[str, float]) -> None:
+    """Write ``last`` (EMA and raw weights, with its training state), ``best`` when ``losses["val_loss"]`` improved
+    on the best, and the history."""
+    val = losses.get("val_loss")
+    improved = val is not None and (state.best_val is None or val < state.best_val)
+    if improved:
+        state.best_val = val
+    meta = CheckpointMeta(data.config, data.recipe, data.encoders.audio_spec, data.encoders.text_spec,
+                          data.dataset.manifest_sha256, data.dataset.norm_stats, state.step, losses, state.best_val,
+                          data.held_ids)
+    if improved:
+        save_checkpoint(out / BEST, meta, state.ema.state_dict())
+    save_checkpoint(out / LAST, meta, state.ema.state_dict(), state.model.state_dict())
+    save_state(state_path(out / LAST), {
+        "optimizer": state.optimizer.state_dict(), "scheduler": state.scheduler.state_dict(),
+        "numpy_rng": json.dumps(state.rng.bit_generator.state), "torch_rng": state.generator.get_state(),
+        "step": state.step})
+    _write_history(out / HISTORY, state.history)
+
+
+def train_step(state: TrainingState, data: TrainingData, device: torch.device) -> tuple[dict[str, float], float]:
+    """One optimiser step on a fresh batch of random crops (module docstring); returns the losses and the gradient
+    norm before clipping."""
+    recipe = data.recipe
+    picks = state.rng.integers(0, len(data.train), size=recipe.batch_size)
+    crops = [data.train[i].random_crop(recipe.max_frames, state.rng) for i in picks]
+    loss = batch_loss(state.model, crops, state.generator, recipe.lambda_temp, recipe.cond_dropout, device)
+    state.optimizer.zero_grad(set_to_none=True)
+    loss.total.backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(state.model.parameters(), recipe.grad_clip)
+    state.optimizer.step()
+    state.scheduler.step()
+    ema_update(state.ema, state.model, recipe.ema_decay)
+    state.step += 1
+    return {"loss": loss.total.item(), "flow": loss.flow.item(), "temp": loss.temp.item()}, float(grad_norm)
 
 
 def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
@@ -221,6 +349,9 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
           resume: bool = False, progress: bool = True, device: str = "cpu", stop_at_step: int | None = None,
           time_limit_s: float | None = None, log: Callable[[str], None] | None = None) -> TrainResult:
     """Train SGDiT on the ``train`` split of a beat2g1 dataset and write checkpoints to ``out_dir``.
+
+    Steps: :func:`prepare_training`, :func:`new_state` (or :func:`resume_state`), then :func:`train_step` until the
+    recipe's ``steps``, every ``val_every`` steps the EMA validation loss and :func:`save_state_files`.
 
     Args:
         dataset_dir: the dataset folder (``manifest.json`` + shards).
@@ -233,7 +364,8 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
             are computed once per clip and encoder; None computes them in memory for this run only.
         resume: continue from ``out_dir/last.safetensors`` (weights, EMA, optimizer, scheduler, RNG, step); the
             config and recipe must match the stored ones except ``steps``.
-        progress: show a progress bar with the losses.
+        progress: show progress with the losses (:class:`beat2g1.progress.Progress`: a bar on a terminal, a line
+            now and then in a log).
         device: torch device (``"cpu"`` or ``"cuda"``).
         stop_at_step: end this call (validating and checkpointing) once this step is reached, without changing
             the schedule: ``resume`` later continues exactly as an uninterrupted run would.
@@ -241,133 +373,63 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         log: receives one-line messages (default: print unless ``progress`` is False).
 
     Raises:
-        ValueError: a dataset without a train split or norm stats, or a resume that does not match.
-        FileNotFoundError: ``resume`` without a previous checkpoint.
+        DatasetError: a dataset without a train split or norm stats.
+        ConfigurationError: a resume that does not match.
+        CheckpointError: ``resume`` without a previous checkpoint.
     """
     start_time = time.perf_counter()
     say = log if log is not None else (print if progress else (lambda _msg: None))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    dataset: Dataset = open_dataset(dataset_dir)
-    if dataset.norm_stats is None:
-        raise ValueError(f"{dataset_dir}: manifest has no norm_stats (no training split); cannot normalise motion")
-    manifest_sha = dataset.manifest_sha256
-    recipe = recipe_preset(recipe) if isinstance(recipe, str) else recipe
-    encoders = encoders if encoders is not None else make_encoders()
-    config = model_preset(config) if isinstance(config, str) else config
-    config = replace(config, audio_dim=encoders.audio_spec.dim, text_dim=encoders.text_spec.dim)
-    if recipe.max_frames > config.max_frames:
-        raise ValueError(f"recipe max_frames {recipe.max_frames} exceeds the model's positional embedding "
-                         f"({config.max_frames} frames)")
-    device_ = torch.device(device)
-
-    train_split = dataset.split("train")
-    kept_ids, held_ids = holdout_split(train_split.clip_ids, recipe.holdout_every)
-    source = condition_source(encoders, cache_dir)
-    say(f"SGDiT: preparing conditions for {len(train_split)} training clips ({len(held_ids)} held out for "
-        f"validation) with {encoders.audio_spec.name} + {encoders.text_spec.name}")
-    examples: dict[str, Example] = {}
-    for clip in train_split:
-        examples[clip.clip_id] = clip_example(clip, source(clip), dataset.norm_stats)
-    train_examples = [examples[i] for i in kept_ids]
-    held_examples = [examples[i] for i in held_ids]
-
-    torch.manual_seed(recipe.seed)
-    model = SGDiT(config).to(device_)
-    ema = copy.deepcopy(model).requires_grad_(False)
-    optimizer = torch.optim.AdamW(model.parameters(), lr=recipe.lr, betas=recipe.betas,
-                                  weight_decay=recipe.weight_decay)
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: cosine_factor(s, recipe.steps))
-    rng = np.random.default_rng(recipe.seed)
-    generator = torch.Generator().manual_seed(recipe.seed)
-    step, best_val = 0, None
-    last_path, best_path = out / LAST, out / BEST
+    data = prepare_training(dataset_dir, config, recipe, encoders, cache_dir, say)
+    config, recipe, device_ = data.config, data.recipe, torch.device(device)
+    state = new_state(data, device_)
     if resume:
-        meta = read_meta(last_path)
-        _check_resume(meta, config, recipe, manifest_sha, encoders, last_path)
-        model.load_state_dict(read_weights(last_path, "model"))
-        ema.load_state_dict(read_weights(last_path, "ema"))
-        state = load_state(state_path(last_path))
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        rng.bit_generator.state = json.loads(state["numpy_rng"])
-        generator.set_state(state["torch_rng"])
-        step, best_val = meta.step, meta.best_val_loss
-        say(f"SGDiT: resumed at step {step} from {last_path}")
-    history = _read_history(out / HISTORY, step)
-    say(f"SGDiT: {count_parameters(model):,} parameters ({config.num_blocks} blocks, d={config.dim}); "
+        resume_state(state, data, out / LAST)
+        say(f"SGDiT: resumed at step {state.step} from {out / LAST}")
+    state.history = _read_history(out / HISTORY, state.step)
+    say(f"SGDiT: {count_parameters(state.model):,} parameters ({config.num_blocks} blocks, d={config.dim}); "
         f"recipe {recipe.name}: {recipe.steps} steps x batch {recipe.batch_size}, lr {recipe.lr:g}")
-
-    def checkpoint(losses: dict[str, float]) -> None:
-        nonlocal best_val
-        val = losses.get("val_loss")
-        improved = val is not None and (best_val is None or val < best_val)
-        if improved:
-            best_val = val
-        meta = CheckpointMeta(config, recipe, encoders.audio_spec, encoders.text_spec, manifest_sha,
-                              dataset.norm_stats, step, losses, best_val, held_ids)
-        if improved:
-            save_checkpoint(best_path, meta, ema.state_dict())
-        save_checkpoint(last_path, meta, ema.state_dict(), model.state_dict())
-        save_state(state_path(last_path), {
-            "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-            "numpy_rng": json.dumps(rng.bit_generator.state), "torch_rng": generator.get_state(), "step": step})
-        _write_history(out / HISTORY, history)
-
-    from tqdm.auto import tqdm
-
-    bar = tqdm(total=recipe.steps, initial=step, disable=not progress, desc="SGDiT train", unit="step",
-               dynamic_ncols=True)
-    sums = {"loss": 0.0, "flow": 0.0, "temp": 0.0}
-    count = 0
-    model.train()
+    sums, count = dict.fromkeys(("loss", "flow", "temp"), 0.0), 0
+    state.model.train()
     loop_start = time.perf_counter()
-    while step < recipe.steps:
-        picks = rng.integers(0, len(train_examples), size=recipe.batch_size)
-        crops = [train_examples[i].random_crop(recipe.max_frames, rng) for i in picks]
-        loss = batch_loss(model, crops, generator, recipe.lambda_temp, recipe.cond_dropout, device_)
-        optimizer.zero_grad(set_to_none=True)
-        loss.total.backward()
-        grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), recipe.grad_clip)
-        optimizer.step()
-        scheduler.step()
-        ema_update(ema, model, recipe.ema_decay)
-        step += 1
-        count += 1
-        values = {"loss": loss.total.item(), "flow": loss.flow.item(), "temp": loss.temp.item()}
-        for name, value in values.items():
-            sums[name] += value
-        bar.update(1)
-        bar.set_postfix(**{name: f"{value:.4f}" for name, value in values.items()},
-                        val="-" if best_val is None else f"{best_val:.4f}")
-        stopping = (stop_at_step is not None and step >= stop_at_step) or (
-            time_limit_s is not None and time.perf_counter() - loop_start >= time_limit_s)
-        if step % recipe.val_every == 0 or step == recipe.steps or stopping:
-            row: dict[str, Any] = {name: value / count for name, value in sums.items()}
-            row.update(step=step, lr=optimizer.param_groups[0]["lr"], grad_norm=float(grad_norm),
-                       seconds=time.perf_counter() - start_time, train_seconds=time.perf_counter() - loop_start)
-            if held_examples:
-                row["val_loss"] = validation_loss(ema, held_examples, recipe, device_)
-            history.append(row)
-            checkpoint({k: float(v) for k, v in row.items() if k in ("loss", "flow", "temp", "val_loss")})
-            val_text = f", EMA val {row['val_loss']:.4f}" if "val_loss" in row else ""
-            message = (f"step {step}: loss {row['loss']:.4f} (flow {row['flow']:.4f}, temp {row['temp']:.4f})"
-                       f"{val_text}")
-            if progress:
-                bar.write(message)
-            else:
-                say(message)
-            sums = dict.fromkeys(sums, 0.0)
-            count = 0
-        if stopping:
-            break
-    bar.close()
-    if not last_path.is_file():  # resumed at (or past) the final step: still leave a checkpoint
-        checkpoint({})
-    return TrainResult(out, last_path, best_path if best_path.is_file() else None, step, best_val, tuple(history),
-                       time.perf_counter() - start_time)
+    with Progress("SGDiT train", recipe.steps, initial=state.step, unit="steps", enabled=progress) as bar:
+        while state.step < recipe.steps:
+            values, grad_norm = train_step(state, data, device_)
+            count += 1
+            for name, value in values.items():
+                sums[name] += value
+            bar.advance(**{name: f"{value:.4f}" for name, value in values.items()},
+                        val="-" if state.best_val is None else f"{state.best_val:.4f}")
+            stopping = (stop_at_step is not None and state.step >= stop_at_step) or (
+                time_limit_s is not None and time.perf_counter() - loop_start >= time_limit_s)
+            if state.step % recipe.val_every == 0 or state.step == recipe.steps or stopping:
+                row: dict[str, Any] = {name: value / count for name, value in sums.items()}
+                row.update(step=state.step, lr=state.optimizer.param_groups[0]["lr"], grad_norm=grad_norm,
+                           seconds=time.perf_counter() - start_time, train_seconds=time.perf_counter() - loop_start)
+                if data.held:
+                    row["val_loss"] = validation_loss(state.ema, data.held, recipe, device_)
+                state.history.append(row)
+                save_state_files(state, data, out, {k: float(v) for k, v in row.items()
+                                                    if k in ("loss", "flow", "temp", "val_loss")})
+                val_text = f", EMA val {row['val_loss']:.4f}" if "val_loss" in row else ""
+                message = (f"step {state.step}: loss {row['loss']:.4f} (flow {row['flow']:.4f}, temp "
+                           f"{row['temp']:.4f}){val_text}")
+                if progress:
+                    bar.write(message)
+                else:
+                    say(message)
+                sums, count = dict.fromkeys(sums, 0.0), 0
+            if stopping:
+                break
+    if not (out / LAST).is_file():  # resumed at (or past) the final step: still leave a checkpoint
+        save_state_files(state, data, out, {})
+    best = out / BEST
+    return TrainResult(out, out / LAST, best if best.is_file() else None, state.step, state.best_val,
+                       tuple(state.history), time.perf_counter() - start_time)
 
 
-__all__ = ["BEST", "HISTORY", "LAST", "Encoders", "TrainResult", "clip_example", "condition_source",
-           "cosine_factor", "custom_encoders", "ema_update", "holdout_split", "make_encoders", "train",
+__all__ = ["BEST", "HISTORY", "LAST", "Encoders", "TrainResult", "TrainingData", "TrainingState", "clip_example",
+           "condition_source", "cosine_factor", "custom_encoders", "ema_update", "holdout_split", "make_encoders",
+           "new_state", "prepare_training", "resume_state", "save_state_files", "train", "train_step",
            "validation_loss"]
