@@ -8,7 +8,8 @@ removed.  Comments, docstrings, blank lines and formatting therefore never re-ru
 name or statement always does.
 
 The import closure is read statically (:mod:`ast`, nothing is executed): from each root module, every
-``import X`` / ``from X import Y`` whose top-level package is first-party (:data:`FIRST_PARTY`) is followed:
+``import X`` / ``from X import Y`` whose top-level package is first-party (:data:`FIRST_PARTY`, and the root's own
+package: a source or filter kept outside this repository is fingerprinted with its package) is followed:
 ``from X import Y`` follows ``X.Y`` when that is a module and ``X`` when some ``Y`` is not a module (a function,
 a class, a constant defined in or re-exported by ``X``).  Imports under ``if TYPE_CHECKING:`` and inside functions
 are followed too (a harmless over-approximation).  A package's ``__init__`` is part of the closure only when a name
@@ -191,8 +192,3 @@ def code_of(*modules: str, closure: bool = True) -> Code:
     for name, path in sorted(files.items()):
         code = code | _file_code(name, path)
     return code
-
-
-def code_fingerprint(*modules: str, closure: bool = True) -> str:
-    """The fingerprint of :func:`code_of`: what a stage's key holds of the code that computes it."""
-    return code_of(*modules, closure=closure).fingerprint

@@ -58,33 +58,22 @@ class _Lines:
         self.stream.flush()
 
 
-class Progress:
-    """Progress of one loop of ``total`` steps (None: unknown); a context manager.
+class _Display:
+    """What :class:`Progress` and :class:`StageProgress` share: a context manager that starts a rich display on a
+    terminal (:meth:`_start_bar`) and plain lines anywhere else (:meth:`_line`, once at the start and at the end)."""
 
-    ``advance(n, **fields)`` counts steps and shows ``fields`` (e.g. losses) beside the count; ``write(message)``
-    prints a line above a bar (or into the log).  ``enabled=False`` shows nothing at all.
-    """
-
-    def __init__(self, description: str, total: int | None = None, *, initial: int = 0, unit: str = "",
-                 enabled: bool = True, stream: IO[str] | None = None):
-        self.description, self.total, self.done, self.unit = description, total, initial, unit
+    def __init__(self, enabled: bool, stream: IO[str] | None):
         self.enabled, self.stream = enabled, _stream(stream)
-        self.fields: dict[str, object] = {}
-        self._bar = self._task = self._lines = None
+        self._bar = self._lines = None
 
-    def __enter__(self) -> Progress:
+    def __enter__(self):
         if not self.enabled:
             return self
         if on_terminal(self.stream):
             from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-            from rich.progress import Progress as RichProgress
 
-            self._bar = RichProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                     TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.fields[info]}"),
-                                     console=Console(file=self.stream))
+            self._bar = self._start_bar(Console(file=self.stream))
             self._bar.start()
-            self._task = self._bar.add_task(self.description, total=self.total, completed=self.done, info="")
         else:
             self._lines = _Lines(self.stream)
             self._line(force=True)
@@ -95,6 +84,36 @@ class Progress:
             self._bar.stop()
         elif self._lines is not None:
             self._line(force=True)
+
+    def _start_bar(self, console):
+        raise NotImplementedError
+
+    def _line(self, force: bool = False) -> None:
+        raise NotImplementedError
+
+
+class Progress(_Display):
+    """Progress of one loop of ``total`` steps (None: unknown); a context manager.
+
+    ``advance(n, **fields)`` counts steps and shows ``fields`` (e.g. losses) beside the count; ``write(message)``
+    prints a line above a bar (or into the log).  ``enabled=False`` shows nothing at all.
+    """
+
+    def __init__(self, description: str, total: int | None = None, *, initial: int = 0, unit: str = "",
+                 enabled: bool = True, stream: IO[str] | None = None):
+        super().__init__(enabled, stream)
+        self.description, self.total, self.done, self.unit = description, total, initial, unit
+        self.fields: dict[str, object] = {}
+        self._task = None
+
+    def _start_bar(self, console):
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import Progress as RichProgress
+
+        bar = RichProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                           TimeRemainingColumn(), TextColumn("{task.fields[info]}"), console=console)
+        self._task = bar.add_task(self.description, total=self.total, completed=self.done, info="")
+        return bar
 
     def _fraction(self) -> float | None:
         return self.done / self.total if self.total else None
@@ -137,7 +156,7 @@ def track(items: Iterable[T], description: str, *, total: int | None = None, ena
             bar.advance()
 
 
-class StageProgress:
+class StageProgress(_Display):
     """Progress of several named counters that advance together (the build's stages); a context manager.
 
     ``advance(name, n, grow=True)`` adds ``n`` to a counter whose total is only known as work is found (a take's
@@ -146,32 +165,18 @@ class StageProgress:
 
     def __init__(self, names: Sequence[str], totals: Mapping[str, int], *, enabled: bool = True,
                  stream: IO[str] | None = None):
-        self.names, self.enabled, self.stream = tuple(names), enabled, _stream(stream)
+        super().__init__(enabled, stream)
+        self.names = tuple(names)
         self.done = dict.fromkeys(self.names, 0)
         self.totals = {name: int(totals.get(name, 0)) for name in self.names}
-        self._bar = self._lines = None
         self._tasks: dict[str, object] = {}
 
-    def __enter__(self) -> StageProgress:
-        if not self.enabled:
-            return self
-        if on_terminal(self.stream):
-            from rich.console import Console
-            from rich.progress import Progress as RichProgress
+    def _start_bar(self, console):
+        from rich.progress import Progress as RichProgress
 
-            self._bar = RichProgress(console=Console(file=self.stream))
-            self._bar.start()
-            self._tasks = {name: self._bar.add_task(name, total=self.totals[name]) for name in self.names}
-        else:
-            self._lines = _Lines(self.stream)
-            self._line(force=True)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-        elif self._lines is not None:
-            self._line(force=True)
+        bar = RichProgress(console=console)
+        self._tasks = {name: bar.add_task(name, total=self.totals[name]) for name in self.names}
+        return bar
 
     def _line(self, force: bool = False) -> None:
         first = self.names[0]

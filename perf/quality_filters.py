@@ -91,15 +91,15 @@ def throughput(robot, config, groups, repeats: int) -> dict[str, float]:
 def sample_motions() -> dict[str, list[RobotMotion]]:
     """Every clip of the sample corpus, segmented and retargeted with the default preset (not timed)."""
     from beat2g1.retarget import default_config
-    from beat2g1.retarget.run import retarget_folder
+    from beat2g1.retarget.run import SegmentedClips, retarget_clips
     from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
     from beat2g1.segment import segment_corpus
 
     with tempfile.TemporaryDirectory() as tmp:
         root = write_sample_corpus(Path(tmp) / "sample")
         segment_corpus(root, Path(tmp) / "seg", progress=False)
-        retarget_folder(Path(tmp) / "seg" / "clips", Path(tmp) / "g1", Path(tmp) / "sample" / BODY_MODEL_FILE,
-                        default_config(), progress=False)
+        retarget_clips(SegmentedClips(Path(tmp) / "seg" / "clips"), Path(tmp) / "g1",
+                       Path(tmp) / "sample" / BODY_MODEL_FILE, default_config(), progress=False)
         clips = []
         for path in sorted((Path(tmp) / "g1" / "clips").glob("*.npz")):
             with np.load(path) as data:

@@ -255,8 +255,15 @@ def write_manifest(out_dir: str | os.PathLike[str], manifest: Manifest) -> Path:
 
 
 def manifest_sha256(out_dir: str | os.PathLike[str]) -> str:
-    """sha256 (hex) of a dataset's ``manifest.json``: names that exact dataset in encoders, checkpoints, results."""
-    return file_sha256(Path(out_dir) / MANIFEST_NAME)
+    """sha256 (hex) of a dataset's ``manifest.json``: names that exact dataset in encoders, checkpoints, results.
+
+    Raises:
+        DatasetError: ``out_dir`` holds no manifest (it is not a dataset folder).
+    """
+    path = Path(out_dir) / MANIFEST_NAME
+    if not path.is_file():
+        raise DatasetError(f"{path}: no dataset manifest; is {out_dir} a folder written by `beat2g1 build`?")
+    return file_sha256(path)
 
 
 def load_manifest(out_dir: str | os.PathLike[str]) -> Manifest:

@@ -45,8 +45,9 @@ def statistics(clip, section):
 FILTER = Filter(
     name="toy",
     statistics=statistics,
-    parameters=(Parameter("scale", 2.0, "1", why="twice the frames"),),
-    rules=(Rule("scaled_frames", {threshold}, "frames", "too many scaled frames", why="a toy bound"),),
+    parameters=(Parameter(key="scale", default=2.0, unit="1", why="twice the frames"),),
+    rules=(Rule(key="scaled_frames", default={threshold}, unit="frames", meaning="too many scaled frames",
+                why="a toy bound"),),
 )
 '''
 

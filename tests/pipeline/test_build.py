@@ -29,7 +29,7 @@ from beat2g1.pipeline import (
     speaker_order,
     stages,
 )
-from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+from beat2g1.sample import BODY_MODEL_FILE
 from filters import load_config
 from tests.pipeline.helpers import digests
 
@@ -38,9 +38,9 @@ CONFIG = BuildConfig(split=SplitConfig(held_out=("2_bram",)))
 
 
 @pytest.fixture(scope="module")
-def corpus(tmp_path_factory):
+def corpus(tmp_path_factory, sample_corpus):
     """A small BEAT2 tree: three takes of the sample corpus, and the stand-in body model."""
-    sample = write_sample_corpus(tmp_path_factory.mktemp("sample"))
+    sample = sample_corpus[1]
     root = tmp_path_factory.mktemp("small") / "beat_english_v2.0.0"
     for folder, suffix in (("smplxflame_30", ".npz"), ("wave16k", ".wav"), ("textgrid", ".TextGrid")):
         (root / folder).mkdir(parents=True)
@@ -138,10 +138,10 @@ def test_ray_executor_gives_the_same_shards(corpus, reference, tmp_path):
     assert digests(tmp_path) == digests(reference[0])
 
 
-def test_split_rules(tmp_path):
+def test_split_rules(sample_corpus):
     from beat2g1.beat2 import discover
 
-    root = write_sample_corpus(tmp_path)
+    root = sample_corpus[1]
     corpus, source = discover(root), Beat2Source(root)
     takes = source.discover().takes
     splits, info = SplitConfig().assign(takes, source)
@@ -299,7 +299,7 @@ def test_a_library_version_is_in_the_keys_of_the_stages_that_run_it(corpus, refe
 
     root, body = corpus
     out, report = reference
-    assert dry_run(Beat2Source(root), out, str(body), CONFIG)[-1].startswith("summary: segment cached 2, segment run 1")
+    assert f"retarget cached {report.clips}, segment cached 2" in dry_run(Beat2Source(root), out, str(body), CONFIG)[-1]
     installed = dependencies._distributions()
     mink = installed["mink"]
 
