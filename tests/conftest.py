@@ -23,6 +23,16 @@ def random_motion(robot: G1, frames: int, seed: int = 0) -> tuple[np.ndarray, np
 
 
 @pytest.fixture(scope="session")
+def sample_corpus(tmp_path_factory):
+    """``(out, root)``: the sample corpus (``write_sample_corpus``) and its BEAT2 language folder, written once per
+    session; tests read it and never write into it."""
+    from beat2g1.sample import write_sample_corpus
+
+    out = tmp_path_factory.mktemp("sample")
+    return out, write_sample_corpus(out)
+
+
+@pytest.fixture(scope="session")
 def demo_run(tmp_path_factory):
     """The demo's dataset part (sample -> segment -> retarget -> filter -> ablate), run once per test session."""
     from beat2g1.demo import run_demo
@@ -37,5 +47,6 @@ def demo_benchmark(demo_run):
     from beat2g1.demo import BenchmarkDemoConfig, run_benchmark_demo
 
     out = demo_run[0] / "benchmark"
-    config = BenchmarkDemoConfig(fgd_epochs=2, sgdit_steps=20, previews=1)
+    # Test size: 2 SGDiT samples per input (MM needs 20; no test reads the SGDiT rows' MM, the reference rows keep it).
+    config = BenchmarkDemoConfig(fgd_epochs=2, sgdit_steps=20, sgdit_samples=2, previews=1)
     return out, run_benchmark_demo(out, demo_run[0] / "dataset", config, progress=False)

@@ -35,11 +35,24 @@ def test_missing_asset_is_a_clean_error(tmp_path, capsys):
     assert INSTALL_COMMAND in capsys.readouterr().err
 
 
-def test_sample_then_segment(tmp_path, capsys):
-    assert main(["sample", "--out", str(tmp_path / "sample")]) == 0
-    assert "2_bram_0_2_2" in capsys.readouterr().out
-    assert main(["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]) == 0
-    out = capsys.readouterr().out
+@pytest.fixture(scope="module")
+def segmented(tmp_path_factory):
+    """``beat2g1 sample`` then ``beat2g1 segment`` into one folder, with what each printed."""
+    import contextlib
+    import io
+
+    tmp_path, printed = tmp_path_factory.mktemp("cli"), []
+    for command in (["sample", "--out", str(tmp_path / "sample")],
+                    ["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]):
+        with contextlib.redirect_stdout(io.StringIO()) as out:
+            assert main(command) == 0
+        printed.append(out.getvalue())
+    return tmp_path, printed
+
+
+def test_sample_then_segment(segmented):
+    tmp_path, (sampled, out) = segmented
+    assert "2_bram_0_2_2" in sampled
     assert "quarantined 1_ada_0_3_3: MotionFileError" in out and "segmentation" in out
     report = json.loads((tmp_path / "seg" / "segment_report.json").read_text())
     assert report["segment_config"]["max_clip_frames"] == 600
@@ -48,19 +61,18 @@ def test_sample_then_segment(tmp_path, capsys):
     assert sum(bool(t["error"]) for t in report["takes"]) == 3
 
 
-def test_retarget_a_few_clips(tmp_path, capsys):
+def test_retarget_a_few_clips(segmented, tmp_path, capsys):
     import shutil
 
-    assert main(["sample", "--out", str(tmp_path / "sample")]) == 0
-    assert main(["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]) == 0
+    cli, _ = segmented
     few = tmp_path / "few"
     few.mkdir()
-    for path in sorted((tmp_path / "seg" / "clips").glob("2_bram_0_1_1-*"))[:6]:
+    for path in sorted((cli / "seg" / "clips").glob("2_bram_0_1_1-*"))[:6]:
         shutil.copy(path, few)
     (few / "broken-000000.json").write_text("{}")
     capsys.readouterr()
     assert main(["retarget", "--clips", str(few), "--out", str(tmp_path / "g1"), "--body-model",
-                 str(tmp_path / "sample" / "standin_body_model.npz"), "--quiet"]) == 0
+                 str(cli / "sample" / "standin_body_model.npz"), "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "retargeting (default)" in out and "quarantined broken-000000" in out
     report = json.loads((tmp_path / "g1" / "retarget_report.json").read_text())
@@ -112,11 +124,11 @@ def test_every_package_runs_as_a_module(package):
 # Shared inputs (beat2g1.inputs): checked once before any work; a problem is exit 2 with one message naming the
 # flag, the file and the fix, and nothing is written (no OUT, no cache).
 @pytest.fixture(scope="module")
-def sample(tmp_path_factory):
+def sample(sample_corpus):
     """The sample corpus's language folder, its stand-in body model and one of its BEAT2 motion files."""
-    from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+    from beat2g1.sample import BODY_MODEL_FILE
 
-    root = write_sample_corpus(tmp_path_factory.mktemp("sample"))
+    root = sample_corpus[1]
     return root, root.parent / BODY_MODEL_FILE, sorted((root / "smplxflame_30").glob("*.npz"))[0]
 
 

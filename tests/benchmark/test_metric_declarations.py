@@ -19,7 +19,6 @@ from benchmark.scoring import (
     PerClipPlot,
     ScoreConfig,
     WeightedMean,
-    prepare_reference,
     register_metric,
     results_table,
     score_to_file,
@@ -40,11 +39,6 @@ def _root_height(clip) -> dict[str, float]:
 TOY = Metric(key="root_height", label="Root z", group="robot", direction="higher", unit="m", decimals=3,
              since=BENCHMARK_VERSION, description="frame-weighted mean base height (m)",
              aggregate=WeightedMean(value="root_height", weight="frames"), per_clip=_root_height)
-
-
-@pytest.fixture(scope="module")
-def reference(dataset):
-    return prepare_reference(dataset, FAST)
 
 
 @pytest.fixture

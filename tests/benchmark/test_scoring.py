@@ -60,11 +60,6 @@ class WindowStatistics:
 FAST = ScoreConfig(bootstrap_resamples=200, fgd_subset_repeats=20)
 
 
-@pytest.fixture(scope="module")
-def reference(dataset):
-    return prepare_reference(dataset, FAST)
-
-
 # --- intervals ---------------------------------------------------------------------------------------------
 
 def test_cluster_weights_draw_whole_clusters():

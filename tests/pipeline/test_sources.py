@@ -13,7 +13,7 @@ from beat2g1.pipeline import BuildConfig, SplitConfig, build, dry_run, make_job,
 from beat2g1.pipeline.source import Source
 from beat2g1.quarantine import NUMERIC_FAILURES, QUARANTINED
 from beat2g1.retarget import RetargetConfig
-from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+from beat2g1.sample import BODY_MODEL_FILE
 from beat2g1.segment import SegmentConfig
 from beat2g1.smplx import ParamsFileError
 from filters import load_config
@@ -22,9 +22,9 @@ from tests.pipeline.toy_source import ToySource
 
 
 @pytest.fixture(scope="module")
-def toy(tmp_path_factory):
+def toy(tmp_path_factory, sample_corpus):
     """Three toy takes (two speakers) from sample motions, a misnamed file, and the stand-in body model."""
-    sample = write_sample_corpus(tmp_path_factory.mktemp("sample"))
+    sample = sample_corpus[1]
     root = tmp_path_factory.mktemp("toy")
     for take, name in (("1_ada_0_1_1", "ada__one"), ("1_ada_0_2_2", "ada__two"), ("2_bram_0_73_73", "bram__one")):
         motion = sample / "smplxflame_30" / f"{take}.npz"

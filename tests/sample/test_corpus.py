@@ -28,9 +28,8 @@ ANKLES, TOES = [J["left_ankle"], J["right_ankle"]], [J["left_foot"], J["right_fo
 
 
 @pytest.fixture(scope="module")
-def sample(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sample")
-    root = write_sample_corpus(out)
+def sample(sample_corpus):
+    out, root = sample_corpus
     return out, root, discover(root)
 
 
