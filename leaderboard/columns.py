@@ -51,13 +51,15 @@ def _pinned(entry: dict[str, Any]) -> dict[str, Any]:
 
 @cache
 def declared_columns() -> tuple[Column, ...]:
-    """The schema's declared metrics, in table order."""
+    """The schema's declared metrics, in table order, each group's together in the order of the groups (a metric
+    declared later joins its group's columns: a table never shows one group twice)."""
     columns = []
     for key, entry in result_schema()["properties"]["metrics"]["properties"].items():
         pinned = _pinned(entry)
         columns.append(Column(key, pinned["label"], pinned["group"], pinned["direction"], pinned["unit"],
                               int(entry["x-decimals"])))
-    return tuple(columns)
+    order = list(group_titles())
+    return tuple(sorted(columns, key=lambda c: order.index(c.group) if c.group in order else len(order)))
 
 
 @cache

@@ -14,6 +14,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
+from beat2g1.errors import ConfigurationError
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -51,7 +53,7 @@ class RayCluster:
         try:
             import ray
         except ImportError as error:
-            raise RuntimeError("the Ray executor needs Ray: pip install 'beat2g1[ray]'") from error
+            raise ConfigurationError("the Ray executor needs Ray: pip install 'beat2g1[ray]'") from error
         if not ray.is_initialized():
             ray.init(address=self.address, include_dashboard=False, log_to_driver=False, configure_logging=False)
         remote = ray.remote(_apply)
@@ -77,10 +79,10 @@ def make_executor(name: str, workers: int, address: str | None = None) -> Execut
     """The executor called ``name`` with these options.
 
     Raises:
-        ValueError: no executor has that name (lists the known ones).
+        ConfigurationError: no executor has that name (lists the known ones).
     """
     try:
         factory = EXECUTORS[name]
     except KeyError:
-        raise ValueError(f"executor {name!r}: expected one of {', '.join(EXECUTORS)}") from None
+        raise ConfigurationError(f"executor {name!r}: expected one of {', '.join(EXECUTORS)}") from None
     return factory(workers, address)

@@ -81,7 +81,7 @@ class Job:
         keys of the earlier stages (``keys``)."""
         return stage_key(stage.name, self.identities[stage.name], stage.config(self), *stage.inputs(self, item, keys))
 
-    def body_model_of_worker(self):
+    def worker_body_model(self):
         """The build's SMPL-X body model, loaded once per process (the one the retargeter uses)."""
         return worker_retargeter(self.body_model, self.retarget).body_model
 
@@ -121,7 +121,7 @@ class Stage:
 
 
 def _segment(job: Job, take: Take, entries: Mapping[str, Path], folder: Path) -> None:
-    job.source.segment(take, job.segment, folder, job.body_model_of_worker)
+    job.source.segment(take, job.segment, folder, job.worker_body_model)
 
 
 def _retarget(job: Job, clip_id: str, entries: Mapping[str, Path], folder: Path) -> Quarantined | None:

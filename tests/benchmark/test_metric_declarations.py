@@ -59,8 +59,10 @@ def test_checked_in_schema_is_generated_from_the_declarations():
 def test_leaderboard_columns_are_the_declarations():
     from leaderboard.columns import column_groups, declared_columns
 
+    groups = [g.key for g in METRIC_SET.groups]
+    in_groups = sorted(METRIC_SET, key=lambda m: groups.index(m.group))  # table order, each group's together
     assert [(c.key, c.label, c.group, c.direction, c.unit, c.decimals) for c in declared_columns()] == [
-        (m.key, m.label, m.group, m.direction, m.unit, m.decimals) for m in METRIC_SET]
+        (m.key, m.label, m.group, m.direction, m.unit, m.decimals) for m in in_groups]
     assert [(g.key, g.title) for g in column_groups(declared_columns())] == [
         (g.key, g.title) for g in METRIC_SET.groups]
     units = {c.key: c.unit for c in declared_columns()}
