@@ -3,7 +3,7 @@ import json
 import cv2
 import pytest
 
-from beat2g1.cli import build_parser, main
+from beat2g1.cli import COMMANDS, build_parser, main
 from beat2g1.robot import INSTALL_COMMAND
 
 
@@ -100,10 +100,8 @@ def test_sample_body_model_only(tmp_path, capsys):
     assert (tmp_path / "m.npz").is_file() and "NOT SMPL-X" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"], ["retarget"], ["filter"],
-                                     ["ablate"], ["verify"], ["build"], ["validate"], ["timed-run"],
-                                     ["score"], ["baselines"], ["fgd-train"], ["sgdit"], ["sgdit", "train"],
-                                     ["sgdit", "predict"], ["leaderboard"], ["leaderboard", "build"]])
+@pytest.mark.parametrize("command", [[], *([command.name] for command in COMMANDS), ["sgdit", "train"],
+                                     ["sgdit", "predict"], ["leaderboard", "build"]])
 def test_help_on_every_subcommand(command, capsys):
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args([*command, "--help"])

@@ -245,7 +245,7 @@ def test_executors_share_one_interface_and_a_third_is_one_class(corpus, referenc
 
     root, body = corpus
     assert list(LocalPool(2).map(abs, [-1, -2])) in ([1, 2], [2, 1]) and list(LocalPool(1).map(abs, [-3])) == [3]
-    with pytest.raises(ValueError, match="executor 'spark': expected one of local, ray"):
+    with pytest.raises(ConfigurationError, match=f"executor 'spark': expected one of {', '.join(EXECUTORS)}$"):
         make_executor("spark", 1)
     monkeypatch.setitem(EXECUTORS, "reversed", Reversed)
     shutil.copytree(reference[0] / "cache", tmp_path / "cache")
