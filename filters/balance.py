@@ -55,20 +55,21 @@ FILTER = Filter(
     name="balance",
     statistics=statistics,
     parameters=(
-        Parameter("window_frames", _DEFAULT.window_frames, "frames", minimum=3,
+        Parameter(key="window_frames", default=_DEFAULT.window_frames, unit="frames", minimum=3,
                   why="Savitzky-Golay window of the velocity/acceleration differences: 7 frames (0.23 s) with "
                       "order 3 passes gestures (< 3 Hz) and cuts at 4.8 Hz the 30 fps noise a second "
                       "difference amplifies ~900x"),
-        Parameter("polynomial_order", _DEFAULT.polynomial_order, "", minimum=2,
+        Parameter(key="polynomial_order", default=_DEFAULT.polynomial_order, unit="", minimum=2,
                   why="cubic fit: exact for constant-jerk motion, so accelerations are unbiased"),
     ),
     rules=(
-        Rule("com_outside_share", 0.8, "1", "the centre of mass is outside the feet for too long (a sustained lean)",
+        Rule(key="com_outside_share", default=0.8, unit="1",
+             meaning="the centre of mass is outside the feet for too long (a sustained lean)",
              why="a speaker who steps has its CoM outside the single-support foot: the real BEAT2 take's speaker's "
                  "own CoM (de Leva segment masses on its SMPL-X joints, beat2g1.smplx.balance) leaves its own feet "
                  "on 0-65 % of the frames of its 6 clips (4 over 0.15), the G1 retargeted from it 0-59 %; the "
                  "sample's sustained_lean take measures 0.92-1"),
-        Rule("zmp_outside_share", 0.8, "1", "the ZMP is outside the support polygon too often",
+        Rule(key="zmp_outside_share", default=0.8, unit="1", meaning="the ZMP is outside the support polygon too often",
              why="the same speaker's own ZMP (segment point masses) leaves its own feet on 0-56 % of the frames of "
                  "its 6 clips (3 over 0.2), the G1 retargeted from it 3-53 %; the sustained_lean take 0.90-1"),
     ),

@@ -3,7 +3,8 @@ import json
 import cv2
 import pytest
 
-from beat2g1.cli import build_parser, main
+from beat2g1.cli import COMMANDS, build_parser, main
+from beat2g1.robot import INSTALL_COMMAND
 
 
 def test_demo_outputs(demo_run, robot):
@@ -31,14 +32,27 @@ def test_robot_prints_hash_and_joints(robot, capsys):
 
 def test_missing_asset_is_a_clean_error(tmp_path, capsys):
     assert main(["robot", "--mjcf", str(tmp_path / "missing.xml")]) == 2
-    assert "pip install --no-deps mjlab==1.6.0" in capsys.readouterr().err
+    assert INSTALL_COMMAND in capsys.readouterr().err
 
 
-def test_sample_then_segment(tmp_path, capsys):
-    assert main(["sample", "--out", str(tmp_path / "sample")]) == 0
-    assert "2_bram_0_2_2" in capsys.readouterr().out
-    assert main(["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]) == 0
-    out = capsys.readouterr().out
+@pytest.fixture(scope="module")
+def segmented(tmp_path_factory):
+    """``beat2g1 sample`` then ``beat2g1 segment`` into one folder, with what each printed."""
+    import contextlib
+    import io
+
+    tmp_path, printed = tmp_path_factory.mktemp("cli"), []
+    for command in (["sample", "--out", str(tmp_path / "sample")],
+                    ["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]):
+        with contextlib.redirect_stdout(io.StringIO()) as out:
+            assert main(command) == 0
+        printed.append(out.getvalue())
+    return tmp_path, printed
+
+
+def test_sample_then_segment(segmented):
+    tmp_path, (sampled, out) = segmented
+    assert "2_bram_0_2_2" in sampled
     assert "quarantined 1_ada_0_3_3: MotionFileError" in out and "segmentation" in out
     report = json.loads((tmp_path / "seg" / "segment_report.json").read_text())
     assert report["segment_config"]["max_clip_frames"] == 600
@@ -47,19 +61,18 @@ def test_sample_then_segment(tmp_path, capsys):
     assert sum(bool(t["error"]) for t in report["takes"]) == 3
 
 
-def test_retarget_a_few_clips(tmp_path, capsys):
+def test_retarget_a_few_clips(segmented, tmp_path, capsys):
     import shutil
 
-    assert main(["sample", "--out", str(tmp_path / "sample")]) == 0
-    assert main(["segment", "--beat2", str(tmp_path / "sample"), "--out", str(tmp_path / "seg"), "--quiet"]) == 0
+    cli, _ = segmented
     few = tmp_path / "few"
     few.mkdir()
-    for path in sorted((tmp_path / "seg" / "clips").glob("2_bram_0_1_1-*"))[:6]:
+    for path in sorted((cli / "seg" / "clips").glob("2_bram_0_1_1-*"))[:6]:
         shutil.copy(path, few)
     (few / "broken-000000.json").write_text("{}")
     capsys.readouterr()
     assert main(["retarget", "--clips", str(few), "--out", str(tmp_path / "g1"), "--body-model",
-                 str(tmp_path / "sample" / "standin_body_model.npz"), "--quiet"]) == 0
+                 str(cli / "sample" / "standin_body_model.npz"), "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "retargeting (default)" in out and "quarantined broken-000000" in out
     report = json.loads((tmp_path / "g1" / "retarget_report.json").read_text())
@@ -87,10 +100,8 @@ def test_sample_body_model_only(tmp_path, capsys):
     assert (tmp_path / "m.npz").is_file() and "NOT SMPL-X" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["robot"], ["sample"], ["segment"], ["retarget"], ["filter"],
-                                     ["ablate"], ["verify"], ["build"], ["validate"], ["timed-run"],
-                                     ["score"], ["baselines"], ["fgd-train"], ["sgdit"], ["sgdit", "train"],
-                                     ["sgdit", "predict"], ["leaderboard"], ["leaderboard", "build"]])
+@pytest.mark.parametrize("command", [[], *([command.name] for command in COMMANDS), ["sgdit", "train"],
+                                     ["sgdit", "predict"], ["leaderboard", "build"]])
 def test_help_on_every_subcommand(command, capsys):
     with pytest.raises(SystemExit) as exit_:
         build_parser().parse_args([*command, "--help"])
@@ -111,11 +122,11 @@ def test_every_package_runs_as_a_module(package):
 # Shared inputs (beat2g1.inputs): checked once before any work; a problem is exit 2 with one message naming the
 # flag, the file and the fix, and nothing is written (no OUT, no cache).
 @pytest.fixture(scope="module")
-def sample(tmp_path_factory):
+def sample(sample_corpus):
     """The sample corpus's language folder, its stand-in body model and one of its BEAT2 motion files."""
-    from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+    from beat2g1.sample import BODY_MODEL_FILE
 
-    root = write_sample_corpus(tmp_path_factory.mktemp("sample"))
+    root = sample_corpus[1]
     return root, root.parent / BODY_MODEL_FILE, sorted((root / "smplxflame_30").glob("*.npz"))[0]
 
 
@@ -233,7 +244,7 @@ def test_missing_robot_asset_is_a_usage_error_before_any_work(sample, tmp_path, 
     out = tmp_path / "out"
     monkeypatch.setenv("BEAT2G1_G1_MJCF", str(tmp_path / "g1.xml"))
     usage_error(["build", "--beat2", root, "--out", out, "--body-model", body], capsys,
-                "$BEAT2G1_G1_MJCF", tmp_path / "g1.xml", "pip install --no-deps mjlab")
+                "$BEAT2G1_G1_MJCF", tmp_path / "g1.xml", INSTALL_COMMAND)
     assert not out.exists()
 
 

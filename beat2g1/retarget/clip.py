@@ -15,6 +15,7 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from beat2g1.beat2 import Beat2Motion
+from beat2g1.errors import ConfigurationError, NonFiniteError
 from beat2g1.motion import Canonicalization, RobotMotion, canonicalize
 from beat2g1.retarget.clearance import Clearance, ClearanceRows
 from beat2g1.retarget.config import ContactSpec, RetargetConfig, default_config
@@ -50,12 +51,9 @@ class RetargetResult:
     seconds: dict[str, float] = field(default_factory=dict, compare=False)
 
 
-class NonFiniteError(ValueError):
-    """A phase of the retargeting produced NaN or inf (from non-finite input, or a numerical failure); the message
-    names the phase and the first frames.  A per-clip failure: drivers quarantine the clip and go on."""
-
-
 def _finite(phase: str, *arrays: np.ndarray) -> None:
+    """A :class:`~beat2g1.errors.NonFiniteError` naming ``phase`` and the first frames where an array is not finite
+    (from non-finite input, or a numerical failure): drivers quarantine the clip and go on."""
     for array in arrays:
         bad = ~np.isfinite(array.reshape(len(array), -1)).all(axis=1)
         if bad.any():
@@ -93,8 +91,8 @@ class Retargeter:
             self.solver = IKSolver(ik_model(robot, config), config, robot.standing_qpos)
             return
         if config.contacts is None:
-            raise ValueError("RetargetConfig.contacts: the lean solve plans the feet from the subject's contacts; "
-                             "give it a ContactSpec (only the mink solve runs without one)")
+            raise ConfigurationError("RetargetConfig.contacts: the lean solve plans the feet from the subject's "
+                                     "contacts; give it a ContactSpec (only the mink solve runs without one)")
         model = hull_model(robot)  # the G1 with collidable hulls: the clearance checks run on the IK's own data
         joints = robot.joint_names
         posture = np.zeros(model.nv)

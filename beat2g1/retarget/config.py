@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from beat2g1.errors import ConfigurationError
 from beat2g1.retarget.plan import PlanSpec
 from beat2g1.retarget.refine import RefineSpec
 
@@ -244,7 +245,7 @@ PRESETS = {"default": default_config, "gmr": gmr_config}
 
 
 def preset(name: str) -> RetargetConfig:
-    """A named configuration; ``ValueError`` lists the known names."""
+    """A named configuration; a :class:`~beat2g1.errors.ConfigurationError` lists the known names."""
     if name not in PRESETS:
-        raise ValueError(f"unknown retarget preset {name!r}; choose one of {', '.join(PRESETS)}")
+        raise ConfigurationError(f"unknown retarget preset {name!r}; choose one of {', '.join(PRESETS)}")
     return PRESETS[name]()

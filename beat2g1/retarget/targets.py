@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from beat2g1.errors import ConfigurationError
 from beat2g1.retarget.config import RetargetConfig
 from beat2g1.retarget.contacts import SubjectContacts
 from beat2g1.retarget.feet import pelvis_height
@@ -245,7 +246,7 @@ def segment_targets(
     """
     spec = config.contacts
     if spec is None:
-        raise ValueError("RetargetConfig.contacts: the 'segments' targets need a ContactSpec (only GMR's "
+        raise ConfigurationError("RetargetConfig.contacts: the 'segments' targets need a ContactSpec (only GMR's "
                          "targets run without one)")
     P, G = human.positions, human.rotations
     frames = P.shape[0]

@@ -43,6 +43,7 @@ import mujoco
 import numpy as np
 import trimesh
 
+from beat2g1.errors import ConfigurationError
 from beat2g1.robot.asset import RobotAssetError
 from beat2g1.robot.g1 import G1
 from beat2g1.robot.kinematics import BodyPoses, fk
@@ -289,7 +290,7 @@ def collision_pairs(robot: G1, policy: str = PAIR_POLICIES[0],
     triangle-mesh mode passes its own mesh test).
     """
     if policy not in PAIR_POLICIES:
-        raise ValueError(f"pairs: expected one of {', '.join(PAIR_POLICIES)}, got {policy!r}")
+        raise ConfigurationError(f"pairs: expected one of {', '.join(PAIR_POLICIES)}, got {policy!r}")
     if touching is None:
         return _hull_pairs(robot, policy)
     return _pairs(robot, policy, touching)

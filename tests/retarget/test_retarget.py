@@ -124,7 +124,7 @@ def test_unreachable_target_finishes_and_is_recorded(retargeter, monkeypatch):
 
 def test_non_finite_targets_are_a_clip_error_naming_the_phase(retargeter, monkeypatch):
     import beat2g1.retarget.clip as clip
-    from beat2g1.retarget import NonFiniteError
+    from beat2g1.errors import NonFiniteError
 
     original = clip.segment_targets
 
