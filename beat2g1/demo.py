@@ -5,6 +5,10 @@
 3. Build the dataset from it (``dataset/``: segment -> retarget -> 39-D -> filter statistics, cached per
    stage in ``dataset/cache``; decisions, speaker-held-out split, Parquet shards, ``manifest.json``,
    ``statistics.parquet`` of every clip, ``run_report.json``), then verify the shards.
+   Beside it, the real BEAT2 take of the project's test data (:data:`REAL_TAKE`, one speaker, its own word
+   alignment, BEAT2's csv split) is built with the same body model (``real_take/dataset/``), and both retarget
+   presets are compared on its utterance clips under the default filters (``real_take/presets.txt``,
+   :mod:`beat2g1.pipeline.presets`).
 4. Draw six frames of the first kept clip (``g1_clip.png``) and run the example threshold ablation on the
    stored statistics (``dataset/ablation/``); export three val clips in every export format with their speech
    (``export/<format>/``) and replay the first mjlab file in MuJoCo (``export/replay.webp``).
@@ -29,13 +33,16 @@ import filters
 from beat2g1 import __version__
 from beat2g1.dataset import open_dataset, verify
 from beat2g1.motion import canonicalize
-from beat2g1.pipeline import Beat2Source, BuildReport, build
+from beat2g1.pipeline import Beat2Source, BuildConfig, BuildReport, SplitConfig, build
+from beat2g1.pipeline.presets import PresetRun, compare_presets, format_comparison
 from beat2g1.preview import contact_sheet, draw_pose
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
 from filters import AblationResult, StatisticsTable, apply_grid, load_grid, write_reports
 
 EXAMPLE_GRID = Path(filters.__file__).parent / "example_grid.toml"
+#: One real BEAT2 take (2_scott_0_1_1, Apache-2.0, its README there), in a source checkout.
+REAL_TAKE = Path(__file__).resolve().parents[1] / "tests" / "data" / "real" / "beat2"
 
 #: Demo poses: joint angles (rad) set on top of a base pose, "standing" or "zero" (q = 0, the MJCF's
 #: reference configuration: arms down, elbows bent 90 degrees).
@@ -135,6 +142,39 @@ class DemoResult:
     ablation: AblationResult
     benchmark: BenchmarkDemoResult | None = None
     exports: tuple[str, ...] = ()  # one line per export format and the replay: what was written where
+    real_take: RealTakeDemo | None = None
+
+
+@dataclass(frozen=True)
+class RealTakeDemo:
+    """The real take built (:func:`real_take_demo`), and the retarget presets compared on its clips."""
+
+    build: BuildReport
+    presets: dict[str, PresetRun]
+    table: Path  # the comparison as text
+
+
+def real_take_demo(out_dir: str | os.PathLike[str], body_model: str | os.PathLike[str], beat2: Path = REAL_TAKE,
+                   progress: bool = True) -> RealTakeDemo:
+    """Build the BEAT2 tree ``beat2`` (default: the real take) into ``out_dir/dataset`` with its csv split and
+    ``body_model``, then compare the ``default`` and ``gmr`` presets on its utterance clips (one round each)
+    into ``out_dir/presets.txt``."""
+    from beat2g1.clip_files import list_clips, read_clip
+    from beat2g1.retarget import Retargeter, preset
+    from beat2g1.segment import segment_corpus
+    from beat2g1.smplx import load_body_model
+
+    out = Path(out_dir)
+    report = build(Beat2Source(beat2), out / "dataset", str(body_model), BuildConfig(split=SplitConfig(method="csv")),
+                   workers=1, progress=progress)
+    segment_corpus(beat2, out / "segments", progress=False)
+    clips = [(path.stem, clip[1], clip[2].duration) for path in list_clips(out / "segments" / "clips")
+             for clip in [read_clip(path)]]
+    body = load_body_model(body_model)
+    runs = compare_presets({name: Retargeter(body, preset(name)) for name in ("default", "gmr")}, clips)
+    table = out / "presets.txt"
+    table.write_text(format_comparison(f"real BEAT2 take {beat2}", runs) + "\n")
+    return RealTakeDemo(report, runs, table)
 
 
 def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLike[str],
@@ -169,8 +209,9 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
 
 
 def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: int | None = None,
-             benchmark: BenchmarkDemoConfig | None = BenchmarkDemoConfig()) -> DemoResult:
-    """Steps 1-4 of the module docstring, then step 5 unless ``benchmark`` is None."""
+             benchmark: BenchmarkDemoConfig | None = BenchmarkDemoConfig(), real_take: bool = True) -> DemoResult:
+    """Steps 1-4 of the module docstring (the real take too, with ``real_take`` and where the checkout has it),
+    then step 5 unless ``benchmark`` is None."""
     out = Path(out_dir)
     robot = load_g1()
     written = write_pose_sheet(out, robot)
@@ -178,6 +219,8 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     dataset = out / "dataset"
     report = build(Beat2Source(root), dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers,
                    progress=progress)
+    real = real_take_demo(out / "real_take", out / "sample" / BODY_MODEL_FILE, progress=progress) \
+        if real_take and REAL_TAKE.is_dir() else None
     first = next(iter(open_dataset(dataset)))
     written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot))
     exports = export_demo(out / "export", dataset, robot)
@@ -187,7 +230,7 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     written += list(write_reports(ablation, dataset / "ablation", table, grid,
                                   str(dataset / "statistics.parquet")).values())
     scored = None if benchmark is None else run_benchmark_demo(out, dataset, benchmark, progress)
-    return DemoResult(written, report, verify(dataset), ablation, scored, exports)
+    return DemoResult(written, report, verify(dataset), ablation, scored, exports, real)
 
 
 def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3) -> tuple[str, ...]:

@@ -23,6 +23,11 @@ def _run(args: argparse.Namespace) -> int:
     print_build_summary(result.build)
     print("(the quarantined takes are the sample corpus's deliberately broken files)")
     print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
+    if result.real_take is not None:
+        real = result.real_take
+        print(f"real BEAT2 take: {real.build.kept} of {real.build.clips} utterance clips kept in "
+              f"{real.build.out} (dropped: {real.build.dropped or 'none'}); the presets side by side:")
+        print(real.table.read_text(), end="")
     for line in result.exports:
         print(line)
     print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "

@@ -38,7 +38,7 @@ def demo_run(tmp_path_factory):
     from beat2g1.demo import run_demo
 
     out = tmp_path_factory.mktemp("demo")
-    return out, run_demo(out, progress=False, benchmark=None)
+    return out, run_demo(out, progress=False, benchmark=None, real_take=False)
 
 
 @pytest.fixture(scope="session")
