@@ -1,5 +1,6 @@
-"""The quality filters on the sample corpus: every deliberately bad take is dropped for its reason, and the
-kinematically clean but physically infeasible ones (a sustained lean, too-fast wrists) by their filter alone."""
+"""The quality filters on the sample corpus: every deliberately bad take is dropped for its reason, the kinematically
+clean but physically infeasible one (a sustained lean) by its filter alone, and the one the retargeter makes feasible
+(too-fast wrists, slowed to the motor table's speeds) is kept."""
 
 from collections import defaultdict
 
@@ -21,7 +22,9 @@ def test_bad_takes_dropped_for_the_right_reason_and_clean_takes_kept(demo_run):
             assert all(d.keep for d in decisions), (take, [d.failed_filters for d in decisions if not d.keep])
             continue
         kind, expected, _ = MOTION_DEFECTS[take]
-        if kind == "length_mismatch":  # only the clip that straddles the motion's early end
+        if expected is None:  # made feasible by the retargeter (its joint speed limits)
+            assert all(d.keep for d in decisions), (take, kind, [d.failed_filters for d in decisions])
+        elif kind == "length_mismatch":  # only the clip that straddles the motion's early end
             dropped = [d for d in decisions if not d.keep]
             assert len(dropped) == 1 and dropped[0].failed_filters == ("duration",)
         elif kind in PHYSICAL_DEFECTS:  # kinematically clean: no other filter may see anything

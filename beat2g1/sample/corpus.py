@@ -8,19 +8,23 @@ It is synthetic data for offline runs and tests: six invented speakers, three ta
 audio, MFA-style alignments, and SMPL-X poses for the stand-in body model (``standin_body_model.npz``,
 written beside the tree).  It is not BEAT2 and not SMPL-X.
 
-Motion (version 2, unchanged in version 3) behaves like real BEAT2 motion measured through the stand-in (shared notes,
-contacts.md §1): near-straight knees, 1-3 real steps per take with the other foot planted, about a metre
+Motion (version 2) behaves like real BEAT2 motion measured through the stand-in (shared notes,
+contacts.md §1): near-straight knees, real steps with the other foot planted, about a metre
 of pelvis travel, one crouch-like dip of about 10 cm, 1-3 mm of smoothed mocap jitter, one glitch frame,
 and two clean takes whose floor is not at y = 0 (:data:`FLOOR_OFFSETS`).  A take's motion is the upper
 body of :mod:`beat2g1.sample.gestures`, the pelvis and legs of :mod:`beat2g1.sample.stance` (two-bone IK on
 the subject's rest skeleton) and the artefacts of :mod:`beat2g1.sample.mocap`; ``beat2g1_sample.json``
 records each take's traits and, under ``trait_expectations``, what they must and must not trigger.
 
-Version 3 adds two defect takes whose motion is kinematically clean but physically infeasible for the G1
-(:data:`PHYSICAL_DEFECTS`): a sustained forward lean that keeps the centre of mass ahead of the toes
-(:class:`beat2g1.sample.stance.Lean`; the balance filter's) and hand flaps too fast for the wrist motors
-(:data:`beat2g1.sample.gestures.FLAP_HZ`; the torque filter's).  Each must be dropped by that filter alone;
-every other take is byte-identical to version 2's.
+Version 3 adds two defect takes whose motion is kinematically clean but physically infeasible for the G1: a
+sustained forward lean that keeps the centre of mass ahead of the toes (:class:`beat2g1.sample.stance.Lean`;
+:data:`PHYSICAL_DEFECTS`: dropped by the balance filter alone) and hand flaps too fast for the wrist motors
+(:data:`beat2g1.sample.gestures.FLAP_HZ`), which retargeting v3 slows to the motor table's speeds (kept).
+
+Version 4 adds three traits of the real BEAT2 take (``tests/data/real/beat2``) that the synthetic motion lacked:
+hovering feet (every second step a 5-10 cm shuffle with the ankle 1.2-2 cm up, inside the contact band), hands
+resting beside the thighs between gestures (about half the takes), and steps on both feet (2-3 per moving take,
+alternating); :data:`TRAIT_EXPECTATIONS` says what each must and must not trigger.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from beat2g1.sample.speech import SAMPLE_RATE, Voice, synthesize
 from beat2g1.sample.stance import STANCE_JOINTS, LegGeometry, plan_stance, sliding_offset, stance_motion
 from beat2g1.smplx import BodyModel, StandinConfig, joint_fk, load_body_model, rest_joints, write_standin_body_model
 
-SAMPLE_VERSION = 3
+SAMPLE_VERSION = 4
 LANGUAGE_DIR = "beat_english_v2.0.0"
 BODY_MODEL_FILE = "standin_body_model.npz"
 
@@ -54,36 +58,53 @@ SPEAKERS = (
     (5, "eun", True, 218.0, (1, 2, 95)),
     (6, "farid", False, 104.0, (1, 2, 87)),
 )
-#: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, why).  The two
-#: physical defects replace clean test-split takes (the train and val splits keep their takes).
+#: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, or None where the
+#: default retargeter must make the motion feasible, why).  The two physical defects replace clean test-split takes
+#: (the train and val splits keep their takes).
 MOTION_DEFECTS = {
     "3_cleo_0_73_73": ("arms_through_torso", "self_collision", "the forearms fold into the chest"),
-    "4_dario_0_2_2": ("beyond_reach", "joint_continuity",
-                      "a tall subject throws the arms straight up, beyond the robot's reach: the arms jump"),
+    "4_dario_0_2_2": ("beyond_reach", "smoothness",
+                      "a tall subject throws the arms straight up, beyond the robot's reach: the arms would jump; the "
+                      "retargeter's joint speed limits make it a swing at full speed, whose body jerk (2,300-2,600 "
+                      "m/s^3, measured) the smoothness filter drops"),
     "5_eun_0_2_2": ("jitter", "high_frequency", "a 9-13 Hz tremor of both arms"),
     "6_farid_0_87_87": ("feet_sliding", "foot_contact", "the body glides while the legs stay still"),
     "2_bram_0_2_2": ("length_mismatch", "duration", "the motion stops 6 s before the speech does"),
     "2_bram_0_1_1": ("sustained_lean", "balance",
                      "the speaker leans forward from the ankles for the whole take, feet planted, joints smooth: "
                      "the centre of mass stays ahead of the toes"),
-    "6_farid_0_1_1": ("fast_wrists", "torque",
+    "6_farid_0_1_1": ("fast_wrists", None,
                       "every stroke ends in a 0.4 s hand flap at 3.5 Hz, 1.3 rad (28.6 rad/s): too fast for the "
-                      "wrist motors, yet smooth, in range and below 6 Hz"),
+                      "wrist motors, yet smooth, in range and below 6 Hz; the default retargeter holds every joint to "
+                      "the motor table's speed, so the robot's flaps are ones the wrists can do (torque peak 0.40-0.59 "
+                      "of the limits, measured) and its clips are kept (the gmr preset, without speed limits, passes "
+                      "the flaps on to the torque filter)"),
 }
 #: Defects of motion that is kinematically clean: their clips are dropped by their expected filter *alone*.
-PHYSICAL_DEFECTS = frozenset({"sustained_lean", "fast_wrists"})
+PHYSICAL_DEFECTS = frozenset({"sustained_lean"})
 #: Clean takes recorded with the floor away from y = 0 (m, Y-up, the whole take shifted), like PHUMA's floor
 #: at y = 1.35 - pelvis height: per-clip grounding must remove it.
 FLOOR_OFFSETS = {"3_cleo_0_1_1": 0.30, "6_farid_0_2_2": -0.20}
-#: What the realistic traits of version 2 must and must not trigger downstream (written to beat2g1_sample.json).
+#: What the realistic traits (versions 2 and 4) must and must not trigger downstream (written to beat2g1_sample.json).
 TRAIT_EXPECTATIONS = {
     "knees": {"what": "near-straight knees, flexion 4-25 degrees (standing 5-12, more in the dip and swings)",
               "must": "be retargeted without chattering on the G1 knee's hyperextension stop",
               "must_not": "trigger high_frequency, smoothness or joint_continuity"},
-    "steps": {"what": "1-3 real steps per take: the ankle lifts 4-12 cm and lands 10-28 cm away, turned up to "
-                      "0.2 rad, the other foot planted; the pelvis moves over the new support",
+    "steps": {"what": "2-3 real steps per take on alternating feet (both feet step): the ankle lifts 4-12 cm and "
+                      "lands 10-28 cm away, turned up to 0.2 rad, the other foot planted; the pelvis moves over "
+                      "the new support",
               "must": "keep the stance foot fixed (no sliding) and be seen as a swing, not a contact",
               "must_not": "trigger foot_contact (sliding, floating or penetration) or set the ground"},
+    "hover_steps": {"what": "every second step a hover (version 4, seen on the real BEAT2 take): the foot shuffles "
+                            "5-10 cm with the ankle lifted only 1.2-2 cm, inside the 2 cm contact band",
+                    "must": "be retargeted with the robot's foot either held or lifted clear of the contact band "
+                            "before it travels (no horizontal motion within the band)",
+                    "must_not": "trigger foot_contact (low feet slide) or drag the planted foot"},
+    "hands_by_thighs": {"what": "about half the takes rest the hands beside the thighs between gestures "
+                                "(version 4, as the real speaker does), the arms hanging straight down",
+                        "must": "keep the retargeter's hand-body clearance margin on the self-collision filter's "
+                                "hulls (wrist to hip and thigh links)",
+                        "must_not": "trigger self_collision"},
     "pelvis_travel": {"what": "about 1 m of horizontal pelvis path per take (steps, weight shifts, sway)",
                       "must_not": "trigger joint_continuity (root jumps) or make the feet slide"},
     "dip": {"what": "one crouch-like dip of the pelvis of 8-12 cm per take, knees bent, feet planted",
@@ -119,7 +140,7 @@ BROKEN_FILES = {
 
 @dataclass(frozen=True)
 class SampleConfig:
-    """Generator settings (version 3).  ``mocap_artefacts = False`` writes the same takes without the jitter
+    """Generator settings (version 4).  ``mocap_artefacts = False`` writes the same takes without the jitter
     and the glitch frame (for measuring them); everything else is identical."""
 
     version: int = SAMPLE_VERSION
@@ -197,7 +218,7 @@ def _write_take(root: Path, take_id: str, speaker: tuple, take: int, config: Sam
         frames -= 6 * FPS
     style = MotionStyle(gesture_rate=float(rng.uniform(0.45, 0.8)), amplitude=float(rng.uniform(0.8, 1.2)),
                         right_handed=0.75 if speaker_id % 2 else 0.35, facing=float(rng.uniform(-0.5, 0.5)),
-                        defect=defect)
+                        hands_by_thighs=bool(rng.random() < 0.5), defect=defect)
     poses, voiced = gesture_motion(script, frames, style, rng)
     betas = np.zeros(body.num_betas, np.float32)
     betas[:4] = rng.normal(0.0, 0.6, 4)

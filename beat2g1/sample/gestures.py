@@ -3,8 +3,9 @@
 All rotations are local to the parent joint in the SMPL-X rest (T-pose) frame: Y up, facing +z,
 subject's left = +x.  A take is built from:
 
-* idle stance: arms hanging slightly forward and out, elbows bent 15 degrees, breathing (spine pitch,
-  0.25 Hz), slow upper-body twist (spine1 yaw) and head wander;
+* idle stance: arms hanging slightly forward and out, elbows bent 15 degrees, or (``hands_by_thighs``, as real
+  speakers rest between gestures) hanging straight down beside the thighs, elbows bent 6 degrees; breathing (spine
+  pitch, 0.25 Hz), slow upper-body twist (spine1 yaw) and head wander;
 * beat gestures on stressed words: the upper arm swings from its rest direction towards a
   stroke direction while the elbow flexes, peaking just after the stressed syllable's onset
   (preparation 0.35 s, hold 0.1 s, retraction 0.5 s); overlapping strokes blend continuously;
@@ -45,6 +46,7 @@ class MotionStyle:
     amplitude: float = 1.0         # scales stroke directions' departure from rest and elbow flexion
     right_handed: float = 0.7      # probability that a stroke uses the right arm
     facing: float = 0.0            # initial heading of the body about +y (the stance's feet set it later)
+    hands_by_thighs: bool = False  # rest the hands beside the thighs between gestures (else slightly forward, out)
     defect: str | None = None      # one of DEFECTS, or None for a clean take
 
 
@@ -76,7 +78,7 @@ def _about(axis: str, angle: np.ndarray) -> np.ndarray:
 def _arm(t, strokes, side: str, style: MotionStyle, rng: np.random.Generator):
     """Shoulder and elbow rotation vectors (T, 3) of one arm from its strokes [(peak time, weight)]."""
     sign = 1.0 if side == "left" else -1.0
-    rest = np.array([sign * 0.22, -0.97, 0.10])
+    rest = np.array([sign * 0.06, -0.995, 0.02] if style.hands_by_thighs else [sign * 0.22, -0.97, 0.10])
     rest /= np.linalg.norm(rest)
     direction = np.tile(rest, (t.size, 1))
     total = np.zeros(t.size)
@@ -98,7 +100,7 @@ def _arm(t, strokes, side: str, style: MotionStyle, rng: np.random.Generator):
     share = np.maximum(total, 1.0)
     direction = rest * np.maximum(0.0, 1.0 - total)[:, None] + blended / share[:, None]
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    rest_flexion = 0.26
+    rest_flexion = 0.1 if style.hands_by_thighs else 0.26
     flexion = rest_flexion * np.maximum(0.0, 1.0 - total) + elbow / share
     # Elbow flexion brings the forearm forward (+z): about -y for the left arm, +y for the right.
     return _swing(np.array([sign, 0.0, 0.0]), direction), _about("y", -sign * flexion), total

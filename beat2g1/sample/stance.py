@@ -134,6 +134,7 @@ class Step:
     heading_start: float
     heading_end: float
     pitch: float                  # rad, peak toe-up pitch mid-swing
+    hover: bool = False           # a shuffle: the foot skims the floor (lift under the 2 cm contact band)
 
     @property
     def length(self) -> float:
@@ -206,9 +207,11 @@ def _body_axes(heading: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _plan_steps(rng, count: int, duration: float, blocked: list[tuple[float, float]], feet, headings):
-    """Step times (at least 4.5 s apart, 1.5 s clear of the ``blocked`` windows) and geometry: 10-28 cm in any
-    direction, so that the feet end 12-40 cm apart sideways (the left foot on the left), at most 22 cm apart
-    front to back, their midpoint within 45 cm of the start; turned by up to 0.2 rad; swing 0.45-0.65 s."""
+    """Step times (at least 4.5 s apart, 1.5 s clear of the ``blocked`` windows), on alternating feet, and
+    geometry: 10-28 cm in any direction, so that the feet end 12-40 cm apart sideways (the left foot on the
+    left), at most 22 cm apart front to back, their midpoint within 45 cm of the start; turned by up to 0.2 rad;
+    swing 0.45-0.65 s.  Every second step is a hover (a shuffle, as real speakers do): 5-10 cm, the ankle lifted
+    only 1.2-2 cm (inside the 2 cm contact band), toes up by at most 0.03 rad, swing 0.3-0.4 s."""
     lifts: list[float] = []
     for _ in range(400):
         if len(lifts) == count:
@@ -220,13 +223,15 @@ def _plan_steps(rng, count: int, duration: float, blocked: list[tuple[float, flo
     headings = list(headings)
     steps = []
     foot = int(rng.integers(2))
-    for lift in sorted(lifts):
+    for index, lift in enumerate(sorted(lifts)):
+        hover = index % 2 == 1
         other = 1 - foot
         body = 0.5 * (headings[0] + headings[1])
         lateral, forward = _body_axes(body)
         sign = 1.0 if foot == 0 else -1.0  # the left foot stays on the left (+lateral) of the right one
         for _ in range(200):
-            length, angle = float(rng.uniform(0.10, 0.28)), float(rng.uniform(-np.pi, np.pi))
+            length = float(rng.uniform(0.05, 0.10) if hover else rng.uniform(0.10, 0.28))
+            angle = float(rng.uniform(-np.pi, np.pi))
             end = feet[foot] + length * (np.cos(angle) * lateral + np.sin(angle) * forward)
             width = sign * (end - feet[other]) @ lateral
             offset = (end - feet[other]) @ forward
@@ -236,21 +241,23 @@ def _plan_steps(rng, count: int, duration: float, blocked: list[tuple[float, flo
         else:  # a short step back towards a comfortable stance
             end = feet[other] + sign * 0.2 * lateral
         turn = float(rng.uniform(-0.2, 0.2))
-        land = lift + float(rng.uniform(0.45, 0.65))
-        steps.append(Step(foot=SIDES[foot], lift=lift, land=land, height=float(rng.uniform(0.04, 0.12)),
+        land = lift + float(rng.uniform(0.30, 0.40) if hover else rng.uniform(0.45, 0.65))
+        steps.append(Step(foot=SIDES[foot], lift=lift, land=land,
+                          height=float(rng.uniform(0.012, 0.02) if hover else rng.uniform(0.04, 0.12)),
                           start=(float(feet[foot][0]), float(feet[foot][1])), end=(float(end[0]), float(end[1])),
                           heading_start=headings[foot], heading_end=headings[foot] + turn,
-                          pitch=float(rng.uniform(0.08, 0.22))))
+                          pitch=float(rng.uniform(0.0, 0.03) if hover else rng.uniform(0.08, 0.22)), hover=hover))
         feet[foot], headings[foot] = end, headings[foot] + turn
-        foot = other if rng.random() < 0.7 else foot
+        foot = other
     return tuple(steps)
 
 
 def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: LegGeometry,
                 moving: bool = True, lean: bool = False) -> StancePlan:
-    """Draw a take's stance: feet about hip width apart, turned out 3-8 degrees; with ``moving``, 1-3 steps
-    (at most 2 under 40 s), one dip of 8-12 cm, idle weight shifts and postural sway; without, a still
-    stance (the ``feet_sliding`` defect holds the legs still relative to the pelvis).  With ``lean`` (the
+    """Draw a take's stance: feet about hip width apart, turned out 3-8 degrees; with ``moving``, steps, one dip
+    of 8-12 cm, idle weight shifts and postural sway; without, a still stance (the ``feet_sliding`` defect holds
+    the legs still relative to the pelvis).  Moving takes step 2-3 times (2 under 40 s), so both feet step and
+    every take has a hover (:func:`_plan_steps`).  With ``lean`` (the
     ``sustained_lean`` defect) a :class:`Lean` of 30-34 cm reached within the first 1.2-1.6 s and no steps: on
     one foot with the centre of pressure at the toe edge the ankle needs about its motor's full 50 N·m (0.99 of
     it, measured with this take's steps), and the lean must be the balance filter's alone."""
@@ -268,7 +275,7 @@ def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: 
     dip_time = float(rng.uniform(0.25, 0.7) * duration)
     dip = Dip(time=dip_time, depth=float(rng.uniform(0.08, 0.12)), down=float(rng.uniform(0.5, 0.7)),
               hold=float(rng.uniform(0.1, 0.25)), up=float(rng.uniform(0.6, 0.8)), pitch=float(rng.uniform(0.05, 0.1)))
-    count = 0 if lean else min(int(rng.integers(1, 4)), 2 if duration < 40.0 else 3)
+    count = 0 if lean else min(int(rng.integers(2, 4)), 2 if duration < 40.0 else 3)
     steps = _plan_steps(rng, count, duration, [dip.window()], feet, headings)
     # Weight: onto the stance foot before each step, back over the new support after it.
     shifts = []

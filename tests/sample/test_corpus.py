@@ -72,11 +72,11 @@ class Measured:
         self.base = np.median(self.p[:, ANKLES, 2], axis=0)          # planted ankle heights (2,)
         self.toe_base = np.median(self.p[:, TOES, 2], axis=0)
         self.lift = self.p[:, ANKLES, 2] - self.base                 # (T, 2)
-        self.swings = [runs(self.lift[:, k] > 0.02) for k in range(2)]
+        self.swings = [runs(self.lift[:, k] > 0.02) for k in range(2)]    # real steps; hovers stay below 2 cm
         near_swing = np.zeros((self.p.shape[0], 2), bool)
-        for k in range(2):
-            for a, b in self.swings[k]:
-                near_swing[max(a - 10, 0):b + 10, k] = True
+        for step in meta["motion"]["steps"]:
+            k = ["left", "right"].index(step["foot"])
+            near_swing[max(round(step["lift"] * FPS) - 10, 0):round(step["land"] * FPS) + 10, k] = True
         self.planted = ~near_swing & (self.lift < 0.01) & (self.p[:, TOES, 2] - self.toe_base < 0.01)
         pelvis = self.p[:, J["pelvis"], 2]
         self.pelvis_smooth = np.median(np.stack([np.roll(pelvis, k) for k in range(-2, 3)]), axis=0)
@@ -196,9 +196,9 @@ def test_knees_are_near_straight(measured):
 
 def test_steps_lift_a_foot_and_land_it_elsewhere_with_the_other_planted(measured):
     for take_id, m in measured.items():
-        recorded = m.meta["motion"]["steps"]
+        recorded = [s for s in m.meta["motion"]["steps"] if not s["hover"]]
         swings = [(k, a, b) for k in range(2) for a, b in m.swings[k]]
-        assert 1 <= len(swings) <= 3 and len(swings) == len(recorded), take_id
+        assert 1 <= len(swings) <= 2 and len(swings) == len(recorded), take_id
         for k, a, b in swings:
             step = min(recorded, key=lambda s: abs((s["lift"] + s["land"]) / 2 - (a + b) / 2 / FPS))
             assert ["left", "right"][k] == step["foot"] and abs((step["lift"] + step["land"]) / 2
@@ -219,6 +219,38 @@ def test_steps_lift_a_foot_and_land_it_elsewhere_with_the_other_planted(measured
             late = min(land_frame + FPS, m.p.shape[0] - 1)
             centre = m.p[late, ANKLES, :2].mean(axis=0)
             assert np.linalg.norm(m.p[late, J["pelvis"], :2] - centre) < 0.05
+
+
+def test_hovers_shuffle_a_foot_inside_the_contact_band_and_both_feet_step(measured):
+    for take_id, m in measured.items():
+        steps = m.meta["motion"]["steps"]
+        assert {s["foot"] for s in steps} == {"left", "right"}, take_id      # version 4: both feet step
+        hovers = [s for s in steps if s["hover"]]
+        assert len(hovers) >= 1 and [s["hover"] for s in steps] == [k % 2 == 1 for k in range(len(steps))]
+        for step in hovers:
+            k = ["left", "right"].index(step["foot"])
+            a, b = round(step["lift"] * FPS), round(step["land"] * FPS)
+            assert 0.008 <= m.lift[a:b, k].max() <= 0.02, take_id            # skims the floor, inside the band
+            before = np.median(m.p[a - 12:a - 6, ANKLES[k], :2], axis=0)
+            after = np.median(m.p[b + 6:b + 12, ANKLES[k], :2], axis=0)
+            assert 0.04 <= np.linalg.norm(after - before) <= 0.11               # and travels 5-10 cm
+            assert np.linalg.norm(after - expected_ground(step["end"])) < 0.01
+            assert np.ptp(m.p[a - 12:b + 12, [ANKLES[1 - k], TOES[1 - k]], :2], axis=0).max() < 0.01
+
+
+def test_hands_rest_by_the_thighs_in_about_half_the_takes(measured):
+    """The wrist's median horizontal distance to its thigh (the hip-knee midpoint) is a hand's width with the
+    hands by the thighs, more with the arms hanging forward and out."""
+    near = {}
+    for take_id, m in measured.items():
+        gap = [np.median(np.linalg.norm(m.p[:, J[f"{s}_wrist"], :2] - 0.5 * (m.p[:, J[f"{s}_hip"], :2]
+                                                                           + m.p[:, J[f"{s}_knee"], :2]), axis=1))
+               for s in ("left", "right")]
+        near[take_id] = (m.meta["style"]["hands_by_thighs"], max(gap))
+    by_thighs = [gap for resting, gap in near.values() if resting]
+    others = [gap for resting, gap in near.values() if not resting]
+    assert 3 <= len(by_thighs) <= 8 and others
+    assert max(by_thighs) < min(others), near
 
 
 def test_planted_feet_stay_put(measured):
@@ -294,9 +326,10 @@ def test_mocap_jitter_is_millimetres_and_smooth(sample, measured, twin):
         assert 0.001 <= rms <= 0.003, take_id
         assert rms == pytest.approx(m.meta["motion"]["noise"]["joint_rms_m"], rel=0.05)
         assert np.abs(others).max() < 0.02
-        # The glitch frame: the whole body 2-3 cm lower.
+        # The glitch frame: the whole body 2-3 cm lower (each joint give or take its jitter).
         drop = -jitter[frame, :, 2] + np.median(others[..., 2])
-        assert np.all((0.017 <= drop) & (drop <= 0.033))
+        depth = m.meta["motion"]["glitch"]["depth_m"]
+        assert abs(np.median(drop) - depth) < 0.002 and np.all(np.abs(drop - depth) < 0.008)
         # Smoothed like optical mocap noise: little velocity energy above 6 Hz, in the noise and in the take.
         angles = m.take.motion.poses[:, 3:66].astype(np.float64)
         assert high_frequency_share(angles - clean.poses[:, 3:66]) < 0.05
@@ -360,18 +393,24 @@ def test_physical_defects_are_kinematically_clean(sample, loaded, measured):
 def test_traits_and_expectations_are_recorded(sample, measured):
     out, _, _ = sample
     meta = json.loads((out / "beat2g1_sample.json").read_text())
-    assert meta["sample_version"] == SAMPLE_VERSION == 3
+    assert meta["sample_version"] == SAMPLE_VERSION == 4
     defects = {t["id"]: t for t in meta["takes"] if "defect" in t}
     assert {t["defect"]["kind"] for t in defects.values() if t["defect"]["only_that_filter"]} == PHYSICAL_DEFECTS
     lean = next(t["motion"]["lean"] for t in defects.values() if t["defect"]["kind"] == "sustained_lean")
     assert 0.30 <= lean["forward"] <= 0.34 and lean["start"] + lean["rise"] <= 1.6
     expectations = meta["trait_expectations"]
-    assert {"knees", "steps", "pelvis_travel", "dip", "noise", "glitch", "floor_offset", "all"} <= set(expectations)
+    assert {"knees", "steps", "hover_steps", "hands_by_thighs", "pelvis_travel", "dip", "noise", "glitch",
+            "floor_offset", "all"} <= set(expectations)
+    assert "foot_contact" in expectations["hover_steps"]["must_not"]
+    assert "self_collision" in expectations["hands_by_thighs"]["must_not"]
     assert "foot_contact" in expectations["steps"]["must_not"] and "ground" in expectations["glitch"]["must_not"]
     for m in measured.values():
         motion = m.meta["motion"]
         for step in motion["steps"]:
-            assert step["lift"] < step["land"] and 0.10 <= step["length_m"] <= 0.30 and 0.03 <= step["height"] <= 0.15
+            hover = step["hover"]
+            shortest, longest, lowest, highest = (0.04, 0.11, 0.012, 0.02) if hover else (0.10, 0.30, 0.03, 0.15)
+            assert step["lift"] < step["land"] and shortest <= step["length_m"] <= longest
+            assert lowest <= step["height"] <= highest
         assert 0.08 <= motion["dip"]["depth"] <= 0.12 and 0.02 <= motion["glitch"]["depth_m"] <= 0.03
         assert {"angle_rad", "trans_m", "smoothing_frames", "joint_rms_m"} <= set(motion["noise"])
 
