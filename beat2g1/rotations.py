@@ -86,6 +86,32 @@ def rot6d_to_matrix(rot6d: np.ndarray) -> np.ndarray:
     return np.stack([b1, b2, np.cross(b1, b2)], axis=-1)
 
 
+#: Below this quaternion vector norm the rotation vector is 0 (float64's epsilon: mink's ``get_epsilon``).
+LOG_EPSILON = float(np.finfo(np.float64).eps)
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a b`` of wxyz quaternions ``(..., 4)``."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """Conjugate (the inverse of a unit quaternion) of wxyz quaternions ``(..., 4)``."""
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def so3_log(q: np.ndarray) -> np.ndarray:
+    """Rotation vector ``(..., 3)`` of unit wxyz quaternions ``(..., 4)``: ``2 atan2(|v|, w) v / |v|``, ``w >= 0``."""
+    q = q * np.where(q[..., :1] < 0.0, -1.0, 1.0)
+    v = q[..., 1:]
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    safe = np.where(norm < LOG_EPSILON, 1.0, norm)
+    return np.where(norm < LOG_EPSILON, 0.0, 2.0 * np.arctan2(norm, q[..., :1]) * v / safe)
+
+
 def heading(matrix: np.ndarray) -> np.ndarray:
     """Yaw ``atan2(R10, R00)`` in radians, ``(..., 3, 3)`` -> ``(...)``.
 

@@ -8,8 +8,8 @@ is the official order); ``body_pos_w`` ``(T, B, 3)``, ``body_quat_w`` ``(T, B, 4
 
 Velocities follow mjlab's converter: ``joint_vel`` and the base linear velocity are ``np.gradient`` with spacing
 ``1/fps`` (central differences inside, one-sided at the two ends: ``torch.gradient``'s default); the base angular
-velocity (world) is ``axis_angle(q_{t+1} q_{t-1}^*) / (2 dt)``, its first and last value repeated.  The other bodies'
-velocities are what MuJoCo computes from that base twist and joint speeds (mjlab writes them to the simulator and
+velocity (world) is ``log(q_{t+1} q_{t-1}^*) / (2 dt)`` (the rotation vector), its first and last value
+repeated.  The other bodies' velocities are what MuJoCo computes from that base twist and joint speeds (mjlab writes them to the simulator and
 reads ``body_link_*_vel_w`` back): down the tree, ``w_b = w_p + a_b qd_b`` and
 ``v_b = v_p + w_p x (p_b - p_p) + (a_b qd_b) x (p_b - anchor_b)`` with ``a_b`` the hinge axis in the world.
 """
@@ -24,7 +24,7 @@ import numpy as np
 from beat2g1.atomic import atomic_path
 from beat2g1.export.resample import QPOS_WIDTH, check_rate, resample_qpos
 from beat2g1.robot import G1, fk
-from beat2g1.rotations import matrix_to_quat_wxyz
+from beat2g1.rotations import matrix_to_quat_wxyz, quat_multiply, so3_log
 
 #: The keys of an mjlab motion file, in the order mjlab's converter writes them.
 MJLAB_KEYS = ("fps", "joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
@@ -33,27 +33,10 @@ MJLAB_DEFAULT_FPS = 50.0
 MIN_FRAMES = 3  # the base angular velocity needs a frame on each side
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions ``(N, 4)``."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def axis_angle(quat: np.ndarray) -> np.ndarray:
-    """Rotation vectors (axis * angle, rad) of wxyz quaternions ``(N, 4)``, angle in [0, pi]."""
-    quat = quat * np.where(quat[:, :1] < 0.0, -1.0, 1.0)
-    norm = np.linalg.norm(quat[:, 1:], axis=1)
-    angle = 2.0 * np.arctan2(norm, quat[:, 0])
-    scale = np.where(norm > 1e-12, angle / np.where(norm > 1e-12, norm, 1.0), 2.0 / np.maximum(quat[:, 0], 1e-12))
-    return quat[:, 1:] * scale[:, None]
-
-
 def base_angular_velocity(quat_wxyz: np.ndarray, fps: float) -> np.ndarray:
     """``(T, 3)`` world angular velocity (rad/s) of a base orientation track, mjlab's definition (module docstring)."""
     conj = quat_wxyz[:-2] * np.array([1.0, -1.0, -1.0, -1.0])
-    omega = axis_angle(quat_multiply(quat_wxyz[2:], conj)) * (fps / 2.0)
+    omega = so3_log(quat_multiply(quat_wxyz[2:], conj)) * (fps / 2.0)
     return np.concatenate([omega[:1], omega, omega[-1:]], axis=0)
 
 
@@ -115,5 +98,5 @@ def qpos_from_mjlab(motion: dict[str, np.ndarray]) -> np.ndarray:
     return out
 
 
-__all__ = ["MJLAB_DEFAULT_FPS", "MJLAB_KEYS", "axis_angle", "base_angular_velocity", "body_velocities",
-           "mjlab_motion", "qpos_from_mjlab", "quat_multiply", "write_mjlab"]
+__all__ = ["MJLAB_DEFAULT_FPS", "MJLAB_KEYS", "base_angular_velocity", "body_velocities",
+           "mjlab_motion", "qpos_from_mjlab", "write_mjlab"]

@@ -39,10 +39,10 @@ import numpy as np
 from beat2g1.retarget.banded import BandedSystem
 from beat2g1.retarget.clearance import Clearance, ClearanceRows
 from beat2g1.retarget.problem import ClipProblem
-from beat2g1.retarget.se3 import frame_error, frame_jacobian, quat_conjugate, quat_multiply, so3_log
+from beat2g1.retarget.se3 import frame_error, frame_jacobian
 from beat2g1.robot import G1, BodyPoses, fk
 from beat2g1.robot.jacobians import body_jacobians, joint_axes, point_jacobians
-from beat2g1.rotations import matrix_to_quat_wxyz
+from beat2g1.rotations import matrix_to_quat_wxyz, quat_conjugate, quat_multiply, so3_log
 
 #: Inequality kinds, in the order of :attr:`RefineReport.rows`.
 KINDS = ("floor", "limit", "speed", "clearance")

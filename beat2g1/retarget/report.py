@@ -15,11 +15,10 @@ from beat2g1.retarget.contacts import POINT_JOINTS, SubjectContacts
 from beat2g1.retarget.model import GMR_TOE_OFFSET
 from beat2g1.retarget.plan import PHASES, STANCE
 from beat2g1.retarget.refine import RefineReport
-from beat2g1.retarget.se3 import so3_log
 from beat2g1.retarget.solver import Solution
 from beat2g1.retarget.targets import Targets, subject_knee_flexion
 from beat2g1.robot import G1, BodyPoses
-from beat2g1.rotations import matrix_to_quat_wxyz
+from beat2g1.rotations import matrix_to_quat_wxyz, so3_log
 from beat2g1.smplx import JOINT_NAMES, PARENTS, JointPoses
 from beat2g1.smplx.balance import SubjectBalance
 

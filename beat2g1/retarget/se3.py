@@ -19,29 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from beat2g1.rotations import quat_conjugate, quat_multiply, so3_log
+
 #: Below this squared angle (rad^2) the series forms are used (mink's ``get_epsilon`` of float64).
 SMALL = float(np.finfo(np.float64).eps)
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a b`` of wxyz quaternions ``(..., 4)``."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def quat_conjugate(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def so3_log(q: np.ndarray) -> np.ndarray:
-    """Rotation vector ``(..., 3)`` of unit wxyz quaternions ``(..., 4)``: ``2 atan2(|v|, w) v / |v|``, ``w >= 0``."""
-    q = q * np.where(q[..., :1] < 0.0, -1.0, 1.0)
-    v = q[..., 1:]
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    safe = np.where(norm < SMALL, 1.0, norm)
-    return np.where(norm < SMALL, 0.0, 2.0 * np.arctan2(norm, q[..., :1]) * v / safe)
 
 
 def skew(w: np.ndarray) -> np.ndarray:

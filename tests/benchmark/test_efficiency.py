@@ -23,7 +23,9 @@ def test_timed_run_counts_frames_and_sees_the_memory(tmp_path):
     assert run.ms_per_frame == pytest.approx(1e3 * run.seconds / 150)
     assert run.seconds >= 0.4 and run.samples > 5
     assert run.peak_tree_rss_mib > 180  # the child's 200 MiB block
-    assert run.peak_used_increase_mib > 100  # system view; other processes may add noise, never hide it
+    # The system-wide view is shared with every other process (one freeing memory can hide the child's block on a
+    # busy machine, measured), so only the process tree's RSS above is checked for the block.
+    assert run.peak_used_increase_mib >= 0.0 and run.baseline_used_mib > 0.0
 
 
 def test_count_output_frames_reads_headers_only(tmp_path):
