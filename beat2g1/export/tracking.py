@@ -9,8 +9,8 @@ is the official order); ``body_pos_w`` ``(T, B, 3)``, ``body_quat_w`` ``(T, B, 4
 Velocities follow mjlab's converter: ``joint_vel`` and the base linear velocity are ``np.gradient`` with spacing
 ``1/fps`` (central differences inside, one-sided at the two ends: ``torch.gradient``'s default); the base angular
 velocity (world) is ``log(q_{t+1} q_{t-1}^*) / (2 dt)`` (the rotation vector), its first and last value
-repeated.  The other bodies' velocities are what MuJoCo computes from that base twist and joint speeds (mjlab writes them to the simulator and
-reads ``body_link_*_vel_w`` back): down the tree, ``w_b = w_p + a_b qd_b`` and
+repeated.  The other bodies' velocities are what MuJoCo computes from that base twist and joint speeds (mjlab
+writes them to the simulator and reads ``body_link_*_vel_w`` back): down the tree, ``w_b = w_p + a_b qd_b`` and
 ``v_b = v_p + w_p x (p_b - p_p) + (a_b qd_b) x (p_b - anchor_b)`` with ``a_b`` the hinge axis in the world.
 """
 
