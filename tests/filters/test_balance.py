@@ -52,18 +52,19 @@ def kick_clip() -> ClipKinematics:
 
 
 def test_real_kick_balance_statistics():
-    """A kick stands on one foot and swings the other leg: the CoM leaves the stance sole on 34 of its 146
-    frames (23 %, by up to 13 cm) and the ZMP on 40 (27 %, by up to 52 cm at the swing's fastest); the floor
-    never has to pull and a foot is always down.  Both shares are past the balance rules (a kick is not a
-    standing speaker's motion)."""
+    """A kick stands on one foot and swings the other leg: retargeted (v3), the CoM leaves the robot's soles on 55
+    of its 146 frames (38 %, by up to 16 cm; the subject's own CoM on its own feet: 20 %, beat2g1.smplx.balance)
+    and the ZMP on 57 (39 %, by up to 59 cm at the swing's fastest); the floor never has to pull; on 5 frames of a
+    quick step no sole is within the contact band.  Both shares stay under the balance rules, which a speaker who
+    steps needs (filters/balance.py: the real BEAT2 speaker's own CoM is outside on up to 65 % of a clip)."""
     clip = kick_clip()
     assert clip.num_frames == 146
     row = get("balance").statistics(clip, default_config().section("balance"))
-    assert row["balance.com_outside_share"] * 146 == pytest.approx(34, abs=2)
-    assert row["balance.com_worst_outside_m"] == pytest.approx(0.131, abs=0.01)
-    assert row["balance.zmp_outside_share"] * 146 == pytest.approx(40, abs=3)
-    assert row["balance.zmp_worst_outside_m"] == pytest.approx(0.52, abs=0.05)
-    assert row["balance.pulling_frames"] == 0 and row["balance.unsupported_frames"] == 0
+    assert row["balance.com_outside_share"] * 146 == pytest.approx(55, abs=3)
+    assert row["balance.com_worst_outside_m"] == pytest.approx(0.164, abs=0.015)
+    assert row["balance.zmp_outside_share"] * 146 == pytest.approx(57, abs=3)
+    assert row["balance.zmp_worst_outside_m"] == pytest.approx(0.59, abs=0.05)
+    assert row["balance.pulling_frames"] == 0 and row["balance.unsupported_frames"] == pytest.approx(5, abs=2)
     thresholds = default_config().thresholds()
-    assert row["balance.com_outside_share"] > thresholds["balance.com_outside_share"]
-    assert row["balance.zmp_outside_share"] > thresholds["balance.zmp_outside_share"]
+    assert row["balance.com_outside_share"] < thresholds["balance.com_outside_share"]
+    assert row["balance.zmp_outside_share"] < thresholds["balance.zmp_outside_share"]

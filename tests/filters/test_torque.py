@@ -30,12 +30,13 @@ def test_fast_elbow_goes_over_its_motor(robot):
 
 
 def test_real_kick_torque_statistics():
-    """PHUMA's kick (tests/filters/test_balance.py's clip): the kicking leg's hip pitch needs 1.16x its
-    7520-14 motor's 88 N·m and a joint moves 1.15x its motor's speed, on 3 of the 146 frames (2 %): the
-    torque filter drops it on the peaks, not on a share."""
+    """PHUMA's kick (tests/filters/test_balance.py's clip), retargeted (v3: the motor table's joint speeds are
+    bounds of the solve, and the refinement penalises acceleration): the stance ankle pitch needs 0.96x its motor's
+    torque at the peak, the fastest joint 0.39x its motor's speed, no frame over a limit, so the torque filter keeps
+    it (retargeted by v2 the kicking hip needed 1.16x its 88 N·m and a joint moved 1.15x its speed)."""
     clip = kick_clip()
     row = get("torque").statistics(clip, default_config().section("torque"))
-    assert row["torque.torque_peak_ratio"] == pytest.approx(1.16, abs=0.04)
-    assert row["torque.velocity_peak_ratio"] == pytest.approx(1.148, abs=0.03)
-    assert row["torque.over_limit_share"] * 146 == pytest.approx(3, abs=1)
-    assert row["torque.worst_joint"] == "right_hip_pitch_joint" and row["torque.unlimited_joints"] == 0
+    assert row["torque.torque_peak_ratio"] == pytest.approx(0.96, abs=0.04)
+    assert row["torque.velocity_peak_ratio"] == pytest.approx(0.39, abs=0.03)
+    assert row["torque.over_limit_share"] == 0.0
+    assert row["torque.worst_joint"] == "right_ankle_pitch_joint" and row["torque.unlimited_joints"] == 0
