@@ -5,6 +5,10 @@ An executor maps a picklable ``task(item) -> TakeResult`` (:func:`beat2g1.pipeli
 order.  All state is in the content-addressed cache, so none keeps anything a killed run would lose.  Executors are
 made by name from :data:`EXECUTORS` with the same two options (``workers``, ``address``); each uses what applies to
 it.  A third executor is one class with a ``map`` method and one line in :data:`EXECUTORS`.
+
+An executor runs at most one task at a time in each process: the stages keep one retargeter (its MuJoCo data and
+IK warm start), collision model and dynamics model per process and are not thread-safe.  Measured: a thread-pool
+executor (2 threads) kept 3 of the 9 clips of two sample takes where the process pool kept all 9.
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ R = TypeVar("R")
 
 
 class Executor(Protocol):
-    """Runs ``task`` on every item; yields the results in completion order."""
+    """Runs ``task`` on every item, one at a time per process (module docstring); yields the results in completion
+    order."""
 
     def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]: ...
 
