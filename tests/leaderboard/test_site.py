@@ -10,6 +10,7 @@ import pytest
 
 from leaderboard import build_site
 from leaderboard.__main__ import main
+from leaderboard.columns import declared_columns
 from leaderboard.model import GroupKey
 
 from .conftest import CLIPS, ENCODER_A, ENCODER_B, MANIFEST, write_result
@@ -180,9 +181,12 @@ def test_an_extension_metric_in_a_result_file_gets_a_column_in_its_group(results
     html = report.index.read_text()
     head = html.split("</thead>")[0]
     keys = [k.split('"')[0] for k in head.split('data-key="')[1:]]
-    assert keys == ["method", "fgd", "delta_div", "mm", "delta_ba", "delta_jerk", "foot_error", "contact_sliding",
-                    "root_height", "ms_per_frame", "peak_ram_delta_mb", "zmp_outside", "over_limit"]
-    assert '<th colspan="4" class="sep" scope="colgroup">Robot motion quality</th>' in head
+    declared = [column.key for column in declared_columns()]  # the schema's, in table order
+    robot = [column.key for column in declared_columns() if column.group == "robot"]
+    after = declared.index(robot[-1]) + 1
+    assert keys == ["method", *declared[:after], "root_height", *declared[after:]]
+    assert robot[:3] == ["delta_jerk", "foot_error", "contact_sliding"]  # the paper's robot columns
+    assert f'<th colspan="{len(robot) + 1}" class="sep" scope="colgroup">Robot motion quality</th>' in head
     (rows,) = boards(report.index).values()
     assert marks(rows, "root_height") == {"with-extra": "best", "plain": None}
     assert 'data-key="root_height" title="not in this result file">—' in html
