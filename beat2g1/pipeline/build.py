@@ -6,7 +6,10 @@ executor, each stage cached by content (:mod:`beat2g1.pipeline.stages`) -> decid
 manifest, and ``statistics.parquet`` of every clip (kept and dropped) for ``beat2g1 ablate``.  The source
 (:class:`beat2g1.pipeline.source.Source`) finds the takes, lists its own splits and computes the first stage; the
 rest is the same for every source.  A failed take or clip is quarantined in ``run_report.json`` with its stage,
-error type and message; the run goes on; a bug stops it (:mod:`beat2g1.quarantine`).  Everything after the cached
+error type and message; the run goes on; a bug stops it (:mod:`beat2g1.quarantine`).  A take that runs past the
+time limit (``time_limit_s``, default :data:`~beat2g1.pipeline.executors.DEFAULT_TIME_LIMIT_S`) or whose worker
+dies is quarantined at stage ``"executor"`` (``TimeLimitExceeded`` / ``WorkerDied``); the entries it published
+before are kept.  Everything after the cached
 stages is a deterministic function of the cache entries and the configuration, so a killed and resumed build
 writes the same bytes as an uninterrupted one.
 """
@@ -30,10 +33,11 @@ from beat2g1.errors import ConfigurationError
 from beat2g1.hashing import file_sha256
 from beat2g1.pipeline.cache import StageCache
 from beat2g1.pipeline.clip_rows import read_row
-from beat2g1.pipeline.executors import make_executor
+from beat2g1.pipeline.executors import DEFAULT_TIME_LIMIT_S, make_executor
 from beat2g1.pipeline.retargeting import REPORT_FILE, load_retargeted
 from beat2g1.pipeline.source import Source, Take, speaker_order
 from beat2g1.pipeline.stages import STAGE_NAMES, STAGES, ClipEntry, Job, StageTally, TakeResult, make_job, run_take
+from beat2g1.pool import Unfinished
 from beat2g1.progress import StageProgress
 from beat2g1.quarantine import Quarantined
 from beat2g1.retarget import preset
@@ -150,9 +154,10 @@ def dry_run(source: Source, out: str | os.PathLike[str], body_model: str,
 
 def build(source: Source, out: str | os.PathLike[str], body_model: str, config: BuildConfig = BuildConfig(),
           workers: int | None = None, executor: str = "local", address: str | None = None,
-          progress: bool = True) -> BuildReport:
+          progress: bool = True, time_limit_s: float | None = DEFAULT_TIME_LIMIT_S) -> BuildReport:
     """Build the dataset of ``source`` into ``out`` (cache in ``out/cache``); see the module docstring.  The
-    manifest records the source (``stage_configs.source``: :meth:`Source.describe`) and every stage's identity.
+    manifest records the source (``stage_configs.source``: :meth:`Source.describe`) and every stage's identity;
+    ``run_report.json`` the time limit per take (seconds; None: none).
 
     Raises:
         InputFileError: the source itself is unusable (no such folder, nothing in it).
@@ -162,19 +167,26 @@ def build(source: Source, out: str | os.PathLike[str], body_model: str, config: 
     found = source.discover()
     job, filters = _job(source, config, out / "cache", body_model)
     splits, split_info = config.split.assign(found.takes, source)
-    results = _run(found.takes, functools.partial(run_take, job=job), workers, executor, address, progress)
+    results = _run(found.takes, functools.partial(run_take, job=job), workers, executor, address, progress,
+                   time_limit_s)
     problems = [Quarantined.of("discover", str(p.path), p).to_dict() for p in found.problems]
-    return _assemble(out, len(found.takes), problems, job, filters, config, splits, split_info, results)
+    return _assemble(out, len(found.takes), problems, job, filters, config, splits, split_info, results,
+                     time_limit_s)
 
 
 def _run(takes: Sequence[Take], task, workers: int | None, executor: str, address: str | None,
-         progress: bool) -> list[TakeResult]:
-    """``task(take)`` for every take on the executor, with progress per stage; results sorted by take."""
+         progress: bool, time_limit_s: float | None) -> list[TakeResult]:
+    """``task(take)`` for every take on the executor, with progress per stage; results sorted by take (a take the
+    executor could not finish: a result that quarantines it at stage ``"executor"``)."""
     workers = workers or (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()) or 1
     results: list[TakeResult] = []
-    stream = make_executor(executor, workers, address).map(task, takes)
+    stream = make_executor(executor, workers, address, time_limit_s).map(task, takes)
     with StageProgress(STAGE_NAMES, {STAGE_NAMES[0]: len(takes)}, enabled=progress) as bar:
         for result in stream:
+            if isinstance(result, Unfinished):
+                take = result.item
+                result = TakeResult(take.id, take.speaker, quarantined=(
+                    Quarantined("executor", take.id, result.error_type, f"take {take.id!r} {result.message}"),))
             results.append(result)
             bar.advance(STAGE_NAMES[0])
             for stage in STAGE_NAMES[1:]:
@@ -202,7 +214,8 @@ def unique_clips(results: list[TakeResult]) -> tuple[list[ClipEntry], list[Quara
 
 
 def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: FilterConfig, config: BuildConfig,
-              splits: dict[str, str], split_info: dict, results: list[TakeResult]) -> BuildReport:
+              splits: dict[str, str], split_info: dict, results: list[TakeResult],
+              time_limit_s: float | None) -> BuildReport:
     cache, robot = StageCache(job.cache_root), load_g1()
     rows, keep, dropped, contacts, frames = [], [], {}, [], []
     entries, duplicates = unique_clips(results)
@@ -263,5 +276,6 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
             "takes": report.takes, "clips": report.clips, "kept": report.kept, "ran": report.ran,
             "cached": report.cached, "stages": report.stages, "quarantined": quarantined, "split": split_info,
             "dropped_by_filters": {k: list(v) for k, v in dropped.items()}, "contacts": report.contacts,
-            "dropped_words": {r.take: list(r.dropped) for r in results}}, indent=1, sort_keys=True) + "\n")
+            "dropped_words": {r.take: list(r.dropped) for r in results}, "time_limit_s": time_limit_s},
+            indent=1, sort_keys=True) + "\n")
     return report

@@ -79,6 +79,11 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--executor", default="local",
                         help="where takes run, a name in beat2g1.pipeline.executors.EXECUTORS (default: %(default)s)")
     parser.add_argument("--address", default=None, help="Ray cluster address (default: start a local instance)")
+    from beat2g1.pipeline.executors import DEFAULT_TIME_LIMIT_S
+
+    parser.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, metavar="SECONDS",
+                        help="a take running longer is stopped and quarantined, the run goes on (default: "
+                             "%(default)g; 0: no limit)")
     parser.add_argument("--preset", default="default", help=PRESET_HELP)
     parser.add_argument("--filters", default=None, metavar="TOML", help="filter configuration")
     parser.add_argument("--split", choices=["speakers", "csv"], default="speakers",
@@ -112,7 +117,7 @@ def _run(args: argparse.Namespace) -> int:
             print(line)
         return 0
     report = build(source, args.out, args.body_model, config, workers=args.workers, executor=args.executor,
-                   address=args.address, progress=not args.quiet)
+                   address=args.address, progress=not args.quiet, time_limit_s=args.time_limit or None)
     print_build_summary(report)
     return 0
 

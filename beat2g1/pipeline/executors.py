@@ -2,54 +2,65 @@
 
 An executor maps a picklable ``task(item) -> TakeResult`` (:func:`beat2g1.pipeline.stages.run_take` or
 :func:`~beat2g1.pipeline.stages.run_motion` with the job bound) over the takes and yields the results in completion
-order.  All state is in the content-addressed cache, so none keeps anything a killed run would lose.  Executors are
-made by name from :data:`EXECUTORS` with the same two options (``workers``, ``address``); each uses what applies to
-it.  A third executor is one class with a ``map`` method and one line in :data:`EXECUTORS`.
+order, or an :class:`~beat2g1.pool.Unfinished` for an item that ran past the time limit (its worker stopped) or
+whose worker died; the build quarantines those and goes on.  All state is in the content-addressed cache, so none
+keeps anything a killed run would lose.  Each keeps at most one item in flight per worker, so the driver's memory
+does not grow with the number of takes.  Executors are made by name from :data:`EXECUTORS` with the same three
+options (``workers``, ``address``, ``time_limit_s``); each uses what applies to it.  A third executor is one class
+with a ``map`` method and one line in :data:`EXECUTORS`.
 """
 
 from __future__ import annotations
 
+import time
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
 from beat2g1.errors import ConfigurationError
+from beat2g1.pool import Unfinished, WorkerPool
 
 T = TypeVar("T")
 R = TypeVar("R")
 
+#: Seconds one take may run (``beat2g1 build --time-limit``): far above a real take's time (BEAT2 takes are about
+#: a minute of motion, seconds to retarget), far below "the run is stuck".
+DEFAULT_TIME_LIMIT_S = 1800.0
+
 
 class Executor(Protocol):
-    """Runs ``task`` on every item; yields the results in completion order."""
+    """Runs ``task`` on every item; yields the results (or :class:`Unfinished`) in completion order."""
 
-    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]: ...
+    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R | Unfinished[T]]: ...
 
 
 @dataclass(frozen=True)
 class LocalPool:
-    """``workers`` processes on this machine (1: in this process, no pool)."""
+    """``workers`` processes on this machine (:class:`beat2g1.pool.WorkerPool`: a time limit per item, workers
+    that die with the driver); one worker and no time limit: in this process, no pool."""
 
     workers: int
+    time_limit_s: float | None = None
 
-    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
-        if self.workers <= 1:
+    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R | Unfinished[T]]:
+        if self.workers <= 1 and self.time_limit_s is None:
             for item in items:
                 yield task(item)
             return
-        with ProcessPoolExecutor(max_workers=self.workers) as pool:
-            for future in as_completed([pool.submit(task, item) for item in items]):
-                yield future.result()
+        yield from WorkerPool(max(self.workers, 1), self.time_limit_s).map(task, items)
 
 
 @dataclass(frozen=True)
 class RayCluster:
-    """A Ray cluster at ``address`` (None: the one already initialised, else a new local instance); Ray decides the
-    parallelism."""
+    """A Ray cluster at ``address`` (None: the one already initialised, else a new local instance); as many tasks
+    in flight as the cluster has CPUs; a task past ``time_limit_s`` (counted from its submission, which with at
+    most one task per CPU is about its start) is cancelled with its worker (``ray.cancel(force=True)``)."""
 
     address: str | None = None
+    time_limit_s: float | None = None
 
-    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
+    def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R | Unfinished[T]]:
         try:
             import ray
         except ImportError as error:
@@ -57,10 +68,33 @@ class RayCluster:
         if not ray.is_initialized():
             ray.init(address=self.address, include_dashboard=False, log_to_driver=False, configure_logging=False)
         remote = ray.remote(_apply)
-        pending = [remote.remote(task, item) for item in items]
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(done[0])
+        slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        todo, running = deque(items), {}  # ref -> (item, submitted)
+
+        def submit() -> None:
+            while todo and len(running) < slots:
+                item = todo.popleft()
+                running[remote.remote(task, item)] = (item, time.monotonic())
+
+        submit()
+        while running:
+            timeout = None
+            if self.time_limit_s is not None:
+                timeout = max(0.0, min(t for _, t in running.values()) + self.time_limit_s - time.monotonic())
+            done, _ = ray.wait(list(running), num_returns=1, timeout=timeout)
+            if done:
+                running.pop(done[0])
+                yield ray.get(done[0])
+            else:
+                now = time.monotonic()
+                for ref, (item, submitted) in list(running.items()):
+                    if now - submitted >= self.time_limit_s:
+                        ray.cancel(ref, force=True)
+                        running.pop(ref)
+                        yield Unfinished(item, "TimeLimitExceeded",
+                                         f"ran for more than the time limit of {self.time_limit_s:g} s; its Ray "
+                                         "task was cancelled (force) and the run went on")
+            submit()
 
 
 def _apply(task: Callable[[T], R], item: T) -> R:
@@ -68,14 +102,15 @@ def _apply(task: Callable[[T], R], item: T) -> R:
     return task(item)
 
 
-#: ``name -> factory(workers, address)`` of every executor (``beat2g1 build --executor NAME``).
-EXECUTORS: dict[str, Callable[[int, str | None], Executor]] = {
-    "local": lambda workers, address: LocalPool(workers),
-    "ray": lambda workers, address: RayCluster(address),
+#: ``name -> factory(workers, address, time_limit_s)`` of every executor (``beat2g1 build --executor NAME``).
+EXECUTORS: dict[str, Callable[[int, str | None, float | None], Executor]] = {
+    "local": lambda workers, address, time_limit_s: LocalPool(workers, time_limit_s),
+    "ray": lambda workers, address, time_limit_s: RayCluster(address, time_limit_s),
 }
 
 
-def make_executor(name: str, workers: int, address: str | None = None) -> Executor:
+def make_executor(name: str, workers: int, address: str | None = None,
+                  time_limit_s: float | None = None) -> Executor:
     """The executor called ``name`` with these options.
 
     Raises:
@@ -85,4 +120,4 @@ def make_executor(name: str, workers: int, address: str | None = None) -> Execut
         factory = EXECUTORS[name]
     except KeyError:
         raise ConfigurationError(f"executor {name!r}: expected one of {', '.join(EXECUTORS)}") from None
-    return factory(workers, address)
+    return factory(workers, address, time_limit_s)

@@ -127,6 +127,27 @@ def test_killed_build_resumes_to_identical_shards(corpus, reference, tmp_path):
     assert digests(out) == digests(reference[0])
 
 
+def test_a_hanging_take_is_stopped_at_the_time_limit_and_quarantined_while_the_build_goes_on(
+        corpus, reference, tmp_path, monkeypatch):
+    root, body = corpus
+    segment = Beat2Source.segment
+
+    def hang_on_one_take(self, take, *args):  # an infinite loop in one take's first stage (workers are forked)
+        while take.id == "3_cleo_0_3_3":
+            pass
+        return segment(self, take, *args)
+
+    monkeypatch.setattr(Beat2Source, "segment", hang_on_one_take)
+    shutil.copytree(reference[0] / "cache", tmp_path / "cache")
+    report = build(Beat2Source(root), tmp_path, str(body), CONFIG, workers=2, progress=False, time_limit_s=2.0)
+    assert [q for q in report.quarantined if q["item"] == "3_cleo_0_3_3"] == [{
+        "stage": "executor", "item": "3_cleo_0_3_3", "error_type": "TimeLimitExceeded",
+        "message": "take '3_cleo_0_3_3' ran for more than the time limit of 2 s; its worker was stopped (SIGKILL) "
+                   "and the run went on"}]
+    assert json.loads((tmp_path / "run_report.json").read_text())["time_limit_s"] == 2.0
+    assert digests(tmp_path) == digests(reference[0])  # the other takes' clips, as without the hang
+
+
 def test_ray_executor_gives_the_same_shards(corpus, reference, tmp_path):
     ray = pytest.importorskip("ray", reason="the Ray executor needs the `ray` extra")
     root, body = corpus
@@ -237,7 +258,7 @@ def _contents_only(files) -> tuple[str, ...]:
 
 def test_executors_share_one_interface_and_a_third_is_one_class(corpus, reference, tmp_path, monkeypatch):
     class Reversed:  # a third executor: runs the takes in this process, last first
-        def __init__(self, workers, address):
+        def __init__(self, workers, address, time_limit_s):
             pass
 
         def map(self, task, items):
