@@ -22,7 +22,7 @@ import soundfile
 
 from beat2g1.atomic import atomic_path
 from beat2g1.dataset.schema import SCHEMA_VERSION, DatasetError, matrix_rows
-from beat2g1.dataset.shards import SHARD_PATTERN, ShardInfo
+from beat2g1.dataset.shards import SHARD_PATTERN, ShardInfo, layout_problems
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import FEATURE_NAMES, NUM_FEATURES, NormStats
 
@@ -285,7 +285,10 @@ def verify(out_dir: str | os.PathLike[str]) -> list[str]:
     """Every problem of a dataset directory, one sentence each; an empty list when it is intact.
 
     Checks: the manifest loads; each listed shard exists, has the listed size, sha256 and row count and is
-    readable Parquet; no unlisted ``shard-*.parquet`` lies beside them; the rows add up to ``totals.clips``.
+    readable Parquet; no unlisted ``shard-*.parquet`` lies beside them; the rows add up to ``totals.clips``; the
+    shards have the layout :func:`~beat2g1.dataset.shards.write_shards` writes
+    (:func:`~beat2g1.dataset.shards.layout_problems`: row groups of one size but the last; every shard but the last
+    at least the build's ``shard_bytes``, when the manifest records it).
     """
     root = Path(out_dir)
     try:
@@ -313,6 +316,8 @@ def verify(out_dir: str | os.PathLike[str]) -> list[str]:
             continue
         if rows != info.rows:
             problems.append(f"{info.name}: {rows} rows, the manifest lists {info.rows}")
+    if not problems:
+        problems += layout_problems(root, manifest.shards, manifest.stage_configs.get("build", {}).get("shard_bytes"))
     for path in sorted(root.iterdir()):
         if SHARD_PATTERN.fullmatch(path.name) and path.name not in listed:
             problems.append(f"{path.name}: a shard file not listed in the manifest (left from another build?)")

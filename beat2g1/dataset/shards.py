@@ -6,6 +6,11 @@ shard overshoots the target by at most one row group.  Every writer option that 
 explicitly (format version, data page version, zstd level, dictionary and statistics columns); Parquet stores
 no time stamp, only the writer's ``created_by`` string (the pyarrow version, recorded in the manifest).  The
 same clips and options therefore give byte-identical shards.  Each shard is written atomically.
+
+Sized for readers: a row group (the unit a reader decodes for one clip) of 16 clips is about 5 MB uncompressed
+for 10 s clips, 1-2 MB compressed; a shard of 256 MiB is a few hundred row groups, few enough files for a full
+BEAT2 build (tens of shards) and small enough to download or memory-map one at a time.
+:func:`layout_problems` checks a written dataset against this layout (``beat2g1 verify`` runs it).
 """
 
 from __future__ import annotations
@@ -187,3 +192,24 @@ def write_shards(
         if SHARD_PATTERN.fullmatch(stale.name) and stale.name not in keep:
             stale.unlink()
     return infos
+
+
+def layout_problems(out_dir: str | os.PathLike[str], shards: Iterable[ShardInfo],
+                    target_bytes: int | None = None) -> list[str]:
+    """How the shards depart from the layout :func:`write_shards` writes, one sentence each (empty: none): every
+    row group holds as many rows as the first (:data:`ROW_GROUP_ROWS` in a build) except the dataset's last, and,
+    given ``target_bytes``, every shard but the last reaches it (a shard is closed after the row group that brings
+    it there)."""
+    infos, problems = list(shards), []
+    groups = [(info.name, k, metadata.row_group(k).num_rows) for info in infos
+              for metadata in [pq.ParquetFile(Path(out_dir) / info.name).metadata]
+              for k in range(metadata.num_row_groups)]
+    for name, k, rows in groups[1:-1]:
+        if rows != groups[0][2]:
+            problems.append(f"{name}: row group {k} holds {rows} rows, the first {groups[0][2]} (only the dataset's "
+                            "last row group may hold fewer): rebuild it with write_shards")
+    for info in infos[:-1] if target_bytes else ():
+        if info.bytes < target_bytes:
+            problems.append(f"{info.name}: {info.bytes} bytes, below the shard target of {target_bytes} bytes "
+                            "although a later shard follows: rebuild it with write_shards")
+    return problems

@@ -26,6 +26,7 @@ from beat2g1.dataset import (
     write_manifest,
     write_shards,
 )
+from beat2g1.dataset.shards import layout_problems
 from beat2g1.motion import encode
 
 SPEAKERS = ("scott", "wayne", "solomon")
@@ -270,3 +271,12 @@ def test_verify_command(clips, tmp_path, capsys):
     shard.write_bytes(bytes(data))
     assert main(["verify", str(tmp_path)]) == 1
     assert shard.name in capsys.readouterr().err
+
+
+def test_the_shard_layout_is_checked_against_its_target(clips, tmp_path):
+    shards = build(clips, tmp_path, target_bytes=1, row_group_rows=2)
+    assert [s.rows for s in shards] == [2, 2, 2, 1] and layout_problems(tmp_path, shards, 1) == []
+    too_small = layout_problems(tmp_path, shards, 10**9)
+    assert len(too_small) == 3 and "below the shard target of 1000000000 bytes" in too_small[0]
+    pq.write_table(pq.read_table(tmp_path / shards[0].name), tmp_path / shards[0].name, row_group_size=1)
+    assert layout_problems(tmp_path, shards)[0].startswith("shard-00001.parquet: row group 0 holds 2 rows, the first 1")
