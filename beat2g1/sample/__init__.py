@@ -9,10 +9,11 @@ from beat2g1.sample.corpus import (
     PHYSICAL_DEFECTS,
     SAMPLE_VERSION,
     TRAIT_EXPECTATIONS,
+    CorpusSize,
     SampleConfig,
     write_sample_corpus,
 )
 
 __all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "FLOOR_OFFSETS", "LANGUAGE_DIR", "MOTION_DEFECTS", "PHYSICAL_DEFECTS",
            "SAMPLE_VERSION",
-           "TRAIT_EXPECTATIONS", "SampleConfig", "write_sample_corpus"]
+           "TRAIT_EXPECTATIONS", "CorpusSize", "SampleConfig", "write_sample_corpus"]

@@ -6,12 +6,18 @@ import argparse
 
 from beat2g1.command import Command
 from beat2g1.errors import ConfigurationError
+from beat2g1.sample.corpus import CorpusSize
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, help="folder to write beat_english_v2.0.0/ into")
     parser.add_argument("--body-model", default=None, metavar="PATH",
                         help="where to write the stand-in body model (default: OUT/standin_body_model.npz)")
+    parser.add_argument("--speakers", type=int, default=CorpusSize.speakers, metavar="N",
+                        help=f"speakers (default {CorpusSize.speakers}; up to 30, the extra ones clean and invented)")
+    parser.add_argument("--takes-per-speaker", type=int, default=CorpusSize.takes_per_speaker, metavar="M",
+                        help=f"clean or defect takes per speaker (default {CorpusSize.takes_per_speaker}; up to 60); "
+                             "a larger corpus holds the smaller one's takes byte for byte")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -29,7 +35,8 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigurationError("give --out DIR (corpus and stand-in body model) and/or --body-model PATH")
         console.print(f"wrote stand-in body model (NOT SMPL-X) {write_standin_body_model(args.body_model)}")
         return 0
-    root = write_sample_corpus(args.out, body_model=args.body_model)
+    size = CorpusSize(speakers=args.speakers, takes_per_speaker=args.takes_per_speaker)
+    root = write_sample_corpus(args.out, body_model=args.body_model, size=size)
     meta = json.loads((root.parent / "beat2g1_sample.json").read_text())
     table = Table("take", "audio (s)", "frames", "words", "deliberately bad")
     for take in meta["takes"]:

@@ -6,7 +6,10 @@ settings, and what each deliberately bad take or file is expected to trigger.
 
 It is synthetic data for offline runs and tests: six invented speakers, three takes each, speech-like
 audio, MFA-style alignments, and SMPL-X poses for the stand-in body model (``standin_body_model.npz``,
-written beside the tree).  It is not BEAT2 and not SMPL-X.
+written beside the tree).  It is not BEAT2 and not SMPL-X.  A :class:`CorpusSize` scales it (``beat2g1 sample
+--speakers N --takes-per-speaker M``, for measuring how a build grows): every take is generated from its own seed
+``[seed, speaker id, take number]``, so a larger corpus contains the smaller one's takes byte for byte, and the
+default size writes exactly the default corpus.
 
 Motion (version 2, unchanged in version 3) behaves like real BEAT2 motion measured through the stand-in (shared notes,
 contacts.md §1): near-straight knees, 1-3 real steps per take with the other foot planted, about a metre
@@ -34,6 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import Audio, Beat2Motion, save_audio, save_motion, save_textgrid
+from beat2g1.errors import ConfigurationError
 from beat2g1.sample.gestures import FPS, J, MotionStyle, gesture_motion
 from beat2g1.sample.mocap import Glitch, MocapNoise, add_glitch, add_jitter, glitch_frame
 from beat2g1.sample.script import Script, write_script
@@ -54,6 +58,11 @@ SPEAKERS = (
     (5, "eun", True, 218.0, (1, 2, 95)),
     (6, "farid", False, 104.0, (1, 2, 87)),
 )
+#: Invented names of the speakers after :data:`SPEAKERS` (ids 7..30; BEAT2 English has 30 speaker ids).
+EXTRA_NAMES = ("gwen", "hugo", "ines", "jonas", "kira", "lars", "mina", "nils", "oona", "pavel", "quinn", "rosa",
+               "sami", "tomas", "uma", "viktor", "wren", "xiao", "yara", "zeno", "alba", "bodo", "cyra", "dov")
+#: The val take of an extra speaker, by ``speaker id % 7``: one take of each emotion but neutral's.
+_EXTRA_VAL_TAKES = (65, 73, 81, 87, 95, 103, 111)
 #: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, why).  The two
 #: physical defects replace clean test-split takes (the train and val splits keep their takes).
 MOTION_DEFECTS = {
@@ -128,6 +137,42 @@ class SampleConfig:
     max_take_seconds: float = 60.0
     mocap_artefacts: bool = True
     noise_rms_m: tuple[float, float] = (0.0015, 0.0025)  # range of the per-take joint-position jitter (RMS)
+
+
+@dataclass(frozen=True)
+class CorpusSize:
+    """How many speakers and clean takes per speaker the corpus holds.
+
+    The first six speakers are :data:`SPEAKERS` (with their defects and broken files: those takes stay what they
+    are), the rest invented (:data:`EXTRA_NAMES`, ids 7..30, odd ids female, pitch drawn from
+    ``[seed, speaker id]``).  A speaker's takes are its first ``takes_per_speaker`` of: take 1 (the test split),
+    take 2, its val take (the third of :data:`SPEAKERS`' numbers; for an extra speaker one per emotion,
+    :data:`_EXTRA_VAL_TAKES`), then takes 4, 5, ... (neutral, train).  A speaker of :data:`BROKEN_FILES` also gets
+    its broken take 3.
+    """
+
+    speakers: int = len(SPEAKERS)
+    takes_per_speaker: int = 3
+
+    def __post_init__(self) -> None:
+        most = len(SPEAKERS) + len(EXTRA_NAMES)
+        if not 1 <= self.speakers <= most:
+            raise ConfigurationError(f"--speakers: expected 1..{most} (BEAT2 English speaker ids), got {self.speakers}")
+        if not 1 <= self.takes_per_speaker <= 60:
+            raise ConfigurationError(f"--takes-per-speaker: expected 1..60 (neutral speech takes), got "
+                                     f"{self.takes_per_speaker}")
+
+    def speaker_rows(self, seed: int) -> list[tuple]:
+        """``(speaker id, name, female, f0 Hz, take numbers, val take number)`` of every speaker, in order."""
+        rows = list(SPEAKERS[:self.speakers])
+        for speaker_id in range(len(SPEAKERS) + 1, self.speakers + 1):
+            female = speaker_id % 2 == 1  # as in SPEAKERS
+            pitch = (180.0, 225.0) if female else (100.0, 130.0)
+            f0 = float(np.random.default_rng([seed, speaker_id]).uniform(*pitch))
+            rows.append((speaker_id, EXTRA_NAMES[speaker_id - len(SPEAKERS) - 1], female, f0,
+                         (1, 2, _EXTRA_VAL_TAKES[speaker_id % 7])))
+        extra = tuple(range(4, 4 + max(self.takes_per_speaker - 3, 0)))
+        return [(*row[:4], (*row[4], *extra)[:self.takes_per_speaker], row[4][2]) for row in rows]
 
 
 def _take_rng(config: SampleConfig, speaker: int, take: int) -> np.random.Generator:
@@ -235,8 +280,9 @@ def _break_files(root: Path, take_id: str, part: str) -> None:
 
 
 def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = SampleConfig(),
-                        body_model: str | os.PathLike[str] | None = None) -> Path:
-    """Generate the corpus under ``out`` (and the stand-in body model); returns the language folder."""
+                        body_model: str | os.PathLike[str] | None = None, size: CorpusSize = CorpusSize()) -> Path:
+    """Generate the corpus of ``size`` under ``out`` (and the stand-in body model); returns the language folder.
+    A size other than the default is recorded in ``beat2g1_sample.json`` (``size``)."""
     out = Path(out)
     root = out / LANGUAGE_DIR
     for folder in ("smplxflame_30", "wave16k", "textgrid"):
@@ -246,7 +292,7 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
     write_standin_body_model(model_path, body)
     model = load_body_model(model_path)
     takes, split_rows = [], []
-    for speaker in SPEAKERS:
+    for *speaker, val_take in size.speaker_rows(config.seed):
         speaker_id, name, _, _, numbers = speaker
         for take in (*numbers, 3):
             take_id = f"{speaker_id}_{name}_0_{take}_{take}"
@@ -263,16 +309,17 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
                 record["defect"] = {"kind": defect, "expected_filter": expected, "what": why,
                                     "only_that_filter": defect in PHYSICAL_DEFECTS}
             takes.append(record)
-            split_rows.append((take_id, "test" if take == 1 else "val" if take == numbers[2] else "train"))
+            split_rows.append((take_id, "test" if take == 1 else "val" if take == val_take else "train"))
     with open(root / "train_test_split.csv", "w", newline="") as handle:
         handle.write("id,type\n" + "".join(f"{i},{s}\n" for i, s in split_rows))
     (root / "readme.md").write_text(
         "# beat2g1 sample corpus (synthetic)\n\nGenerated by `beat2g1 sample`: invented speakers, synthetic\n"
         "speech-like audio and SMPL-X poses for the beat2g1 stand-in body model. Same layout and file formats as\n"
         "BEAT2 (beat_english_v2.0.0); not BEAT2 data. See ../beat2g1_sample.json for what each take contains.\n")
-    (out / "beat2g1_sample.json").write_text(json.dumps({
-        "sample_version": SAMPLE_VERSION, "config": asdict(config), "body_model": os.path.relpath(model_path, out),
-        "body_model_config": asdict(body), "trait_expectations": TRAIT_EXPECTATIONS,
-        "motion_record": MOTION_RECORD, "takes": takes,
-    }, indent=1) + "\n")
+    meta = {"sample_version": SAMPLE_VERSION, "config": asdict(config), "body_model": os.path.relpath(model_path, out),
+            "body_model_config": asdict(body), "trait_expectations": TRAIT_EXPECTATIONS,
+            "motion_record": MOTION_RECORD, "takes": takes}
+    if size != CorpusSize():
+        meta["size"] = asdict(size)
+    (out / "beat2g1_sample.json").write_text(json.dumps(meta, indent=1) + "\n")
     return root

@@ -11,12 +11,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import AudioFileError, MotionFileError, TextGridError, discover, load_take
+from beat2g1.errors import ConfigurationError
 from beat2g1.sample import (
     BROKEN_FILES,
     FLOOR_OFFSETS,
     MOTION_DEFECTS,
     PHYSICAL_DEFECTS,
     SAMPLE_VERSION,
+    CorpusSize,
     SampleConfig,
     write_sample_corpus,
 )
@@ -387,3 +389,30 @@ def test_generation_is_deterministic(sample, tmp_path):
         if path.is_file():
             twin = again / path.relative_to(root)
             assert hashlib.sha256(path.read_bytes()).digest() == hashlib.sha256(twin.read_bytes()).digest(), path
+
+
+def test_a_scaled_corpus_holds_the_default_corpus_takes_byte_for_byte_and_records_its_size(sample, tmp_path):
+    out, root, _ = sample
+    assert "size" not in json.loads((out / "beat2g1_sample.json").read_text())  # the default corpus: as before
+    small = write_sample_corpus(tmp_path, size=CorpusSize(speakers=1, takes_per_speaker=1))
+    written = sorted(p.relative_to(small).as_posix() for p in small.rglob("*") if p.is_file() and p.parent != small)
+    assert written == ["smplxflame_30/1_ada_0_1_1.npz", "smplxflame_30/1_ada_0_3_3.npz",
+                       "textgrid/1_ada_0_1_1.TextGrid", "textgrid/1_ada_0_3_3.TextGrid",
+                       "wave16k/1_ada_0_1_1.wav", "wave16k/1_ada_0_3_3.wav"]  # the take and ada's broken take
+    for name in written:
+        assert (small / name).read_bytes() == (root / name).read_bytes(), name
+    assert (small / "train_test_split.csv").read_text() == "id,type\n1_ada_0_1_1,test\n1_ada_0_3_3,train\n"
+    meta = json.loads((tmp_path / "beat2g1_sample.json").read_text())
+    assert meta["size"] == {"speakers": 1, "takes_per_speaker": 1} and len(meta["takes"]) == 2
+
+
+def test_corpus_size_lists_invented_speakers_and_extra_takes_and_refuses_impossible_sizes():
+    rows = CorpusSize(speakers=8, takes_per_speaker=5).speaker_rows(SampleConfig().seed)
+    assert [(r[0], r[1]) for r in rows] == [(1, "ada"), (2, "bram"), (3, "cleo"), (4, "dario"), (5, "eun"),
+                                            (6, "farid"), (7, "gwen"), (8, "hugo")]
+    assert rows[0][4] == (1, 2, 65, 4, 5) and rows[7][4] == (1, 2, 73, 4, 5) and rows[7][5] == 73
+    assert rows[6][2] and not rows[7][2] and 180 <= rows[6][3] <= 225 and 100 <= rows[7][3] <= 130
+    assert CorpusSize(speakers=2, takes_per_speaker=2).speaker_rows(1)[1][4] == (1, 2)
+    for bad, flag in (({"speakers": 31}, "--speakers"), ({"takes_per_speaker": 0}, "--takes-per-speaker")):
+        with pytest.raises(ConfigurationError, match=flag):
+            CorpusSize(**bad)
