@@ -142,7 +142,7 @@ class WorkerPool:
                                               "worker was stopped (SIGKILL) and the run went on")
                     if outcome is None:
                         continue
-                    if isinstance(outcome, Unfinished):
+                    if isinstance(outcome, Unfinished) and todo:  # its worker is gone: a new one takes the rest
                         workers[slot] = worker = _Worker.start(context, task)
                     yield outcome
                     if todo:

@@ -117,7 +117,7 @@ class BuildReport:
     split: dict
     dropped: dict[str, tuple[str, ...]]  # clip id -> the filters that dropped it
     contacts: dict[str, float] = field(default_factory=dict)  # contact preservation over the kept clips
-    stages: dict[str, dict] = field(default_factory=dict)  # stage -> ran, cached, failed, seconds (run_report.json)
+    stages: dict[str, dict] = field(default_factory=dict)  # stage -> ran, cached, failed, seconds, cpu_seconds
 
 
 def _job(source: Source, config: BuildConfig, cache: Path, body_model: str) -> tuple[Job, FilterConfig]:
@@ -270,7 +270,8 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
                          cached={name: t.cached for name, t in tallies.items()},
                          quarantined=tuple(quarantined), split=split_info, dropped=dropped,
                          contacts=contact_summary(contacts, frames) if keep else {},
-                         stages={name: asdict(t) | {"seconds": round(t.seconds, 3)} for name, t in tallies.items()})
+                         stages={name: {k: round(v, 3) if isinstance(v, float) else v for k, v in asdict(t).items()}
+                                 for name, t in tallies.items()})
     with atomic_path(out / "run_report.json") as tmp:
         tmp.write_text(json.dumps({
             "takes": report.takes, "clips": report.clips, "kept": report.kept, "ran": report.ran,

@@ -179,16 +179,20 @@ class Step:
 
 @dataclass
 class StageTally:
-    """Per stage and take: entries computed, found cached, failed (quarantined) and the seconds spent computing."""
+    """Per stage and take: entries computed, found cached, failed (quarantined), and the seconds spent computing
+    them: wall-clock (``seconds``) and CPU of the computing process (``cpu_seconds``: on a loaded machine the
+    cost a dedicated core would take)."""
 
     ran: int = 0
     cached: int = 0
     failed: int = 0
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
 
     def add(self, other: StageTally) -> None:
         self.ran, self.cached = self.ran + other.ran, self.cached + other.cached
         self.failed, self.seconds = self.failed + other.failed, self.seconds + other.seconds
+        self.cpu_seconds += other.cpu_seconds
 
 
 @dataclass(frozen=True)
@@ -231,7 +235,7 @@ def walk(job: Job, take: Take, dry: bool = False) -> TakeResult:
         steps.append(Step(stage.name, name, key))
         if dry:
             return False
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         try:
             with cache.writing(stage.name, key) as folder:
                 failure = stage.compute(job, subject, entries, folder)
@@ -244,6 +248,7 @@ def walk(job: Job, take: Take, dry: bool = False) -> TakeResult:
             raise
         finally:
             tally.seconds += time.perf_counter() - start
+            tally.cpu_seconds += time.process_time() - cpu
         tally.ran += 1
         return True
 

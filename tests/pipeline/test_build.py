@@ -72,8 +72,9 @@ def test_build_writes_a_verified_dataset_and_quarantines_the_broken_take(corpus,
     run = json.loads((out / "run_report.json").read_text())
     assert run["quarantined"][0]["message"].startswith(str(corpus[0] / "wave16k" / "3_cleo_0_3_3.wav"))
     # Per stage: entries computed, found cached, failed, and the seconds spent computing them (summed over workers).
-    assert run["stages"]["segment"] | {"seconds": 0} == {"ran": 2, "cached": 0, "failed": 1, "seconds": 0}
-    assert run["stages"]["retarget"]["ran"] == report.clips and run["stages"]["statistics"]["seconds"] > 0
+    assert run["stages"]["segment"] | {"seconds": 0, "cpu_seconds": 0} == {"ran": 2, "cached": 0, "failed": 1,
+                                                                           "seconds": 0, "cpu_seconds": 0}
+    assert run["stages"]["retarget"]["ran"] == report.clips and run["stages"]["statistics"]["cpu_seconds"] > 0
 
 
 def test_rebuild_is_cached_and_byte_identical(corpus, reference, tmp_path):
