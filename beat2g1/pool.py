@@ -9,6 +9,11 @@ things a long run needs that :class:`concurrent.futures.ProcessPoolExecutor` doe
   never returns, in Python or in C) has its worker killed (SIGKILL) and replaced; the item is yielded as
   :class:`Unfinished` with the reason, and the other items go on.  A worker that dies on its own (a crash in a
   C extension, the kernel's out-of-memory killer) gives :class:`Unfinished` too.
+* **One native thread per worker** (``threads_per_worker``, default 1): each worker's OpenBLAS/OpenMP pools are
+  limited with threadpoolctl, so ``workers`` processes use ``workers`` cores.  OpenBLAS otherwise starts a thread
+  per core in every worker; more threads than cores make it spin (measured on the 3x corpus of ``perf/scale.py``,
+  one worker on a loaded 2-core machine: the retarget stage took 28.8 CPU s with the default threads, 12.2 with
+  one, the same bytes).
 * **Workers die with the driver**: each worker asks the kernel to SIGKILL it when its parent dies
   (``prctl(PR_SET_PDEATHSIG)`` on Linux; elsewhere a thread polls ``os.getppid()`` once a second), so a driver
   killed by SIGKILL leaves no worker behind.  Workers ignore SIGINT: Ctrl-C stops the driver, which stops them.
@@ -32,6 +37,8 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Generic, TypeVar
+
+from threadpoolctl import threadpool_limits
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -77,10 +84,12 @@ def follow_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _serve(connection: Connection, task: Callable, parent_pid: int) -> None:
+def _serve(connection: Connection, task: Callable, parent_pid: int, threads: int | None) -> None:
     """A worker: ``task(item)`` for each ``(index, item)`` received, until ``None`` or the pipe closes."""
     follow_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if threads is not None:
+        threadpool_limits(limits=threads)
     while True:
         try:
             message = connection.recv()
@@ -101,10 +110,12 @@ def _serve(connection: Connection, task: Callable, parent_pid: int) -> None:
 
 @dataclass(frozen=True)
 class WorkerPool:
-    """``workers`` processes; ``time_limit_s`` seconds per item (None: no limit)."""
+    """``workers`` processes; ``time_limit_s`` seconds per item (None: no limit); ``threads_per_worker`` native
+    threads in each (None: the libraries' defaults)."""
 
     workers: int
     time_limit_s: float | None = None
+    threads_per_worker: int | None = 1
 
     def __post_init__(self) -> None:
         if self.workers < 1 or (self.time_limit_s is not None and not self.time_limit_s > 0):
@@ -118,7 +129,7 @@ class WorkerPool:
         workers: list[_Worker] = []
         try:
             for _ in range(min(self.workers, len(todo))):
-                workers.append(_Worker.start(context, task))
+                workers.append(_Worker.start(context, task, self.threads_per_worker))
                 workers[-1].give(todo.popleft())
             while any(worker.busy for worker in workers):
                 busy = [worker for worker in workers if worker.busy]
@@ -143,7 +154,7 @@ class WorkerPool:
                     if outcome is None:
                         continue
                     if isinstance(outcome, Unfinished) and todo:  # its worker is gone: a new one takes the rest
-                        workers[slot] = worker = _Worker.start(context, task)
+                        workers[slot] = worker = _Worker.start(context, task, self.threads_per_worker)
                     yield outcome
                     if todo:
                         worker.give(todo.popleft())
@@ -162,9 +173,9 @@ class _Worker:
     started: float = 0.0
 
     @classmethod
-    def start(cls, context, task: Callable) -> _Worker:
+    def start(cls, context, task: Callable, threads: int | None) -> _Worker:
         mine, theirs = context.Pipe()
-        process = context.Process(target=_serve, args=(theirs, task, os.getpid()), daemon=True,
+        process = context.Process(target=_serve, args=(theirs, task, os.getpid(), threads), daemon=True,
                                   name="beat2g1-worker")
         process.start()
         theirs.close()
