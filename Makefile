@@ -51,10 +51,10 @@ perf: $(STAMP)
 	$(BIN)/python perf/retarget.py
 	$(BIN)/python perf/quality_filters.py
 	$(BIN)/python perf/dynamics.py
-	$(BIN)/python perf/pipeline.py
 	$(BIN)/python perf/score.py
 	$(BIN)/python perf/sgdit.py
 	$(BIN)/python perf/export.py
+	$(BIN)/python perf/scale.py
 
 clean:
 	rm -rf $(VENV) .venv-lock demo_out perf_out .pytest_cache .ruff_cache
