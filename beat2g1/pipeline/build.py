@@ -9,9 +9,8 @@ rest is the same for every source.  A failed take or clip is quarantined in ``ru
 error type and message; the run goes on; a bug stops it (:mod:`beat2g1.quarantine`).  A take that runs past the
 time limit (``time_limit_s``, default :data:`~beat2g1.pipeline.executors.DEFAULT_TIME_LIMIT_S`) or whose worker
 dies is quarantined at stage ``"executor"`` (``TimeLimitExceeded`` / ``WorkerDied``); the entries it published
-before are kept.  Everything after the cached
-stages is a deterministic function of the cache entries and the configuration, so a killed and resumed build
-writes the same bytes as an uninterrupted one.
+before are kept.  Everything after the cached stages is a deterministic function of the cache entries and the
+configuration, so a killed and resumed build writes the same bytes as an uninterrupted one.
 """
 
 from __future__ import annotations
