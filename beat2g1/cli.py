@@ -17,6 +17,7 @@ from beat2g1.command import build_parser as _build_parser
 from beat2g1.dataset import cli as dataset_cli
 from beat2g1.export import cli as export_cli
 from beat2g1.pipeline import cli as pipeline_cli
+from beat2g1.render import cli as render_cli
 from beat2g1.retarget import cli as retarget_cli
 from beat2g1.robot import cli as robot_cli
 from beat2g1.sample import cli as sample_cli
@@ -32,7 +33,7 @@ LEADERBOARD = Command(name="leaderboard", help="build the static leaderboard sit
 #: Every command, in the order ``beat2g1 --help`` lists them.
 COMMANDS: tuple[Command, ...] = (
     demo_cli.COMMAND, robot_cli.COMMAND, sample_cli.COMMAND, segment_cli.COMMAND, retarget_cli.COMMAND, FILTER, ABLATE,
-    pipeline_cli.COMMAND, export_cli.COMMAND, *BENCHMARK_COMMANDS, LEADERBOARD, dataset_cli.COMMAND,
+    pipeline_cli.COMMAND, export_cli.COMMAND, render_cli.COMMAND, *BENCHMARK_COMMANDS, LEADERBOARD, dataset_cli.COMMAND,
 )
 
 

@@ -26,6 +26,9 @@ FORBIDDEN = {
     # export: core + the dataset reader; a submission is adapted on the benchmark side (benchmark/export_source.py)
     "export": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo", "beat2g1.pipeline"},
                ["beat2g1/export"]),
+    # render: core + the export's resampling; it shows motion, whoever reads it (the command reads every source)
+    "render": ({"filters", "benchmark", "leaderboard", "beat2g1.cli", "beat2g1.demo", "beat2g1.pipeline",
+                "beat2g1.dataset"}, ["beat2g1/render"]),
 }
 
 
