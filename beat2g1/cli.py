@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import leaderboard.cli
 from beat2g1 import __version__, demo_cli, segment_cli
+from beat2g1.beat2 import download_cli
 from beat2g1.command import Command, run_command_line
 from beat2g1.command import build_parser as _build_parser
 from beat2g1.dataset import cli as dataset_cli
@@ -32,7 +33,8 @@ LEADERBOARD = Command(name="leaderboard", help="build the static leaderboard sit
 
 #: Every command, in the order ``beat2g1 --help`` lists them.
 COMMANDS: tuple[Command, ...] = (
-    demo_cli.COMMAND, robot_cli.COMMAND, sample_cli.COMMAND, segment_cli.COMMAND, retarget_cli.COMMAND, FILTER, ABLATE,
+    demo_cli.COMMAND, robot_cli.COMMAND, download_cli.COMMAND, sample_cli.COMMAND, segment_cli.COMMAND,
+    retarget_cli.COMMAND, FILTER, ABLATE,
     pipeline_cli.COMMAND, export_cli.COMMAND, render_cli.COMMAND, *BENCHMARK_COMMANDS, LEADERBOARD, dataset_cli.COMMAND,
 )
 
