@@ -14,7 +14,8 @@ fps                float64                                     frames per second
 num_frames         int32                                       T, so that totals need no motion decoding
 transcript         string                                      the words joined by single spaces
 words              list<struct<text, start, end>>              aligned words, seconds from the clip onset
-audio              binary                                      16 kHz mono FLAC (16-bit), see below
+audio              struct<bytes: binary, path: string>         16 kHz mono FLAC (16-bit) and ``<clip_id>.flac``,
+                                                               Hugging Face's ``Audio`` layout, see below
 frames39           list<fixed_size_list<float32, 39>>          ``(T, 39)`` frames of eq. (2), raw (not normalised)
 root_pos           list<fixed_size_list<float64, 3>>           ``(T, 3)`` pelvis position, metres
 root_quat_wxyz     list<fixed_size_list<float64, 4>>           ``(T, 4)`` unit pelvis orientation
@@ -29,6 +30,10 @@ provenance         string (JSON, sorted keys)                  per-clip provenan
 ``root_pos`` and ``root_quat_wxyz`` repeat the first seven columns of ``qpos`` so that plain Parquet readers
 (pandas, duckdb, ``datasets``) get the root trajectory without slicing; :func:`clips_from_batch` checks that
 they agree.
+
+The ``audio`` column has the layout of the Hugging Face ``datasets`` ``Audio`` feature, and the schema metadata
+``huggingface`` declares it (:data:`HF_FEATURES`: ``Audio(sampling_rate=16000)``), so ``datasets.load_dataset(
+"parquet", data_files=...)`` gives an audio column; every other column's feature follows from its Arrow type.
 
 Stored precision is the in-memory precision: a :class:`DatasetClip` holds ``frames39`` as float32 and its audio
 on the 16-bit grid (``k / 32768``), so a clip read back equals the clip written, bit for bit.  The FLAC bytes
@@ -57,8 +62,9 @@ class DatasetError(InputFileError):
     """A dataset folder, manifest or shard that cannot be read as a beat2g1 dataset (missing, corrupt, of another
     version), or a selection it does not have; the message names the file and the fix."""
 
-#: Version of the row layout; stored in every shard's schema metadata and in the manifest.
-SCHEMA_VERSION = 2
+#: Version of the row layout; stored in every shard's schema metadata and in the manifest (3: ``audio`` in the
+#: Hugging Face ``Audio`` layout, ``struct<bytes, path>``; 2 was the FLAC bytes alone).
+SCHEMA_VERSION = 3
 QPOS_WIDTH = 7 + NUM_JOINTS
 #: Columns of ``foot_contacts``: left heel, left toe, right heel, right toe.
 FOOT_CONTACT_POINTS = 4
@@ -66,6 +72,10 @@ FOOT_CONTACT_POINTS = 4
 AUDIO_FULL_SCALE = 32768
 
 _WORD = pa.struct([("text", pa.string()), ("start", pa.float64()), ("end", pa.float64())])
+#: The Hugging Face ``Audio`` feature's storage: encoded bytes and a file name (its suffix names the codec).
+_AUDIO = pa.struct([("bytes", pa.binary()), ("path", pa.string())])
+#: ``datasets`` features declared in the schema metadata (the ``huggingface`` key, as ``datasets`` writes it).
+HF_FEATURES = {"audio": {"_type": "Audio", "sampling_rate": AUDIO_SAMPLE_RATE}}
 
 
 def _matrix_type(value_type: pa.DataType, width: int) -> pa.DataType:
@@ -85,7 +95,8 @@ SCHEMA = pa.schema(
         pa.field("num_frames", pa.int32(), nullable=False),
         pa.field("transcript", pa.string(), nullable=False),
         pa.field("words", pa.list_(_WORD), nullable=False),
-        pa.field("audio", pa.binary(), nullable=False),
+        # Nullable in Arrow only to equal the Audio feature's field; a null row is refused on reading.
+        pa.field("audio", _AUDIO, nullable=True),
         pa.field("frames39", _matrix_type(pa.float32(), NUM_FEATURES), nullable=False),
         pa.field("root_pos", _matrix_type(pa.float64(), 3), nullable=False),
         pa.field("root_quat_wxyz", _matrix_type(pa.float64(), 4), nullable=False),
@@ -98,6 +109,7 @@ SCHEMA = pa.schema(
         "beat2g1.schema_version": str(SCHEMA_VERSION),
         "beat2g1.frames39.features": json.dumps(list(FEATURE_NAMES)),
         "beat2g1.audio": f"FLAC, mono, {AUDIO_SAMPLE_RATE} Hz, PCM_16",
+        "huggingface": json.dumps({"info": {"features": HF_FEATURES}}),
     },
 )
 #: String columns that repeat across rows; Parquet dictionary-encodes these only.
@@ -330,7 +342,7 @@ def to_record_batch(clips: Sequence[DatasetClip]) -> pa.RecordBatch:
         "num_frames": pa.array([c.num_frames for c in clips], pa.int32()),
         "transcript": pa.array([c.transcript for c in clips], pa.string()),
         "words": pa.array(words, pa.list_(_WORD)),
-        "audio": pa.array([encode_flac(c.audio) for c in clips], pa.binary()),
+        "audio": pa.array([{"bytes": encode_flac(c.audio), "path": f"{c.clip_id}.flac"} for c in clips], _AUDIO),
         "frames39": _matrix_array([c.frames39 for c in clips], pa.float32(), NUM_FEATURES),
         "root_pos": _matrix_array([c.root_pos for c in clips], pa.float64(), 3),
         "root_quat_wxyz": _matrix_array([c.root_quat_wxyz for c in clips], pa.float64(), 4),
@@ -373,7 +385,7 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
             raise DatasetError(f"{source}: column {expected.name!r} has type {actual}, expected {expected.type}")
     col = {name: batch.column(name) for name in SCHEMA.names}
     for name in SCHEMA.names:
-        if col[name].null_count and not SCHEMA.field(name).nullable:
+        if col[name].null_count and (not SCHEMA.field(name).nullable or name == "audio"):
             raise DatasetError(f"{source}: column {name!r} has {col[name].null_count} null rows; rebuild the shard")
     frames = matrix_rows(col["frames39"], NUM_FEATURES, source, "frames39")
     qpos = matrix_rows(col["qpos"], QPOS_WIDTH, source, "qpos")
@@ -392,6 +404,7 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
     scalars = {name: col[name].to_pylist() for name in (
         "clip_id", "speaker", "take", "emotion", "split", "start_frame", "end_frame", "fps", "num_frames",
         "transcript", "filter_stats", "provenance")}
+    flac = col["audio"].field("bytes")
     clips = []
     for i in range(batch.num_rows):
         clip_id = scalars["clip_id"][i]
@@ -412,7 +425,7 @@ def clips_from_batch(batch: pa.RecordBatch | pa.Table, source: str = "record bat
             emotion=scalars["emotion"][i], split=scalars["split"][i], start_frame=scalars["start_frame"][i],
             end_frame=scalars["end_frame"][i], transcript=scalars["transcript"][i],
             words=tuple(Word(text[k], float(start[k]), float(end[k])) for k in range(lo, hi)),
-            audio=decode_flac(col["audio"][i].as_py(), where), frames39=frames[i], qpos=qpos[i],
+            audio=decode_flac(flac[i].as_py(), where), frames39=frames[i], qpos=qpos[i],
             filter_stats=stats, provenance=provenance, fps=scalars["fps"][i], foot_contacts=foot_contacts[i],
         ))
     return clips

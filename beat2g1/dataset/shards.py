@@ -1,8 +1,10 @@
 """Deterministic Parquet shards ``shard-00000.parquet``, ``shard-00001.parquet``, ... of :class:`DatasetClip` rows.
 
-Rows are sorted by clip id across all shards.  A shard is filled with row groups of a fixed number of rows
-(:data:`ROW_GROUP_ROWS`) and closed after the row group that brings its size to ``target_bytes`` or more, so a
-shard overshoots the target by at most one row group.  Every writer option that could change the bytes is set
+Rows are sorted by split, then by clip id, and a shard holds the clips of one split only, so each split is a set of
+whole files (what a Hugging Face dataset card's ``data_files`` per split lists).  A shard is filled with row groups
+of a fixed number of rows (:data:`ROW_GROUP_ROWS`) and closed after the row group that brings its size to
+``target_bytes`` or more, or where the next split starts, so a shard overshoots the target by at most one row
+group.  Every writer option that could change the bytes is set
 explicitly (format version, data page version, zstd level, dictionary and statistics columns); Parquet stores
 no time stamp, only the writer's ``created_by`` string (the pyarrow version, recorded in the manifest).  The
 same clips and options therefore give byte-identical shards.  Each shard is written atomically.
@@ -82,25 +84,32 @@ class ShardInfo:
         return info
 
 
+def shard_order(clip: DatasetClip) -> tuple[str, str]:
+    """The order of rows across the shards: by split, then by clip id."""
+    return clip.split, clip.clip_id
+
+
 def _ordered(clips: Iterable[DatasetClip], presorted: bool) -> Iterator[DatasetClip]:
-    source = clips if presorted else sorted(clips, key=lambda c: c.clip_id)
-    previous = None
+    source = clips if presorted else sorted(clips, key=shard_order)
+    previous, seen = None, set()
     for clip in source:
         if not isinstance(clip, DatasetClip):
             raise ValueError(f"write_shards: expected DatasetClip items, got {type(clip).__name__}")
-        if previous is not None and clip.clip_id <= previous:
-            problem = "duplicate clip id" if clip.clip_id == previous else "clips out of clip-id order"
-            fix = "drop the duplicate" if clip.clip_id == previous else "pass presorted=False, or sort them"
-            raise ValueError(f"write_shards: {problem}: {clip.clip_id!r} after {previous!r}; {fix}")
-        previous = clip.clip_id
+        if clip.clip_id in seen:
+            raise ValueError(f"write_shards: duplicate clip id: {clip.clip_id!r}; drop the duplicate")
+        if previous is not None and shard_order(clip) < previous:
+            raise ValueError(f"write_shards: clips out of (split, clip id) order: {shard_order(clip)!r} after "
+                             f"{previous!r}; pass presorted=False, or sort them with shard_order")
+        previous = shard_order(clip)
+        seen.add(clip.clip_id)
         yield clip
 
 
 class _Shard:
     """An open shard: an atomic temporary file with a Parquet writer on it."""
 
-    def __init__(self, out_dir: Path, index: int) -> None:
-        self.name = SHARD_NAME.format(index=index)
+    def __init__(self, out_dir: Path, index: int, split: str) -> None:
+        self.name, self.split = SHARD_NAME.format(index=index), split
         self.rows = 0
         self._stack = contextlib.ExitStack()
         self._tmp = self._stack.enter_context(atomic_path(out_dir / self.name))
@@ -134,7 +143,8 @@ def write_shards(
     row_group_rows: int = ROW_GROUP_ROWS,
     presorted: bool = False,
 ) -> list[ShardInfo]:
-    """Write ``clips`` as zstd Parquet shards into ``out_dir``, sorted by clip id; deterministic bytes.
+    """Write ``clips`` as zstd Parquet shards into ``out_dir``, sorted by split and clip id, one split per shard;
+    deterministic bytes.
 
     Args:
         clips: the kept clips; clip ids must be unique.
@@ -143,7 +153,7 @@ def write_shards(
         target_bytes: a shard is closed once its file reaches this size (bytes); it overshoots by at most one
             row group.
         row_group_rows: rows per Parquet row group (part of the byte layout: keep it fixed between builds).
-        presorted: ``clips`` already arrive in increasing clip-id order; they are then streamed (one row group in
+        presorted: ``clips`` already arrive in :func:`shard_order`; they are then streamed (one row group in
             memory) instead of being collected and sorted (all clips in memory).
 
     Returns:
@@ -163,17 +173,25 @@ def write_shards(
     pending: list[DatasetClip] = []
     try:
         for clip in _ordered(clips, presorted):
+            if pending and pending[-1].split != clip.split:  # a split starts a new shard
+                shard = shard or _Shard(out, len(infos), pending[-1].split)
+                shard.write(pending)
+                infos.append(shard.close())
+                shard, pending = None, []
+            elif shard is not None and not pending and shard.split != clip.split:
+                infos.append(shard.close())
+                shard = None
             pending.append(clip)
             if len(pending) < row_group_rows:
                 continue
-            shard = shard or _Shard(out, len(infos))
+            shard = shard or _Shard(out, len(infos), clip.split)
             size = shard.write(pending)
             pending = []
             if size >= target_bytes:
                 infos.append(shard.close())
                 shard = None
         if pending:
-            shard = shard or _Shard(out, len(infos))
+            shard = shard or _Shard(out, len(infos), pending[-1].split)
             shard.write(pending)
         if shard is not None:
             infos.append(shard.close())

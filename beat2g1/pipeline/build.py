@@ -26,6 +26,7 @@ from beat2g1.atomic import atomic_path
 from beat2g1.beat2 import load_audio
 from beat2g1.clip_files import ClipRecord
 from beat2g1.dataset import DatasetClip, build_manifest, write_manifest, write_shards
+from beat2g1.dataset.card import CardInputs, filter_drops, write_card
 from beat2g1.errors import ConfigurationError
 from beat2g1.hashing import file_sha256
 from beat2g1.pipeline.cache import StageCache
@@ -224,7 +225,9 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
         else:
             dropped[record.clip_id] = decision.failed_filters
 
-    def kept_clips():  # ... then the kept clips' audio and motion, streamed into the shards in clip-id order
+    keep.sort(key=lambda kept: (splits[kept[1].take], kept[1].clip_id))  # the shards' order: split, clip id
+
+    def kept_clips():  # ... then the kept clips' audio and motion, streamed into the shards in that order
         for entry, record, stats, source in keep:
             motion, frames, contacts = load_retargeted(cache.path("retarget", entry.keys["retarget"]))
             yield DatasetClip(
@@ -246,6 +249,9 @@ def _assemble(out: Path, takes: int, problems: list[dict], job: Job, filters: Fi
                               robot_asset_sha256=robot.asset.sha256, body_model_sha256=job.body_model_sha256,
                               stage_configs=stage_configs, split=split_info, stages=job.identities)
     write_manifest(out, manifest)
+    seconds = {row["clip_id"]: row["motion_seconds"] for row in rows}
+    drops = filter_drops(dropped, seconds, list(filters.filter_names))
+    write_card(out, manifest, CardInputs(drops=drops, clips_considered=len(rows)))
     if rows:
         StatisticsTable.from_rows(rows, filters, robot.asset.sha256).write_parquet(out / "statistics.parquet")
     tallies = {name: StageTally() for name in STAGE_NAMES}

@@ -108,12 +108,14 @@ def test_two_builds_give_identical_bytes(clips, tmp_path):
 def test_small_target_splits_into_several_shards(clips, tmp_path):
     shards = build(clips, tmp_path, target_bytes=1, row_group_rows=2)
     assert [s.name for s in shards] == [f"shard-{i:05d}.parquet" for i in range(4)]
-    assert [s.rows for s in shards] == [2, 2, 2, 1]
+    assert [s.rows for s in shards] == [2, 2, 1, 2]  # 5 train clips, then the 2 val clips: a split starts a shard
+    splits = [set(pq.read_table(tmp_path / s.name, columns=["split"]).column("split").to_pylist()) for s in shards]
+    assert splits == [{"train"}, {"train"}, {"train"}, {"val"}]
     assert all(s.bytes == (tmp_path / s.name).stat().st_size for s in shards)
     assert [c.clip_id for c in open_dataset(tmp_path)] == sorted(c.clip_id for c in clips)
-    # A smaller rebuild into the same directory removes the shards it no longer writes.
+    # A smaller rebuild into the same directory removes the shards it no longer writes: one per split.
     build(clips, tmp_path, target_bytes=2**30)
-    assert sorted(p.name for p in tmp_path.glob("shard-*")) == ["shard-00000.parquet"]
+    assert sorted(p.name for p in tmp_path.glob("shard-*")) == ["shard-00000.parquet", "shard-00001.parquet"]
     assert verify(tmp_path) == []
 
 
@@ -169,9 +171,9 @@ def test_manifest_contents(clips, built):
 
 def test_shards_are_plain_parquet(clips, built):
     table = pq.read_table(built / "shard-00000.parquet")
-    assert table.num_rows == len(clips)
-    assert table.column("clip_id").to_pylist() == sorted(c.clip_id for c in clips)
-    first = min(clips, key=lambda c: c.clip_id)
+    train = sorted(c.clip_id for c in clips if c.split == "train")
+    assert table.column("clip_id").to_pylist() == train  # the train split's shard, in clip-id order
+    first = min((c for c in clips if c.split == "train"), key=lambda c: c.clip_id)
     row = table.slice(0, 1).to_pylist()[0]
     assert row["num_frames"] == first.num_frames and len(row["frames39"]) == first.num_frames
     assert np.array(row["qpos"]).shape == (first.num_frames, 36)
@@ -199,7 +201,8 @@ def test_verify_reports_a_flipped_byte(clips, tmp_path):
 def test_verify_reports_a_row_count_mismatch_and_a_bad_manifest(clips, tmp_path):
     build(clips, tmp_path)
     text = (tmp_path / "manifest.json").read_text()
-    (tmp_path / "manifest.json").write_text(text.replace(f'"rows": {len(clips)}', '"rows": 99'))
+    train = sum(c.split == "train" for c in clips)  # the first shard holds the train split
+    (tmp_path / "manifest.json").write_text(text.replace(f'"rows": {train}', '"rows": 99', 1))
     problems = verify(tmp_path)
     assert any("99" in p and "rows" in p for p in problems)
     (tmp_path / "manifest.json").write_text("{")
@@ -245,7 +248,7 @@ def test_a_failed_write_leaves_no_shard(clips, tmp_path):
     with pytest.raises(ValueError, match="duplicate clip id"):
         write_shards([ordered[0], ordered[1], ordered[1]], tmp_path, row_group_rows=1, presorted=True)
     assert list(tmp_path.iterdir()) == []
-    with pytest.raises(ValueError, match="out of clip-id order"):
+    with pytest.raises(ValueError, match=r"out of \(split, clip id\) order"):
         write_shards([ordered[1], ordered[0]], tmp_path, presorted=True)
     with pytest.raises(ValueError, match="duplicate clip id"):
         write_shards([ordered[0], ordered[0]], tmp_path)
@@ -255,7 +258,7 @@ def test_a_failed_write_leaves_no_shard(clips, tmp_path):
 def test_row_groups_have_a_fixed_size(clips, tmp_path):
     build(clips, tmp_path, row_group_rows=3)
     metadata = pq.ParquetFile(tmp_path / "shard-00000.parquet").metadata
-    assert [metadata.row_group(i).num_rows for i in range(metadata.num_row_groups)] == [3, 3, 1]
+    assert [metadata.row_group(i).num_rows for i in range(metadata.num_row_groups)] == [3, 2]  # the 5 train clips
     assert metadata.created_by.startswith("parquet-cpp-arrow")
 
 
