@@ -5,21 +5,23 @@
 3. Build the dataset from it (``dataset/``: segment -> retarget -> 39-D -> filter statistics, cached per
    stage in ``dataset/cache``; decisions, speaker-held-out split, Parquet shards, ``manifest.json``,
    ``statistics.parquet`` of every clip, ``run_report.json``), then verify the shards.
-4. Draw six frames of the first kept clip (``g1_clip.png``) and run the example threshold ablation on the
+4. Render six frames of the first kept clip (``g1_clip.png``) and run the example threshold ablation on the
    stored statistics (``dataset/ablation/``); export three val clips in every export format with their speech
-   (``export/<format>/``) and replay the first mjlab file in MuJoCo (``export/replay.webp``).
+   (``export/<format>/``), replay the first mjlab file in MuJoCo and render it with its speech
+   (``export/replay/<clip>.mp4``).
 5. The benchmark (:func:`run_benchmark_demo`): train the FGD encoder on the training split
    (``dataset/fgd_encoder.safetensors``), write the reference rows (ground truth and the simple baselines,
    ``submissions/``), train a small SGDiT for a few minutes, predict the val split with 20 samples per input
    under the efficiency harness (once as sampled, once low-passed: a step the paper does not have), score
-   everything (``results/``, one table) and build the leaderboard site (``site/index.html``).
+   everything (``results/``, one table, each row with preview videos beside the reference), render two val clips
+   SGDiT beside the reference with their speech (``renders/``) and build the leaderboard site (``site/index.html``).
 """
 
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -28,11 +30,13 @@ import numpy as np
 import filters
 from beat2g1 import __version__
 from beat2g1.dataset import open_dataset, verify
+from beat2g1.export import dataset_clips
 from beat2g1.motion import canonicalize
 from beat2g1.pipeline import Beat2Source, BuildReport, build
 from beat2g1.preview import contact_sheet, draw_pose
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+from benchmark.scoring.previews import PreviewConfig
 from filters import AblationResult, StatisticsTable, apply_grid, load_grid, write_reports
 
 EXAMPLE_GRID = Path(filters.__file__).parent / "example_grid.toml"
@@ -95,12 +99,42 @@ def write_pose_sheet(out_dir: str | os.PathLike[str], robot: G1 | None = None) -
     return [png, meta]
 
 
-def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, frames: int = 6) -> Path:
-    """Front and side views of ``frames`` evenly spaced frames of a clip's ``qpos (T, 36)``."""
-    picks = np.linspace(0, len(qpos) - 1, frames).round().astype(int)
-    poses = fk(qpos[picks, :3], qpos[picks, 3:7], qpos[picks, 7:], robot)
-    tiles = [draw_pose(robot, poses, k, f"t = {t / 30:.1f} s") for k, t in enumerate(picks)]
-    footer = f"clip {clip_id} retargeted to the G1 | g1.xml sha256 {robot.asset.sha256}"
+@dataclass(frozen=True, kw_only=True)
+class DemoRenders:
+    """What the demo renders (version 1): frames of ``g1_clip.png`` and each tile's size (pixels), the replay
+    video's first seconds and size, and the two val clips rendered with ``beat2g1 render``'s code, SGDiT beside the
+    reference (their first seconds, whole-frame size, rate)."""
+
+    version: int = 1
+    clip_frames: int = 6
+    tile_size: tuple[int, int] = (320, 360)
+    replay_seconds: float = 4.0
+    replay_size: tuple[int, int] = (480, 270)
+    val_clips: int = 2
+    val_seconds: float = 4.0
+    val_size: tuple[int, int] = (640, 360)
+    fps: float = 30.0
+
+
+def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, renders: DemoRenders = DemoRenders()) -> Path:
+    """``renders.clip_frames`` evenly spaced frames of a clip's ``qpos (T, 36)``: the G1's meshes (the follow camera
+    of :mod:`beat2g1.render`) when OpenGL works, else front and side views of the stick figure."""
+    from beat2g1.render import choose_backend, look_at_points, open_renderer
+    from beat2g1.render.captions import draw_label
+
+    picks = np.linspace(0, len(qpos) - 1, renders.clip_frames).round().astype(int)
+    width, height = renders.tile_size
+    opened = open_renderer(robot, width, height)
+    if opened.fallback is None:
+        look = look_at_points(qpos[:, :3], 30.0)
+        tiles = [draw_label(opened.renderer.frame(qpos[t], look[t]), f"t = {t / 30:.1f} s")[:, :, ::-1]
+                 for t in picks]
+        drawn = f"rendered with MuJoCo ({choose_backend().backend})"
+    else:
+        poses = fk(qpos[picks, :3], qpos[picks, 3:7], qpos[picks, 7:], robot)
+        tiles = [draw_pose(robot, poses, k, f"t = {t / 30:.1f} s") for k, t in enumerate(picks)]
+        drawn = "stick figure"
+    footer = f"clip {clip_id} retargeted to the G1, {drawn} | g1.xml sha256 {robot.asset.sha256}"
     if not cv2.imwrite(str(png), contact_sheet(tiles, columns=3, footer=footer)):
         raise OSError(f"could not write {png}")
     return png
@@ -110,7 +144,8 @@ def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, frames: int 
 class BenchmarkDemoConfig:
     """Sizes of the demo's benchmark step (version 2): FGD encoder epochs, SGDiT training steps (0: no SGDiT),
     samples per input, the standard deviation (frames) of the low-pass for a second, smoothed SGDiT row (0: no such
-    row; the smoothing is not part of the paper's method), preview animations per row."""
+    row; the smoothing is not part of the paper's method), preview videos per row and their layout, and the val
+    clips rendered SGDiT beside the reference (:class:`DemoRenders`)."""
 
     version: int = 2
     fgd_epochs: int | None = None  # None: the encoder recipe's default
@@ -118,6 +153,8 @@ class BenchmarkDemoConfig:
     sgdit_samples: int = 20
     sgdit_smooth_sigma: float = 1.0
     previews: int = 2
+    preview: PreviewConfig = field(default_factory=PreviewConfig)
+    renders: DemoRenders = field(default_factory=DemoRenders)
 
 
 @dataclass(frozen=True)
@@ -125,6 +162,7 @@ class BenchmarkDemoResult:
     records: list[dict]  # result records, in table order
     encoder_sha256: str
     site_index: Path
+    renders: tuple[str, ...] = ()  # one line per rendered val clip: what was written where
 
 
 @dataclass(frozen=True)
@@ -152,7 +190,7 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
     encoder = train_encoder(dataset, encoder_path, recipe=recipe, progress=progress)
     reference = prepare_reference(dataset, ScoreConfig())
     records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
-                                             config.previews, reference)
+                                             config.previews, reference, config.preview)
     if config.sgdit_steps > 0:
         checkpoints = _train_sgdit_demo(out, dataset, config, progress)
         rows = [("sgdit-demo", 0.0)] + ([("sgdit-demo-smoothed", config.sgdit_smooth_sigma)]
@@ -161,15 +199,41 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
             submission, efficiency = _predict_sgdit_demo(out / "submissions" / entry_id, checkpoints, dataset, config,
                                                          sigma)
             result = out / "results" / f"{entry_id}.json"
-            score_to_file(submission, reference, encoder, result, previews=config.previews, entry_id=entry_id,
-                          kind="baseline", efficiency=efficiency)
+            score_to_file(submission, reference, encoder, result, previews=config.previews,
+                          preview_config=config.preview, entry_id=entry_id, kind="baseline", efficiency=efficiency)
             records.append(read_result(result))
+    shown = out / "submissions" / ("sgdit-demo" if config.sgdit_steps > 0 else "ground-truth")
+    renders = render_val_clips(shown, dataset, out / "renders", config.renders, progress)
     report = leaderboard.build_site(out / "results", out / "site")
-    return BenchmarkDemoResult(records, encoder.sha256, report.index)
+    return BenchmarkDemoResult(records, encoder.sha256, report.index, renders)
+
+
+def render_val_clips(submission: Path, dataset: Path, out: Path, renders: DemoRenders,
+                     progress: bool = True) -> tuple[str, ...]:
+    """Render the first ``renders.val_clips`` val clips of ``submission`` beside the dataset's reference, as
+    ``beat2g1 render SUBMISSION --dataset DATASET --compare DATASET`` does; one line per video and where."""
+    from beat2g1.render import RenderConfig
+    from beat2g1.render.clips import render_clips
+    from benchmark.export_source import SUBMISSION
+
+    data = open_dataset(dataset)
+    ids = list(data.split("val").clip_ids[:renders.val_clips])
+    clips, record = SUBMISSION.open(submission, dataset=str(dataset), split="val", clip_ids=ids, samples=1)
+
+    def reference(clip_id: str):
+        return next(dataset_clips(data, [clip_id]))
+
+    width, height = renders.val_size
+    lines: list[str] = []
+    render_clips(clips, out, robot=load_g1(), config=RenderConfig(width=width, height=height, fps=renders.fps),
+                 reference=reference, what=record["method"], max_seconds=renders.val_seconds,
+                 source={**record, "compare": str(dataset)}, progress=progress, say=lines.append)
+    return tuple(lines)
 
 
 def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: int | None = None,
-             benchmark: BenchmarkDemoConfig | None = BenchmarkDemoConfig()) -> DemoResult:
+             benchmark: BenchmarkDemoConfig | None = BenchmarkDemoConfig(),
+             renders: DemoRenders = DemoRenders()) -> DemoResult:
     """Steps 1-4 of the module docstring, then step 5 unless ``benchmark`` is None."""
     out = Path(out_dir)
     robot = load_g1()
@@ -179,8 +243,8 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     report = build(Beat2Source(root), dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers,
                    progress=progress)
     first = next(iter(open_dataset(dataset)))
-    written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot))
-    exports = export_demo(out / "export", dataset, robot)
+    written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot, renders))
+    exports = export_demo(out / "export", dataset, robot, renders=renders)
     table = StatisticsTable.read_parquet(dataset / "statistics.parquet")
     grid = load_grid(EXAMPLE_GRID, table.config)
     ablation = apply_grid(table, grid)
@@ -190,11 +254,16 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
     return DemoResult(written, report, verify(dataset), ablation, scored, exports)
 
 
-def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3) -> tuple[str, ...]:
+def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3,
+                renders: DemoRenders = DemoRenders()) -> tuple[str, ...]:
     """Export the first ``clips`` val clips in every format (``out/<format>/``), then replay the first mjlab file
-    kinematically in MuJoCo into ``out/replay.webp``; returns one line per step saying where."""
-    from beat2g1.export import FORMATS, ExportConfig, dataset_clips, dataset_source_record, export_clips
-    from beat2g1.export.replay import replay_mjlab, write_replay_animation
+    kinematically in MuJoCo and render the replayed file with its exported speech into ``out/replay.mp4``; returns
+    one line per step saying where."""
+    from beat2g1.export import FORMATS, ExportConfig, dataset_source_record, export_clips
+    from beat2g1.export.folder_source import EXPORT_FOLDER
+    from beat2g1.export.replay import replay_mjlab
+    from beat2g1.render import RenderConfig
+    from beat2g1.render.clips import render_clips
 
     data = open_dataset(dataset)
     ids = data.split("val").clip_ids[:clips]
@@ -204,9 +273,15 @@ def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3) -> tuple[st
                               dataset_source_record(data), overwrite=True)
         lines.append(f"export {name}: {len(report.clips)} clips with speech in {report.out} ({FORMATS[name].reader})")
     replay = replay_mjlab(out / "mjlab" / f"{ids[0]}.npz", robot)
-    webp = write_replay_animation(replay, robot, out / "replay.webp", ids[0])
+    exported, _ = EXPORT_FOLDER.open(out / "mjlab", dataset=None, split=None, clip_ids=[ids[0]], samples=1)
+    width, height = renders.replay_size
+    said: list[str] = []
+    (video,) = render_clips(exported, out / "replay", robot=robot, max_seconds=renders.replay_seconds,
+                            config=RenderConfig(width=width, height=height, fps=renders.fps),
+                            source={"kind": "export", "path": str(out / "mjlab")}, progress=False, say=said.append)
     lines.append(f"replay: {ids[0]} ({len(replay.poses.positions)} frames at {replay.fps:g} fps) replayed in MuJoCo, "
-                 f"bodies within {replay.max_deviation_m * 1e3:.4f} mm of the file's body_pos_w; {webp}")
+                 f"bodies within {replay.max_deviation_m * 1e3:.4f} mm of the file's body_pos_w; rendered from the "
+                 f"exported file with its speech: {out / 'replay' / video['path']} ({video['renderer']})")
     return tuple(lines)
 
 

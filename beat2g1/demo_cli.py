@@ -34,6 +34,8 @@ def _run(args: argparse.Namespace) -> int:
 
         Console(width=max(160, Console().width)).print(results_table(result.benchmark.records))
         print(f"results in {args.out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
+        for line in result.benchmark.renders:
+            print(line)
         print(f"leaderboard: open {result.benchmark.site_index}")
     return 0 if not result.problems else 1
 
@@ -59,7 +61,8 @@ COMMAND = Command(
     name="demo", help="run the end-to-end demo on the embedded sample corpus",
     description="Load the G1 and write stick-figure previews of a few poses (with the robot asset's sha256), "
                 "generate the sample corpus in BEAT2 format, segment it into utterance clips, retarget them to the "
-                "G1, quality-filter them and run a threshold ablation; then train the FGD encoder, score the "
-                "reference rows and a small SGDiT trained for a few minutes, and build the leaderboard site, all "
-                "under OUT.",
+                "G1, quality-filter them, render frames of a clip and run a threshold ablation; then train the FGD "
+                "encoder, score the reference rows and a small SGDiT trained for a few minutes (each with preview "
+                "videos), render two val clips SGDiT beside the reference with their speech, and build the "
+                "leaderboard site, all under OUT.",
     arguments=_arguments, run=_run)

@@ -62,10 +62,24 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _is_webp(path: Path) -> bool:
+def _head(path: Path, size: int = 12) -> bytes:
     with path.open("rb") as handle:
-        head = handle.read(12)
-    return len(head) == 12 and head[:4] == b"RIFF" and head[8:12] == b"WEBP"
+        return handle.read(size)
+
+
+#: What each preview suffix must start with (its file signature): the page embeds only files that are what they say.
+_SIGNATURES = {
+    ".webp": lambda h: h[:4] == b"RIFF" and h[8:12] == b"WEBP",
+    ".mp4": lambda h: h[4:8] == b"ftyp",  # an ISO base media file: its first box is ftyp
+    ".jpg": lambda h: h[:3] == b"\xff\xd8\xff",
+    ".png": lambda h: h[:8] == b"\x89PNG\r\n\x1a\n",
+}
+
+
+def _is_media(path: Path) -> bool:
+    """Whether ``path`` has the signature of its suffix (:data:`_SIGNATURES`) and at most :data:`MAX_PREVIEW_BYTES`."""
+    check = _SIGNATURES.get(path.suffix)
+    return check is not None and path.stat().st_size <= MAX_PREVIEW_BYTES and check(_head(path))
 
 
 def _metrics(raw: dict[str, Any]) -> dict[str, Metric]:
@@ -116,11 +130,18 @@ def _attachments(path: Path, raw: dict[str, Any], name: str) -> tuple[Path | Non
             warnings.append(f"{name}: previews.{k}.file leaves the result folder; preview refused")
         elif not target.is_file():
             warnings.append(f"{name}: previews.{k}.file {item['file']!r} is missing; preview left out")
-        elif target.stat().st_size > MAX_PREVIEW_BYTES or not _is_webp(target):
-            warnings.append(f"{name}: previews.{k}.file is not a WebP file of at most {MAX_PREVIEW_BYTES} bytes; "
+        elif not _is_media(target):
+            kind = {".webp": "a WebP", ".mp4": "an MP4"}.get(target.suffix, target.suffix)
+            warnings.append(f"{name}: previews.{k}.file is not {kind} file of at most {MAX_PREVIEW_BYTES} bytes; "
                             "preview left out")
         else:
-            previews.append(Preview(item["clip_id"], target, item["caption"]))
+            poster = _inside(folder, item["poster"]) if "poster" in item else None
+            if "poster" in item and (poster is None or not poster.is_file() or not _is_media(poster)):
+                warnings.append(f"{name}: previews.{k}.poster is outside the folder, missing or not an image; "
+                                "the video is shown without it")
+                poster = None
+            previews.append(Preview(item["clip_id"], target, item["caption"], poster, item.get("frames"),
+                                    item.get("fps")))
     return per_clip, tuple(previews), warnings
 
 

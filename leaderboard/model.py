@@ -32,11 +32,20 @@ class Metric:
 
 @dataclass(frozen=True)
 class Preview:
-    """A preview animation that passed the path checks; ``path`` is the file on disk."""
+    """A preview that passed the path and content checks: an animated WebP or an MP4 video (``path``, the file on
+    disk), its poster image (videos; None when absent) and the duration it shows (``frames`` at ``fps``; None for
+    files of older results)."""
 
     clip_id: str
     path: Path
     caption: str
+    poster: Path | None = None
+    frames: int | None = None
+    fps: float | None = None
+
+    @property
+    def is_video(self) -> bool:
+        return self.path.suffix == ".mp4"
 
 
 @dataclass(frozen=True)

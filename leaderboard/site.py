@@ -44,6 +44,12 @@ class _PreviewLink:
     clip_id: str
     caption: str
     src: str
+    poster: str | None = None
+    duration_s: float | None = None
+
+    @property
+    def is_video(self) -> bool:
+        return self.src.endswith(".mp4")
 
 
 def _script() -> tuple[Markup, str]:
@@ -67,10 +73,17 @@ def _entry_page(result: Result, row: Row, group: Group, columns: tuple[Column, .
         folder = out / "entries" / result.id
         folder.mkdir(parents=True, exist_ok=True)
         for k, preview in enumerate(result.previews):
-            target = folder / f"preview-{k}.webp"
+            target = folder / f"preview-{k}{preview.path.suffix}"
             shutil.copyfile(preview.path, target)
             written.append(target)
-            previews.append(_PreviewLink(preview.clip_id, preview.caption, f"{result.id}/preview-{k}.webp"))
+            poster = None
+            if preview.poster is not None:
+                poster = folder / f"preview-{k}-poster{preview.poster.suffix}"
+                shutil.copyfile(preview.poster, poster)
+                written.append(poster)
+            duration = None if preview.frames is None or preview.fps is None else preview.frames / preview.fps
+            previews.append(_PreviewLink(preview.clip_id, preview.caption, f"{result.id}/{target.name}",
+                                         None if poster is None else f"{result.id}/{poster.name}", duration))
     plots = []
     if result.per_clip is not None:
         plots = [(p, Markup(p.svg)) for p in plots_for(result.per_clip, result.raw["per_clip"]["sha256"])]
@@ -87,9 +100,10 @@ def _entry_page(result: Result, row: Row, group: Group, columns: tuple[Column, .
 def build_site(results_dir: str | Path, out_dir: str | Path) -> BuildReport:
     """Read every result file under ``results_dir`` and write the static leaderboard into ``out_dir``.
 
-    Writes ``index.html``, ``entries/<id>.html`` (+ ``entries/<id>/preview-<k>.webp``), ``results.json`` and
-    ``results.csv``. Files that fail the schema or the safety checks are skipped (listed in the report and on the
-    index page); nothing of them is rendered. Pages use relative links only, so the site works from ``file://``.
+    Writes ``index.html``, ``entries/<id>.html`` (+ ``entries/<id>/preview-<k>.mp4|.webp`` and posters),
+    ``results.json`` and ``results.csv``. Files that fail the schema or the safety checks are skipped (listed in
+    the report and on the index page); nothing of them is rendered. Pages use relative links only, so the site works
+    from ``file://``.
     """
     out = Path(out_dir)
     loaded = load_results(results_dir)

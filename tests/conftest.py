@@ -32,13 +32,21 @@ def sample_corpus(tmp_path_factory):
     return out, write_sample_corpus(out)
 
 
+def small_renders():
+    """The demo's renders at test size: a few frames, tiny images (rendering is ~0.1 s per frame on a CPU)."""
+    from beat2g1.demo import DemoRenders
+
+    return DemoRenders(clip_frames=3, tile_size=(96, 108), replay_seconds=0.3, replay_size=(96, 64),
+                       val_seconds=0.3, val_size=(128, 72), fps=10.0)
+
+
 @pytest.fixture(scope="session")
 def demo_run(tmp_path_factory):
     """The demo's dataset part (sample -> segment -> retarget -> filter -> ablate), run once per test session."""
     from beat2g1.demo import run_demo
 
     out = tmp_path_factory.mktemp("demo")
-    return out, run_demo(out, progress=False, benchmark=None)
+    return out, run_demo(out, progress=False, benchmark=None, renders=small_renders())
 
 
 @pytest.fixture(scope="session")
@@ -48,5 +56,9 @@ def demo_benchmark(demo_run):
 
     out = demo_run[0] / "benchmark"
     # Test size: 2 SGDiT samples per input (MM needs 20; no test reads the SGDiT rows' MM, the reference rows keep it).
-    config = BenchmarkDemoConfig(fgd_epochs=2, sgdit_steps=20, sgdit_samples=2, previews=1)
+    from benchmark.scoring import PreviewConfig
+
+    config = BenchmarkDemoConfig(fgd_epochs=2, sgdit_steps=20, sgdit_samples=2, previews=1,
+                                 preview=PreviewConfig(seconds=0.3, fps=10.0, width=128, height=72),
+                                 renders=small_renders())
     return out, run_benchmark_demo(out, demo_run[0] / "dataset", config, progress=False)

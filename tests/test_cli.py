@@ -15,7 +15,14 @@ def test_demo_outputs(demo_run, robot):
     assert {"manifest.json", "statistics.parquet", "run_report.json"} <= {p.name for p in dataset.iterdir()}
     assert list(dataset.glob("shard-*.parquet"))
     assert {p.name for p in (dataset / "ablation").iterdir()} >= {"ablation.csv", "ablation.md", "ablation.png"}
-    assert cv2.imread(str(tmp_path / "g1_clip.png")) is not None
+    clip = cv2.imread(str(tmp_path / "g1_clip.png"))
+    from beat2g1.render import choose_backend
+
+    tile = 96 if choose_backend().backend else 2 * 260  # rendered tiles (tile_size), else front + side stick figures
+    assert clip is not None and clip.shape[1] == 3 * tile
+    (replay,) = (tmp_path / "export" / "replay").glob("*.mp4")
+    assert replay.with_suffix(".jpg").is_file() and any("replayed in MuJoCo" in line and str(replay) in line
+                                                        for line in result.exports)
     image = cv2.imread(str(tmp_path / "g1_poses.png"))
     assert image is not None and image.shape[0] > 400 and image.shape[1] > 1000
     assert image.std() > 10  # something was drawn

@@ -38,12 +38,28 @@ def test_results_carry_the_encoder_and_pass_the_leaderboard_schema(demo_benchmar
         assert record["metrics"]["fgd"]["parameters"]["encoder_sha256"] == result.encoder_sha256
 
 
-def test_site_lists_every_row(demo_benchmark):
+def test_site_lists_every_row_with_its_preview_video(demo_benchmark):
     out, result = demo_benchmark
     index = result.site_index.read_text()
     for record in result.records:
-        assert (out / "site" / "entries" / f"{record['entry']['id']}.html").is_file()
-        assert record["entry"]["method"].split(" (")[0] in index
+        entry = out / "site" / "entries" / f"{record['entry']['id']}.html"
+        assert entry.is_file() and record["entry"]["method"].split(" (")[0] in index
+        (preview,) = record["previews"]
+        assert preview["file"].endswith(".mp4") and preview["poster"].endswith(".jpg")
+        assert preview["frames"] == 3 and preview["fps"] == 10.0  # the first 0.3 s at 10 fps
+        assert '<video controls preload="metadata"' in entry.read_text()
+
+
+def test_two_val_clips_are_rendered_beside_the_reference_with_speech(demo_benchmark):
+    from tests.render.media import streams
+
+    out, result = demo_benchmark
+    report = json.loads((out / "renders" / "render_report.json").read_text())
+    assert len(result.renders) == len(report["videos"]) == 2 and report["source"]["kind"] == "submission"
+    for video in report["videos"]:
+        lines, duration = streams(out / "renders" / video["path"])
+        assert any("Audio: aac" in s for s in lines) and any("128x72" in s for s in lines)
+        assert video["frames"] == 3 and abs(duration - 0.3) <= 0.1
 
 
 def test_score_command_writes_a_result_and_refuses_an_invalid_submission(demo_benchmark, demo_run, tmp_path, capsys):

@@ -10,7 +10,6 @@ and :data:`beat2g1.export.folder_source.EXPORT_FOLDER`); so is REFERENCE, clip b
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from beat2g1.command import Command
@@ -57,12 +56,12 @@ def _source(folder: Path, sources: tuple, flag: str):
 def _run(args: argparse.Namespace) -> int:
     from beat2g1.export.cli import export_sources
     from beat2g1.export.folder_source import EXPORT_FOLDER
-    from beat2g1.hashing import file_sha256
-    from beat2g1.render import Panel, RenderConfig, SceneConfig, render_video
+    from beat2g1.render import RenderConfig, SceneConfig
+    from beat2g1.render.clips import REPORT_NAME, render_clips
     from beat2g1.robot import load_g1
 
-    samples = "all" if args.samples == "all" else int(args.samples) if args.samples.isdigit() else None
-    if samples is None or samples == 0:
+    samples = "all" if args.samples == "all" else int(args.samples) if args.samples.isdigit() else 0
+    if samples == 0:
         raise RenderError(f"--samples: expected a positive number or 'all', got {args.samples!r}")
     width, height = args.size
     scene = SceneConfig() if args.mesh_detail is None else SceneConfig(mesh_detail=args.mesh_detail)
@@ -70,39 +69,21 @@ def _run(args: argparse.Namespace) -> int:
     sources = (*export_sources(), EXPORT_FOLDER)
     folder = Path(args.source)
     source = _source(folder, sources, "SOURCE")
-    reference = None if args.compare is None else Path(args.compare)
-    reference_source = None if reference is None else _source(reference, sources, "--compare")
+    reference = None
+    if args.compare is not None:
+        compare = Path(args.compare)
+        compare_source = _source(compare, sources, "--compare")
+
+        def reference(clip_id: str):
+            (clip,), _ = compare_source.open(compare, dataset=args.dataset, split=None, clip_ids=[clip_id], samples=1)
+            return clip
+
     clip_ids = [c for c in (args.clips or "").split(",") if c] or None
     clips, record = source.open(folder, dataset=args.dataset, split=args.split, clip_ids=clip_ids, samples=samples)
-    robot, out = load_g1(), Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    videos = []
-    for clip in clips:
-        other = None
-        if reference_source is not None:
-            (other,), _ = reference_source.open(reference, dataset=args.dataset, split=None, clip_ids=[clip.clip_id],
-                                                samples=1)
-        for motion in clip.motions:
-            label = f"{clip.clip_id}" if other is None else f"{_what(record)}  {clip.clip_id}"
-            panels = [Panel(label=label, qpos=motion.qpos, fps=clip.fps)]
-            if other is not None:
-                panels.append(Panel(label="reference", qpos=other.motions[0].qpos, fps=other.fps))
-            video = render_video(out / f"{motion.name}.mp4", panels, robot=robot, audio=clip.audio,
-                                 sample_rate=clip.sample_rate, words=clip.words, config=config,
-                                 max_seconds=args.seconds, poster=True, progress=not args.quiet,
-                                 description=f"render {motion.name}")
-            clip_seconds = len(motion.qpos) / clip.fps
-            print(f"wrote {video.path} ({video.frames} frames at {video.fps:g} fps = {video.duration_s:.2f} s of "
-                  f"the clip's {clip_seconds:.2f} s, with speech; {video.renderer}; {video.seconds:.1f} s)")
-            videos.append({"clip_id": clip.clip_id, "sample": motion.sample, **video.to_dict(),
-                           "clip_seconds": clip_seconds, "sha256": file_sha256(video.path)})
-    if not videos:
-        raise RenderError("no clips to render: check --split and --clips")
-    report = out / "render_report.json"
-    report.write_text(json.dumps({"source": record, "compare": None if reference is None else str(reference),
-                                  "config": config.to_dict(), "robot_asset_sha256": robot.asset.sha256,
-                                  "videos": videos}, indent=1) + "\n")
-    print(f"{len(videos)} video(s) in {out}; list in {report}")
+    videos = render_clips(clips, args.out, robot=load_g1(), config=config, reference=reference, what=_what(record),
+                          max_seconds=args.seconds, source={**record, "compare": args.compare},
+                          progress=not args.quiet)
+    print(f"{len(videos)} video(s) in {args.out}; list in {Path(args.out) / REPORT_NAME}")
     return 0
 
 

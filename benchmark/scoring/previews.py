@@ -1,32 +1,40 @@
-"""Preview animations for result pages: a prediction beside its reference, drawn from FK with OpenCV.
+"""Preview videos for result pages: a prediction beside its reference, with the clip's speech.
 
-Each preview is an animated WebP (``cv2.imwriteanimation``): front and side stick-figure views of the
-prediction (left) and the reference (right), over the first :attr:`PreviewConfig.seconds` of the clip.
+Each preview is an ``.mp4`` (:func:`beat2g1.render.render_video`: the G1's meshes when OpenGL works, else the stick
+figure) of the first :attr:`PreviewConfig.seconds` of the clip, prediction left and reference right, the spoken word
+as a caption, and a poster frame (``.jpg``).  Every entry scored in one process shows the same preview clips
+(:func:`pick_preview_clips`), so each reference panel is rendered once and reused (:func:`_reference_images`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from beat2g1.motion import RobotMotion
-from beat2g1.preview import PreviewStyle, draw_pose
-from beat2g1.robot import G1, fk
+from beat2g1.render import Panel, RenderConfig, RenderedVideo, render_video
+from beat2g1.render.video import render_frames
+from beat2g1.robot import G1
 
 
 @dataclass(frozen=True)
 class PreviewConfig:
-    """Preview layout (version 1): duration (s), frame rate of the animation, panel style, WebP quality."""
+    """Preview layout (version 2: videos with speech): duration (s), frame rate, the whole frame's size in pixels
+    (two panels side by side)."""
 
-    version: int = 1
+    version: int = 2
     seconds: float = 4.0
-    fps: float = 10.0
-    quality: int = 80
-    style: PreviewStyle = field(default_factory=lambda: PreviewStyle(panel_width=150, panel_height=240))
+    fps: float = 15.0
+    width: int = 480
+    height: int = 270
+
+    def render_config(self) -> RenderConfig:
+        return RenderConfig(width=self.width, height=self.height, fps=self.fps)
 
 
 def pick_preview_clips(clip_ids: list[str], count: int) -> list[str]:
@@ -38,26 +46,32 @@ def pick_preview_clips(clip_ids: list[str], count: int) -> list[str]:
     return [ids[i] for i in picks]
 
 
-def render_preview(prediction: RobotMotion, reference: RobotMotion, path: str | os.PathLike[str], robot: G1,
-                   config: PreviewConfig = PreviewConfig()) -> Path:
-    """Write the animated WebP of ``prediction`` beside ``reference`` to ``path``.
+_REFERENCE_CACHE: dict[tuple, np.ndarray] = {}
+#: Reference panels kept (a score run previews a few clips; each is ~10 MB at the default size).
+_REFERENCE_CACHE_SIZE = 8
 
-    Raises:
-        OSError: OpenCV could not write the file.
-    """
-    frames = min(prediction.num_frames, reference.num_frames, int(config.seconds * prediction.fps))
-    picks = np.arange(0, frames, max(1, int(round(prediction.fps / config.fps))))
-    poses = [fk(m.root_pos[picks], m.root_quat_wxyz[picks], m.q[picks], robot) for m in (prediction, reference)]
-    animation = cv2.Animation()
-    images, durations = [], []
-    for k, t in enumerate(picks):
-        left = draw_pose(robot, poses[0], k, f"prediction {t / prediction.fps:.1f} s", config.style)
-        right = draw_pose(robot, poses[1], k, "reference", config.style)
-        images.append(np.concatenate([left, np.full((left.shape[0], 6, 3), 200, np.uint8), right], axis=1))
-        durations.append(int(round(1000.0 / config.fps)))
-    animation.frames, animation.durations, animation.loop_count = images, durations, 0
+
+def _reference_images(reference: RobotMotion, robot: G1, config: PreviewConfig) -> np.ndarray:
+    """The reference panel's frames, rendered once per motion and configuration in this process."""
+    qpos = reference.qpos
+    key = (hashlib.sha256(np.ascontiguousarray(qpos).tobytes()).hexdigest(), reference.fps, config,
+           str(robot.asset.mjcf_path))
+    if key not in _REFERENCE_CACHE:
+        if len(_REFERENCE_CACHE) >= _REFERENCE_CACHE_SIZE:
+            _REFERENCE_CACHE.pop(next(iter(_REFERENCE_CACHE)))
+        _REFERENCE_CACHE[key] = render_frames(qpos, reference.fps, robot=robot, config=config.render_config(),
+                                              panels=2, max_seconds=config.seconds)
+    return _REFERENCE_CACHE[key]
+
+
+def render_preview(prediction: RobotMotion, reference: RobotMotion, path: str | os.PathLike[str], robot: G1,
+                   config: PreviewConfig = PreviewConfig(), *, audio: np.ndarray | None = None,
+                   sample_rate: int = 16000, words: Sequence[tuple[str, float, float]] = ()) -> RenderedVideo:
+    """Write the preview ``.mp4`` (and its ``.jpg`` poster) of ``prediction`` beside ``reference`` to ``path``,
+    with ``audio`` (the clip's speech) and ``words`` as captions."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwriteanimation(str(path), animation, [cv2.IMWRITE_WEBP_QUALITY, config.quality]):
-        raise OSError(f"{path}: OpenCV could not write the preview animation (is WebP supported by this cv2 build?)")
-    return path
+    panels = [Panel(label="prediction", qpos=prediction.qpos, fps=prediction.fps),
+              Panel(label="reference", qpos=reference.qpos, fps=reference.fps,
+                    images=_reference_images(reference, robot, config))]
+    return render_video(path, panels, robot=robot, audio=audio, sample_rate=sample_rate, words=words,
+                        config=config.render_config(), max_seconds=config.seconds, poster=True, progress=False)

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from beat2g1.dataset import Dataset, open_dataset
+from beat2g1.render import RenderedVideo
 from beat2g1.robot import G1, load_g1
 from benchmark.baselines.simple import REFERENCE_ROWS
 from benchmark.scoring.previews import PreviewConfig, pick_preview_clips, render_preview
@@ -41,16 +42,29 @@ def score_to_file(submission: str | os.PathLike[str], reference: ReferenceData, 
         ref = reference.motions[clip_id]
         pred = load_prediction(opened, reference, clip_id, min(config.primary_sample,
                                opened.info.samples_per_input - 1), retargeter)
-        file = render_preview(pred, ref, preview_dir / f"{clip_id}.webp", robot, preview_config)
-        entries.append({"clip_id": clip_id, "file": file.relative_to(out.parent).as_posix(),
-                        "caption": "prediction (left) beside the reference (right), front and side views"})
+        clip = reference.split[clip_id]
+        video = render_preview(pred, ref, preview_dir / f"{clip_id}.mp4", robot, preview_config,
+                               audio=clip.audio.samples, sample_rate=clip.audio.sample_rate,
+                               words=[(w.text, w.start, w.end) for w in clip.words])
+        entries.append(preview_entry(clip_id, video, out.parent))
     write_result(result, out, entries)
     return result
 
 
+def preview_entry(clip_id: str, video: RenderedVideo, folder: Path) -> dict[str, Any]:
+    """The result file's record of a preview video: its file and poster (relative to ``folder``), the stretch of the
+    clip it shows (frames at fps, from the onset) and what drew it."""
+    shown = f"the first {video.duration_s:.1f} s"
+    return {"clip_id": clip_id, "file": video.path.relative_to(folder).as_posix(),
+            "poster": video.poster.relative_to(folder).as_posix(), "frames": video.frames, "fps": video.fps,
+            "caption": f"prediction (left) beside the reference (right), {shown} with the clip's speech; "
+                       f"{video.renderer}"}
+
+
 def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], out: str | os.PathLike[str],
                                    results: str | os.PathLike[str] | None, split: str = "val", encoder: Any = None,
-                                   previews: int = 2, reference: ReferenceData | None = None) -> list[dict]:
+                                   previews: int = 2, reference: ReferenceData | None = None,
+                                   preview_config: PreviewConfig = PreviewConfig()) -> list[dict]:
     """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
     ``results``, score each into ``results/<id>.json`` (against ``reference``, prepared here if not given) and
     return the records."""
@@ -66,7 +80,7 @@ def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], ou
     records = []
     for name, (_, kind) in REFERENCE_ROWS.items():
         path = Path(results) / f"{name}.json"
-        score_to_file(Path(out) / name, reference, encoder, path, config, previews=previews, entry_id=name,
-                      kind=kind)
+        score_to_file(Path(out) / name, reference, encoder, path, config, previews=previews,
+                      preview_config=preview_config, entry_id=name, kind=kind)
         records.append(read_result(path))
     return records

@@ -1,4 +1,5 @@
-"""Fixture result files written programmatically: result JSON + per-clip Parquet (+ optional animated WebP)."""
+"""Fixture result files written programmatically: result JSON + per-clip Parquet (+ optional animated WebP or a
+preview video with speech)."""
 
 from __future__ import annotations
 
@@ -100,9 +101,35 @@ def result_document(entry_id: str, *, kind: str = "submission", method: str | No
     }
 
 
+#: The preview video's clip: 18 frames at 15 fps (1.2 s) with a tone as its speech.
+VIDEO_FRAMES, VIDEO_FPS = 18, 15.0
+
+
+def video(folder: Path, clip: str) -> dict[str, Any]:
+    """A preview video ``<clip>.mp4`` (+ ``.jpg`` poster) as ``beat2g1 score`` writes one, drawn as the stick figure
+    (no OpenGL needed: the page embeds the file whatever drew it); returns its preview record."""
+    from beat2g1.render import Panel, RenderConfig, render_video
+    from beat2g1.render.gl import GLChoice
+    from beat2g1.robot import load_g1
+    from benchmark.scoring.run import preview_entry
+
+    robot = load_g1()
+    qpos = np.tile(np.concatenate([robot.standing_root_position, [1.0, 0.0, 0.0, 0.0],
+                                   robot.standing_joint_positions]), (VIDEO_FRAMES, 1))
+    qpos[:, 7 + robot.joint_index("right_elbow_joint")] = np.linspace(0.0, 1.2, VIDEO_FRAMES)
+    tone = 0.2 * np.sin(2 * np.pi * 220.0 * np.arange(int(16000 * VIDEO_FRAMES / VIDEO_FPS)) / 16000)
+    rendered = render_video(folder / f"{clip}.mp4", [Panel(label="prediction", qpos=qpos, fps=VIDEO_FPS),
+                                                     Panel(label="reference", qpos=qpos, fps=VIDEO_FPS)],
+                            robot=robot, audio=tone, words=[("hello", 0.1, 0.6)],
+                            config=RenderConfig(width=192, height=128, fps=VIDEO_FPS), poster=True, progress=False,
+                            gl=GLChoice(backend=None, reason="fixture"))
+    return preview_entry(clip, rendered, folder.parent)
+
+
 def write_result(folder: Path, entry_id: str, *, name: str | None = None, preview: bool = False,
-                 document: dict[str, Any] | None = None, **kwargs: Any) -> Path:
-    """Write ``NAME.json`` + ``NAME.clips.parquet`` (+ ``NAME.previews/<clip>.webp``) into ``folder``."""
+                 with_video: bool = False, document: dict[str, Any] | None = None, **kwargs: Any) -> Path:
+    """Write ``NAME.json`` + ``NAME.clips.parquet`` (+ ``NAME.previews/<clip>.webp`` with ``preview``, a preview
+    video with ``with_video``) into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     name = name or entry_id
     doc = copy.deepcopy(document) if document is not None else result_document(entry_id, **kwargs)
@@ -113,6 +140,8 @@ def write_result(folder: Path, entry_id: str, *, name: str | None = None, previe
         webp(folder / f"{name}.previews" / f"{clip}.webp")
         doc["previews"] = [{"clip_id": clip, "file": f"{name}.previews/{clip}.webp",
                             "caption": "prediction (left) beside the reference (right)"}]
+    if with_video:
+        doc["previews"] = [*doc.get("previews", []), video(folder / f"{name}.previews", "2_scott_0_1_1_1")]
     path = folder / f"{name}.json"
     path.write_text(json.dumps(doc, indent=1, ensure_ascii=False), encoding="utf-8")
     return path

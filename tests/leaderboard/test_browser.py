@@ -1,4 +1,5 @@
-"""End to end in headless Chromium (selenium): sort by clicking a header, follow an entry link, take a screenshot.
+"""End to end in headless Chromium (selenium): sort by clicking a header, follow an entry link, play the entry's
+preview video (its file loads, its duration is the clip's within one frame, its speech decodes), take a screenshot.
 
 Outside CI a missing browser skips this test with its reason; under ``CI=true`` it is a failure, never a skip.
 """
@@ -66,7 +67,7 @@ def _ranked_order(driver) -> list[str]:
 def test_sort_follow_link_and_screenshot(browser, tmp_path):
     results = tmp_path / "results"
     write_result(results, "ground-truth", kind="reference", method="Ground truth", values={"fgd": 0.0, "mm": 2.0})
-    write_result(results, "alpha", method="Alpha", preview=True, values={"fgd": 2.0, "mm": 1.2})
+    write_result(results, "alpha", method="Alpha", preview=True, with_video=True, values={"fgd": 2.0, "mm": 1.2})
     write_result(results, "beta", kind="baseline", method="Beta", values={"fgd": 3.0, "mm": 1.8})
     write_result(results, "gamma", method="Gamma", values={"fgd": 4.0, "mm": None, "delta_div": 0.1})
     report = build_site(results, tmp_path / "site")
@@ -105,6 +106,7 @@ def test_sort_follow_link_and_screenshot(browser, tmp_path):
     width = "return arguments[0].complete && arguments[0].naturalWidth;"
     WebDriverWait(browser, 10).until(lambda d: d.execute_script(width, image))
     assert browser.execute_script(width, image) == 32  # the animated WebP was copied; the page's CSP allows it
+    _check_video(browser, tmp_path)
     browser.execute_script("window.scrollTo(0, 0)")
     entry_shot = tmp_path / "entry.png"
     assert browser.save_screenshot(str(entry_shot))
@@ -114,6 +116,32 @@ def test_sort_follow_link_and_screenshot(browser, tmp_path):
         keep.mkdir(parents=True, exist_ok=True)
         shutil.copy(shot, keep / "index.png")
         shutil.copy(entry_shot, keep / "entry.png")
+
+
+def _check_video(browser, tmp_path: Path) -> None:
+    """The entry page's video loads its file, lasts the clip's frames / fps within one frame, and has speech: the
+    file lists an AAC stream and Chromium decodes audio bytes while playing it (muted: no autoplay with sound)."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from tests.render.media import streams
+
+    from .conftest import VIDEO_FPS, VIDEO_FRAMES
+
+    video = browser.find_element("css selector", ".previews video")
+    assert video.get_attribute("autoplay") is None and video.get_attribute("controls") is not None
+    browser.execute_script("arguments[0].scrollIntoView()", video)
+    WebDriverWait(browser, 15).until(lambda d: d.execute_script("return arguments[0].readyState >= 1", video))
+    duration = browser.execute_script("return arguments[0].duration", video)
+    assert abs(duration - VIDEO_FRAMES / VIDEO_FPS) <= 1.0 / VIDEO_FPS, duration
+    assert float(video.get_attribute("data-duration")) == VIDEO_FRAMES / VIDEO_FPS
+    assert browser.execute_script("return arguments[0].videoWidth", video) == 192  # decoded, not just fetched
+    browser.execute_script("arguments[0].muted = true; arguments[0].play()", video)
+    WebDriverWait(browser, 15).until(lambda d: d.execute_script("return arguments[0].ended", video))
+    assert browser.execute_script("return arguments[0].webkitAudioDecodedByteCount", video) > 0
+    src = browser.execute_script("return arguments[0].currentSrc", video)
+    assert src.startswith("file://") and src.endswith("/entries/alpha/preview-1.mp4")
+    lines, _ = streams(Path(src[len("file://"):]))
+    assert any("Audio: aac" in line for line in lines) and any("Video: h264" in line for line in lines)
 
 
 def _check_png(path: Path) -> None:

@@ -147,15 +147,25 @@ def test_symlinked_preview_outside_is_refused(results_dir, tmp_path):
     doc = json.loads(path.read_text())
     doc["previews"] = [{"clip_id": "c", "file": "linked.previews/c.webp", "caption": ""},
                        {"clip_id": "f", "file": "linked.previews/fake.webp", "caption": ""},
-                       {"clip_id": "m", "file": "linked.previews/missing.webp", "caption": ""}]
+                       {"clip_id": "m", "file": "linked.previews/missing.webp", "caption": ""},
+                       {"clip_id": "v", "file": "linked.previews/fake.mp4", "caption": ""},
+                       {"clip_id": "p", "file": "linked.previews/real.mp4", "poster": "linked.previews/p.jpg",
+                        "caption": ""}]
+    (results_dir / "linked.previews" / "fake.mp4").write_text("<script>alert(1)</script>")
+    (results_dir / "linked.previews" / "real.mp4").write_bytes(b"\0\0\0\x18ftypisom" + bytes(16))
+    os.symlink(webp(tmp_path / "outside" / "p.webp"), results_dir / "linked.previews" / "p.jpg")
     path.write_text(json.dumps(doc))
     report = build_site(results_dir, tmp_path / "site")
     assert report.entries == ["linked"]
     assert any("previews.0.file leaves the result folder; preview refused" in w for w in report.warnings)
     assert any("previews.1.file is not a WebP file" in w for w in report.warnings)
+    assert any("previews.3.file is not an MP4 file" in w for w in report.warnings)
+    assert any("previews.4.poster is outside the folder, missing or not an image" in w for w in report.warnings)
     assert any("previews.2.file" in w and "missing" in w for w in report.warnings)
-    assert not (tmp_path / "site" / "entries" / "linked").exists()
-    assert "<img" not in (tmp_path / "site" / "entries" / "linked.html").read_text()
+    copied = sorted(p.name for p in (tmp_path / "site" / "entries" / "linked").iterdir())
+    assert copied == ["preview-0.mp4"]  # only the real video, without the poster from outside
+    page = (tmp_path / "site" / "entries" / "linked.html").read_text()
+    assert "<img" not in page and "poster=" not in page and page.count("<video") == 1
 
 
 def test_per_clip_hash_mismatch_warns(results_dir, tmp_path):

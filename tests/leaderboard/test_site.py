@@ -27,7 +27,7 @@ def site(tmp_path_factory):
     results = root / "results"
     write_result(results, "ground-truth", kind="reference", method="Ground truth",
                  values={"fgd": 0.0, "delta_div": 0.0, "mm": 9.0})
-    write_result(results, "sgdit", method="SGDiT", preview=True,
+    write_result(results, "sgdit", method="SGDiT", preview=True, with_video=True,
                  values={"fgd": 2.278, "delta_div": 0.320, "mm": 1.786, "ms_per_frame": None})
     write_result(results, "emage", kind="baseline", method="EMAGE+GMR",
                  values={"fgd": 4.976, "delta_div": 0.749, "mm": 0.0, "ms_per_frame": 21.3})
@@ -124,6 +124,9 @@ def test_entry_page(site):
     assert page.count("<svg") >= 5 and "<?xml" not in page and "<!DOCTYPE svg" not in page
     assert '<img src="sgdit/preview-0.webp"' in page
     assert (site.out_dir / "entries" / "sgdit" / "preview-0.webp").read_bytes()[8:12] == b"WEBP"
+    assert 'preview-1.mp4"' in page and "<video controls" in page and "autoplay" not in page
+    assert 'poster="sgdit/preview-1-poster.jpg"' in page and 'data-duration="1.2000"' in page
+    assert (site.out_dir / "entries" / "sgdit" / "preview-1.mp4").read_bytes()[4:8] == b"ftyp"
     for text in ("c" * 64, "d" * 64, "a" * 64, "cluster bootstrap over takes", "&#34;fps&#34;: 30", "val (8 clips"):
         assert text in page
     assert 'href="../index.html"' in page
