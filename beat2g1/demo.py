@@ -108,10 +108,10 @@ class DemoRenders:
     version: int = 1
     clip_frames: int = 6
     tile_size: tuple[int, int] = (320, 360)
-    replay_seconds: float = 4.0
+    replay_seconds: float = 2.0
     replay_size: tuple[int, int] = (480, 270)
     val_clips: int = 2
-    val_seconds: float = 4.0
+    val_seconds: float = 3.0
     val_size: tuple[int, int] = (640, 360)
     fps: float = 30.0
 

@@ -42,7 +42,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
                         help="frame size in pixels, both even (default 640x360; --compare splits the width)")
     parser.add_argument("--seconds", type=float, default=None, help="only the first SECONDS of each clip")
     parser.add_argument("--mesh-detail", type=float, default=None,
-                        help="share of the meshes' faces drawn (default 0.25; 1: the asset's meshes as authored)")
+                        help="share of the meshes' faces drawn (default 0.1; 1: the asset's meshes as authored)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -9,6 +9,7 @@ renderer when an OpenGL backend works (:mod:`beat2g1.render.gl`) and otherwise t
 from __future__ import annotations
 
 import functools
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +49,7 @@ class MeshRenderer:
         return f"MuJoCo meshes ({self.backend})"
 
     def frame(self, qpos: np.ndarray, look_at: np.ndarray) -> np.ndarray:
+        self._gl.make_current()  # several renderers (one per size) may live in a process
         self.data.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)  # the robot's light tracks its centre of mass ...
@@ -58,6 +60,21 @@ class MeshRenderer:
         mujoco.mjr_render(self._rect, self._scene, self._context)
         mujoco.mjr_readPixels(self._pixels, None, self._rect, self._context)
         return self._pixels[::-1].copy()  # OpenGL's rows run bottom to top
+
+    def close(self) -> None:
+        """Free the render context, then the GL context.  MuJoCo frees its GL objects (by id) in whatever context is
+        current, and ids repeat across contexts: freed while another renderer's context is current, it would
+        delete that renderer's buffers.  So its own context is made current first."""
+        if self._context is None:
+            return
+        self._gl.make_current()
+        self._context.free()
+        self._gl.free()
+        self._context = None
+
+    def __del__(self) -> None:
+        if not sys.is_finalizing():  # at exit the GL libraries are torn down before us, and the process frees all
+            self.close()
 
 
 class StickRenderer:

@@ -5,8 +5,8 @@ world body, a checkered floor plane at z = 0 (1 m squares, so distances read off
 front and a fill light, and a gradient sky.  Its meshes may be *decimated* for speed: a CPU rasteriser's time per
 frame grows with the triangles drawn (393,270 in the G1's 35 meshes), so each mesh keeps
 :attr:`SceneConfig.mesh_detail` of its faces by quadric edge collapse (``fast_simplification``, the library trimesh
-uses), which at video sizes is indistinguishable from the full meshes and about 2.5 x faster to draw (measured in
-``perf/render.py``).  1.0 keeps the meshes as authored.
+uses), which at video sizes looks the same as the full meshes and is drawn faster (``perf/render.py`` times each
+detail beside the full meshes).  1.0 keeps the meshes as authored.
 """
 
 from __future__ import annotations
@@ -25,12 +25,13 @@ class SceneConfig:
 
     Attributes:
         mesh_detail: share of each mesh's faces kept (0 < detail <= 1; 1: the asset's meshes as authored).
-        shadows: whether the key light casts shadows (about 2.5 x the time per frame on a CPU rasteriser).
+        shadows: whether the key light casts shadows (404 instead of 159 ms per 640x360 frame of the full meshes
+            on a 2-core CPU rasteriser, measured when the renderer was chosen).
         floor_rgb: the two colours of the floor's 1 m checker squares (0-1).
         sky_rgb: the sky gradient, top and horizon (0-1).
     """
 
-    mesh_detail: float = 0.25
+    mesh_detail: float = 0.1
     shadows: bool = False
     floor_rgb: tuple[tuple[float, float, float], tuple[float, float, float]] = ((0.86, 0.87, 0.88),
                                                                                 (0.74, 0.76, 0.79))

@@ -29,7 +29,7 @@ class PreviewConfig:
 
     version: int = 2
     seconds: float = 4.0
-    fps: float = 15.0
+    fps: float = 10.0
     width: int = 480
     height: int = 270
 

@@ -49,6 +49,25 @@ def test_meshes_are_drawn_and_move_with_the_joints(robot, gl, tmp_path):
     assert not moved[:, :SMALL.width // 4].any()  # the camera did not (the pelvis stood still)
 
 
+def test_renderers_of_several_sizes_each_draw_into_their_own_context(robot, gl):
+    # MuJoCo frees a render context's GL objects (by id; ids repeat across contexts) in the current context: a
+    # renderer replaced by another of another size must not delete the new one's buffers.
+    from beat2g1.render import CameraConfig, MeshRenderer, look_at_points
+
+    qpos = standing(robot, 1)[0]
+    look = look_at_points(qpos[None, :3], 15.0)[0]
+    frames = []
+    renderer = None
+    for width, height in ((64, 48), (96, 64), (64, 48)):
+        renderer = MeshRenderer(robot.asset.mjcf_path, width, height, gl.backend, SMALL.scene, CameraConfig())
+        frames.append(renderer.frame(qpos, look))  # the previous renderer is freed by the assignment above
+    assert frames[1].shape == (64, 96, 3)
+    np.testing.assert_array_equal(frames[2], frames[0])
+    other = MeshRenderer(robot.asset.mjcf_path, 96, 64, gl.backend, SMALL.scene, CameraConfig())
+    other.frame(qpos, look)
+    np.testing.assert_array_equal(renderer.frame(qpos, look), frames[0])  # interleaved: each its own context
+
+
 def test_compare_panels_stay_in_sync_and_the_speech_spans_the_video(robot, gl, tmp_path):
     prediction = standing(robot, 10)
     reference = standing(robot, 20)[::2]  # the same 1 s at 10 fps: resampled to 15 fps
