@@ -55,6 +55,7 @@ perf: $(STAMP)
 	$(BIN)/python perf/score.py
 	$(BIN)/python perf/sgdit.py
 	$(BIN)/python perf/export.py
+	$(BIN)/python perf/render.py
 
 clean:
 	rm -rf $(VENV) .venv-lock demo_out perf_out .pytest_cache .ruff_cache
