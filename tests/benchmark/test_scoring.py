@@ -23,6 +23,7 @@ from benchmark.metrics import fixed_base_positions
 from benchmark.scoring import (
     BENCHMARK_VERSION,
     METRIC_SET,
+    PreviewConfig,
     ScoreConfig,
     ScoreError,
     cluster_bootstrap,
@@ -174,7 +175,8 @@ def test_result_files_are_reproducible_byte_for_byte(tmp_path, dataset, referenc
     paths = []
     for run in ("a", "b"):
         out = tmp_path / run / "random-clip.json"
-        score_to_file(tmp_path / "random", reference, WindowStatistics(), out, FAST, previews=1, entry_id="random-clip")
+        score_to_file(tmp_path / "random", reference, WindowStatistics(), out, FAST, previews=1, entry_id="random-clip",
+                      preview_config=PreviewConfig(seconds=0.3, fps=10.0, width=128, height=72))
         paths.append(out)
     assert paths[0].read_bytes() == paths[1].read_bytes()
     record = json.loads(paths[0].read_text())
@@ -185,7 +187,8 @@ def test_result_files_are_reproducible_byte_for_byte(tmp_path, dataset, referenc
 
     assert check_result_schema(record) == []  # what the leaderboard accepts
     (preview,) = record["previews"]
-    assert (paths[0].parent / preview["file"]).read_bytes()[8:12] == b"WEBP"
+    assert (paths[0].parent / preview["file"]).read_bytes()[4:8] == b"ftyp"  # an mp4, with its poster and length
+    assert (paths[0].parent / preview["poster"]).read_bytes()[:3] == b"\xff\xd8\xff" and preview["frames"] == 3
 
 
 def test_reference_rows_are_valid_submissions(tmp_path, dataset):
