@@ -1,13 +1,16 @@
 """The dataset card: ``README.md`` in a dataset folder, in the Hugging Face dataset-card format.
 
 A YAML header (between ``---`` lines) that the hub reads: ``configs`` with the ``data_files`` of each split (a shard
-holds one split, :mod:`beat2g1.dataset.shards`), the licence fields and tags (the features, the audio column's
-``Audio`` among them, are in the shards' schema metadata, where ``datasets`` reads them); then Markdown: what each
-column holds and its units, the split and the clips and hours per speaker (from the manifest's totals), what each
-quality filter dropped, the retarget and filter configurations with their sha256 (of their canonical JSON), the
-robot asset and body-model hashes, the licences of the sources
-(BEAT2's, SMPL-X's, the G1 model's) and how to load it (``datasets``, pandas, the toolkit).  Everything in it comes
-from the manifest and the build's decisions, so the same build writes the same card.
+holds one split, :mod:`beat2g1.dataset.shards`); ``dataset_info`` with each split's clips and uncompressed bytes (the
+column data's size in the Parquet metadata) and the shards' total bytes (``datasets`` checks the clips it reads
+against them, and it keys its cache of a local folder on the folder's name and this header, not on the files: without
+them a rebuild into a folder of the same name with the same shard names loads the earlier build's rows from that
+cache); the licence fields and tags (the features, the audio column's ``Audio`` among them, are in the shards' schema
+metadata, where ``datasets`` reads them).  Then Markdown: what each column holds and its units, the split and the
+clips and hours per speaker (from the manifest's totals), what each quality filter dropped, the retarget and filter
+configurations with their sha256 (of their canonical JSON), the robot asset and body-model hashes, the licences of the
+sources (BEAT2's, SMPL-X's, the G1 model's) and how to load it (``datasets``, pandas, the toolkit).  Everything in it
+comes from the manifest and the build's decisions, so the same build writes the same card.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import yaml
 
 from beat2g1.dataset.manifest import Manifest
 from beat2g1.dataset.schema import HF_FEATURES
+from beat2g1.dataset.shards import shard_splits
 
 CARD_NAME = "README.md"
 
@@ -89,12 +93,18 @@ def config_sha256(config: Mapping) -> str:
 
 
 def shards_by_split(root: Path, manifest: Manifest) -> dict[str, list[str]]:
-    """The shard files of each split (each shard holds one split; its first row says which)."""
+    """The shard files of each split (each shard holds one split)."""
     splits: dict[str, list[str]] = {}
     for shard in manifest.shards:
-        split = pq.ParquetFile(root / shard.name).read_row_group(0, columns=["split"]).column("split")[0].as_py()
-        splits.setdefault(split, []).append(shard.name)
+        splits.setdefault(shard_splits(root / shard.name)[0], []).append(shard.name)
     return splits
+
+
+def _uncompressed_bytes(path: Path) -> int:
+    """The uncompressed size of a Parquet file's column data in bytes, from its metadata: a split's ``num_bytes``
+    in the card (close to, not equal to, the Arrow size that ``datasets`` records)."""
+    metadata = pq.ParquetFile(path).metadata
+    return sum(metadata.row_group(k).total_byte_size for k in range(metadata.num_row_groups))
 
 
 def _size_category(clips: int) -> str:
@@ -128,6 +138,11 @@ def dataset_card(root: Path, manifest: Manifest, inputs: CardInputs = CardInputs
         "size_categories": [_size_category(totals.clips)],
         "configs": [{"config_name": "default",
                      "data_files": [{"split": s, "path": files} for s, files in sorted(splits.items())]}],
+        "dataset_info": {"config_name": "default",
+                         "splits": [{"name": s, "num_examples": g.clips,
+                                     "num_bytes": sum(_uncompressed_bytes(root / f) for f in splits.get(s, []))}
+                                    for s, g in sorted(totals.per_split.items())],
+                         "download_size": sum(shard.bytes for shard in manifest.shards)},
     }
     configs = manifest.stage_configs
     lines = ["---", yaml.safe_dump(header, sort_keys=False, allow_unicode=True, width=1000).rstrip(), "---", "",

@@ -287,8 +287,8 @@ def verify(out_dir: str | os.PathLike[str]) -> list[str]:
     Checks: the manifest loads; each listed shard exists, has the listed size, sha256 and row count and is
     readable Parquet; no unlisted ``shard-*.parquet`` lies beside them; the rows add up to ``totals.clips``; the
     shards have the layout :func:`~beat2g1.dataset.shards.write_shards` writes
-    (:func:`~beat2g1.dataset.shards.layout_problems`: row groups of one size but the last; every shard but the last
-    at least the build's ``shard_bytes``, when the manifest records it).
+    (:func:`~beat2g1.dataset.shards.layout_problems`: one split per shard; within a split, row groups of one size
+    but its last, and every shard but its last at least the build's ``shard_bytes``, when the manifest records it).
     """
     root = Path(out_dir)
     try:

@@ -212,22 +212,43 @@ def write_shards(
     return infos
 
 
+def shard_splits(path: str | os.PathLike[str]) -> list[str]:
+    """The splits whose rows the shard at ``path`` holds, in row order (one for a shard :func:`write_shards`
+    wrote)."""
+    return pq.read_table(path, columns=["split"]).column("split").unique().to_pylist()
+
+
 def layout_problems(out_dir: str | os.PathLike[str], shards: Iterable[ShardInfo],
                     target_bytes: int | None = None) -> list[str]:
-    """How the shards depart from the layout :func:`write_shards` writes, one sentence each (empty: none): every
-    row group holds as many rows as the first (:data:`ROW_GROUP_ROWS` in a build) except the dataset's last, and,
-    given ``target_bytes``, every shard but the last reaches it (a shard is closed after the row group that brings
-    it there)."""
-    infos, problems = list(shards), []
-    groups = [(info.name, k, metadata.row_group(k).num_rows) for info in infos
-              for metadata in [pq.ParquetFile(Path(out_dir) / info.name).metadata]
-              for k in range(metadata.num_row_groups)]
-    for name, k, rows in groups[1:-1]:
-        if rows != groups[0][2]:
-            problems.append(f"{name}: row group {k} holds {rows} rows, the first {groups[0][2]} (only the dataset's "
-                            "last row group may hold fewer): rebuild it with write_shards")
-    for info in infos[:-1] if target_bytes else ():
-        if info.bytes < target_bytes:
-            problems.append(f"{info.name}: {info.bytes} bytes, below the shard target of {target_bytes} bytes "
-                            "although a later shard follows: rebuild it with write_shards")
+    """How the shards depart from the layout :func:`write_shards` writes, one sentence each (empty: none).
+
+    The rule: each shard holds one split; consecutive shards of one split are that split's run.  Within a run,
+    every row group holds as many rows as the split's first (:data:`ROW_GROUP_ROWS` in a build) except the split's
+    last, which may hold fewer; and, given ``target_bytes``, every shard but the split's last is at least
+    ``target_bytes`` bytes (a shard is closed after the row group that brings it there, or where its split ends).
+    """
+    root, problems = Path(out_dir), []
+    runs: list[tuple[str | None, list[ShardInfo]]] = []  # (split, its shards), in shard order
+    for info in shards:
+        splits = shard_splits(root / info.name)
+        if len(splits) > 1:
+            problems.append(f"{info.name}: holds rows of the splits {', '.join(splits)}, a shard holds one split: "
+                            "rebuild it with write_shards")
+        split = splits[0] if splits else None
+        if runs and runs[-1][0] == split:
+            runs[-1][1].append(info)
+        else:
+            runs.append((split, [info]))
+    for split, run in runs:
+        groups = [(info.name, k, metadata.row_group(k).num_rows) for info in run
+                  for metadata in [pq.ParquetFile(root / info.name).metadata] for k in range(metadata.num_row_groups)]
+        first = groups[0][2] if groups else 0
+        for position, (name, k, rows) in enumerate(groups):
+            if rows > first or (rows < first and position < len(groups) - 1):
+                problems.append(f"{name}: row group {k} holds {rows} rows where split {split!r}'s first holds {first} "
+                                "(only a split's last row group may hold fewer): rebuild it with write_shards")
+        for info in run[:-1] if target_bytes else ():
+            if info.bytes < target_bytes:
+                problems.append(f"{info.name}: {info.bytes} bytes, below the shard target of {target_bytes} bytes "
+                                f"although a later shard of split {split!r} follows: rebuild it with write_shards")
     return problems

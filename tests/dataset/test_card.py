@@ -12,8 +12,9 @@ import soundfile
 import yaml
 from markdown_it import MarkdownIt
 
-from beat2g1.dataset import open_dataset
-from beat2g1.dataset.card import CARD_NAME, config_sha256
+from beat2g1.dataset import load_manifest, open_dataset
+from beat2g1.dataset.card import CARD_NAME, config_sha256, write_card
+from tests.dataset.test_dataset import SPEAKERS, build, make_clip
 
 
 def _card(dataset):
@@ -69,6 +70,21 @@ def test_datasets_loads_each_split_with_the_audio_feature(demo_run):
     samples, rate = soundfile.read(io.BytesIO(row["audio"]["bytes"]), dtype="float32")
     assert rate == 16000 and row["audio"]["path"] == f"{row['clip_id']}.flac"
     np.testing.assert_array_equal(samples, ours[row["clip_id"]].audio.samples)
+
+
+def test_a_rebuild_into_a_folder_of_the_same_name_loads_its_own_rows(robot, tmp_path):
+    """``datasets`` keys its cache of a local folder on the folder's name and the card's header, not on the files: a
+    rebuild with other clips (same folder name, same shard names) must not load the earlier build's rows."""
+    import datasets
+
+    for build_name, count in (("first", 5), ("second", 3)):
+        out = tmp_path / build_name / "dataset"
+        build([make_clip(robot, i, SPEAKERS[i % 3], "val" if i % 3 == 2 else "train", 40) for i in range(count)], out)
+        write_card(out, load_manifest(out))
+        loaded = datasets.load_dataset(str(out), cache_dir=str(tmp_path / "cache"))
+        ours = open_dataset(out)
+        assert {split: part.num_rows for split, part in loaded.items()} == {
+            split: len(ours.split(split)) for split in ("train", "val")}
 
 
 def test_body_tables_agree_with_the_manifest_and_the_decisions(demo_run):

@@ -7,6 +7,7 @@ import pickle
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -278,8 +279,26 @@ def test_verify_command(clips, tmp_path, capsys):
 
 def test_the_shard_layout_is_checked_against_its_target(clips, tmp_path):
     shards = build(clips, tmp_path, target_bytes=1, row_group_rows=2)
-    assert [s.rows for s in shards] == [2, 2, 2, 1] and layout_problems(tmp_path, shards, 1) == []
-    too_small = layout_problems(tmp_path, shards, 10**9)
-    assert len(too_small) == 3 and "below the shard target of 1000000000 bytes" in too_small[0]
+    # 5 train clips (2, 2, 1), then the 2 val clips in a shard of their own: train's last shard may be short
+    assert [s.rows for s in shards] == [2, 2, 1, 2] and layout_problems(tmp_path, shards, 1) == []
+    too_small = layout_problems(tmp_path, shards, 10**9)  # the shards that a later shard of their split follows
+    assert [p.split(":")[0] for p in too_small] == ["shard-00000.parquet", "shard-00001.parquet"]
+    assert "below the shard target of 1000000000 bytes although a later shard of split 'train' follows" in too_small[0]
     pq.write_table(pq.read_table(tmp_path / shards[0].name), tmp_path / shards[0].name, row_group_size=1)
-    assert layout_problems(tmp_path, shards)[0].startswith("shard-00001.parquet: row group 0 holds 2 rows, the first 1")
+    assert layout_problems(tmp_path, shards) == [
+        "shard-00001.parquet: row group 0 holds 2 rows where split 'train''s first holds 1 (only a split's last row "
+        "group may hold fewer): rebuild it with write_shards"]
+
+
+def test_only_a_splits_last_row_group_may_be_short_and_a_shard_holds_one_split(clips, tmp_path):
+    shards = build(clips, tmp_path, target_bytes=1, row_group_rows=2)
+    names = [s.name for s in shards]  # train: 2, 2, 1 rows; val: 2
+    pq.write_table(pq.read_table(tmp_path / names[1]), tmp_path / names[1], row_group_size=1)
+    problems = layout_problems(tmp_path, shards)
+    assert [p.split(" rows")[0] for p in problems] == ["shard-00001.parquet: row group 0 holds 1",
+                                                       "shard-00001.parquet: row group 1 holds 1"]
+    shards = build(clips, tmp_path, target_bytes=1, row_group_rows=2)
+    pq.write_table(pa.concat_tables([pq.read_table(tmp_path / name) for name in names[2:]]), tmp_path / names[2])
+    problems = layout_problems(tmp_path, shards[:3])
+    assert "shard-00002.parquet: holds rows of the splits train, val, a shard holds one split: rebuild it with " \
+           "write_shards" in problems
