@@ -37,6 +37,7 @@ from beat2g1.errors import ConfigurationError
 from beat2g1.retarget.config import RetargetConfig
 from beat2g1.retarget.contacts import SubjectContacts
 from beat2g1.retarget.feet import pelvis_height
+from beat2g1.retarget.hands import HandLegGeometry, abduct
 from beat2g1.retarget.plan import FootTargets, foot_targets, plan_stances
 from beat2g1.robot import G1, fk
 from beat2g1.rotations import heading, quat_wxyz_to_matrix, rotation_z
@@ -85,6 +86,7 @@ class RobotSegments:
     knee_angles: np.ndarray          # (A,) knee angle grid (rad) ...
     reach: np.ndarray                # (A,) ... and the hip_roll -> ankle_roll distance at each (m), other joints 0
     waist_range: np.ndarray          # (3, 2) waist yaw, roll, pitch ranges (rad), 0.02 rad inside the stops
+    hand_legs: HandLegGeometry       # the legs' and hands' hulls the arm targets keep apart (beat2g1.retarget.hands)
 
     @property
     def ankle_height(self) -> float:
@@ -110,6 +112,7 @@ class RobotSegments:
             sole_points=robot.sole_points.copy(), **_reach(robot),
             waist_range=np.array([[robot.joint_lower[j] + 0.02, robot.joint_upper[j] - 0.02] for j in robot.joint_index(
                 ["waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"])]),
+            hand_legs=HandLegGeometry.of(robot),
         )
 
 
@@ -309,6 +312,8 @@ def segment_targets(
         frames_rot[f"{side}_ankle"] = plans[k].rotation
         for link, joint in enumerate(("shoulder", "elbow", "wrist")):
             frames_rot[f"{side}_{joint}"] = G[:, J[f"{side}_{joint}"]] @ robot.arm_offset[k, link]
+    if config.hand_legs is not None:
+        abduct(points, frames_rot, pelvis_rot, robot.hand_legs, config.hand_legs)
     tasks = config.tasks
     held = np.zeros((frames, len(tasks), 6), dtype=bool)
     for k, side in enumerate(("left", "right")):

@@ -55,11 +55,11 @@ def test_header_lists_each_split_and_the_licences(demo_run):
     assert "BSD-3-Clause" in header["license_details"] and "robotics" in header["task_categories"]
 
 
-def test_datasets_loads_each_split_with_the_audio_feature(demo_run):
+def test_datasets_loads_each_split_with_the_audio_feature(demo_run, tmp_path):
     import datasets
 
     dataset = demo_run[0] / "dataset"
-    loaded = datasets.load_dataset(str(dataset))
+    loaded = datasets.load_dataset(str(dataset), cache_dir=str(tmp_path / "cache"))  # not the user's cache
     ours = open_dataset(dataset)
     for split, part in loaded.items():
         assert part.num_rows == len(ours.split(split)) and set(part["split"]) == {split}
