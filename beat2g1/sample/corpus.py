@@ -76,7 +76,11 @@ MOTION_DEFECTS = {
                       "a tall subject throws the arms straight up, beyond the robot's reach: the arms would jump; the "
                       "retargeter's joint speed limits make it a swing at full speed, whose body jerk (2,300-2,600 "
                       "m/s^3, measured) the smoothness filter drops"),
-    "5_eun_0_2_2": ("jitter", "high_frequency", "a 9-13 Hz tremor of both arms"),
+    "5_eun_0_2_2": ("jitter", "smoothness",
+                    "a 9-13 Hz tremor of both arms; the retargeter passes on less of it than the subject has (speed "
+                    "limits, the whole-clip refinement, the hands kept off the hips): measured, 0.22-0.31 of the "
+                    "robot's joint-velocity energy above 6 Hz against the high_frequency threshold of 0.25 (1 of 5 "
+                    "clips), a mean body jerk of 290-370 m/s^3 against the smoothness threshold of 150 (all)"),
     "6_farid_0_87_87": ("feet_sliding", "foot_contact", "the body glides while the legs stay still"),
     "2_bram_0_2_2": ("length_mismatch", "duration", "the motion stops 6 s before the speech does"),
     "2_bram_0_1_1": ("sustained_lean", "balance",
