@@ -32,6 +32,18 @@ def sample_corpus(tmp_path_factory):
     return out, write_sample_corpus(out)
 
 
+@pytest.fixture(scope="session")
+def short_sample_corpus(tmp_path_factory):
+    """``(out, root)``: the sample corpus's first three speakers with 12-16 s takes instead of 30-60 s, written once
+    per session, for the tests of the build's machinery (caching, kill and resume, executors, sources), whose builds
+    then retarget a third of the frames; tests read it and never write into it."""
+    from beat2g1.sample import CorpusSize, SampleConfig, write_sample_corpus
+
+    out = tmp_path_factory.mktemp("short_sample")
+    return out, write_sample_corpus(out, SampleConfig(min_take_seconds=12.0, max_take_seconds=16.0),
+                                    size=CorpusSize(speakers=3))
+
+
 def small_renders():
     """The demo's renders at test size: a few frames, tiny images (rendering is ~0.1 s per frame on a CPU)."""
     from beat2g1.demo import DemoRenders

@@ -38,9 +38,9 @@ CONFIG = BuildConfig(split=SplitConfig(held_out=("2_bram",)))
 
 
 @pytest.fixture(scope="module")
-def corpus(tmp_path_factory, sample_corpus):
-    """A small BEAT2 tree: three takes of the sample corpus, and the stand-in body model."""
-    sample = sample_corpus[1]
+def corpus(tmp_path_factory, short_sample_corpus):
+    """A small BEAT2 tree: three takes of the sample corpus of short takes, and the stand-in body model."""
+    sample = short_sample_corpus[1]
     root = tmp_path_factory.mktemp("small") / "beat_english_v2.0.0"
     for folder, suffix in (("smplxflame_30", ".npz"), ("wave16k", ".wav"), ("textgrid", ".TextGrid")):
         (root / folder).mkdir(parents=True)

@@ -20,11 +20,14 @@ from filters import load_config
 from tests.pipeline.helpers import digests
 from tests.pipeline.toy_source import ToySource
 
+WINDOW = 180  # frames: 6 s clips
+
 
 @pytest.fixture(scope="module")
-def toy(tmp_path_factory, sample_corpus):
-    """Three toy takes (two speakers) from sample motions, a misnamed file, and the stand-in body model."""
-    sample = sample_corpus[1]
+def toy(tmp_path_factory, short_sample_corpus):
+    """Three toy takes (two speakers) from sample motions (12-16 s: two windows of :data:`WINDOW` each), a misnamed
+    file, and the stand-in body model."""
+    sample = short_sample_corpus[1]
     root = tmp_path_factory.mktemp("toy")
     for take, name in (("1_ada_0_1_1", "ada__one"), ("1_ada_0_2_2", "ada__two"), ("2_bram_0_73_73", "bram__one")):
         motion = sample / "smplxflame_30" / f"{take}.npz"
@@ -36,7 +39,7 @@ def toy(tmp_path_factory, sample_corpus):
 
 def test_a_third_source_is_one_module_and_builds_like_the_others(toy, tmp_path):
     root, body = toy
-    source = ToySource(root, window=450)
+    source = ToySource(root, window=WINDOW)
     assert isinstance(source, Source)  # the interface's members, nothing else
     out = tmp_path / "out"
     config = BuildConfig(split=SplitConfig(held_out=("bram",)))
@@ -46,17 +49,17 @@ def test_a_third_source_is_one_module_and_builds_like_the_others(toy, tmp_path):
     assert report.quarantined[0]["error_type"] == "ToyFileError" and "nameless.npz" in report.quarantined[0]["item"]
     assert verify(out) == []
     manifest = load_manifest(out)
-    assert manifest.stage_configs["source"] == {"kind": "toy-windows", "window": 450}
+    assert manifest.stage_configs["source"] == {"kind": "toy-windows", "window": WINDOW}
     assert manifest.split["val_speakers"] == ["bram"]
     assert set(manifest.stages) == {"segment", "retarget", "statistics"}
     clips = list(open_dataset(out))
-    assert clips and all(c.num_frames == 450 and not c.audio.samples.any() for c in clips)
+    assert clips and all(c.num_frames == WINDOW and not c.audio.samples.any() for c in clips)
     assert {c.split for c in clips if c.speaker == "bram"} == {"val"}
     assert all(set(c.provenance) >= {"segment_key", "retarget_key", "statistics_key"} for c in clips)
     # The same cache: nothing re-runs, the same bytes; another window re-runs only the toy's first stage onwards.
     before = digests(out)
     assert build(source, out, str(body), config, workers=1, progress=False).ran == {} and digests(out) == before
-    plan = dry_run(ToySource(root, window=500), out, str(body), config)[-1]
+    plan = dry_run(ToySource(root, window=WINDOW + 20), out, str(body), config)[-1]
     assert "segment run 3" in plan and "segment cached" not in plan
 
 
@@ -88,7 +91,7 @@ def test_a_bug_stops_the_build_with_its_traceback_and_the_item(toy, tmp_path, wo
     process or from a worker process, with a note naming the stage and the take it was computing."""
     root, body = toy
     with pytest.raises(KeyError, match="injected") as caught:
-        build(Faulty(root, window=450), tmp_path / "out", str(body), workers=workers, progress=False)
+        build(Faulty(root, window=WINDOW), tmp_path / "out", str(body), workers=workers, progress=False)
     notes = getattr(caught.value, "__notes__", [])
     assert any("stage 'segment' on 'ada__two'" in note and "bug" in note for note in notes), notes
     assert not (tmp_path / "out" / "manifest.json").exists()
@@ -101,7 +104,7 @@ def test_the_family_and_the_named_numeric_failures_are_quarantined(toy, tmp_path
     root, body = toy
     assert issubclass(failure, QUARANTINED) and (failure in NUMERIC_FAILURES or issubclass(failure, Beat2g1Error))
     fault = (lambda message: failure(root, "file", message, "fix it")) if failure is ParamsFileError else failure
-    source = Faulty(root, window=450, failure=fault)
+    source = Faulty(root, window=WINDOW, failure=fault)
     job = make_job(str(tmp_path / "cache"), source, SegmentConfig(), RetargetConfig(), load_config(), str(body),
                    "body", {})
     [take] = [take for take in source.discover().takes if take.id == "ada__two"]
