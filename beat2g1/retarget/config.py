@@ -240,8 +240,8 @@ def gmr_config() -> RetargetConfig:
     return RetargetConfig(
         name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0,
         dt=0.002, max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0,
-        error_decrease=1e-3, velocity_limit=False, clearance=None, contacts=None, refine=None, hand_legs=None, solve="mink",
-        smoothing_cutoff_hz=0.0, joint_ranges=tuple(ranges),
+        error_decrease=1e-3, velocity_limit=False, clearance=None, contacts=None, refine=None, hand_legs=None,
+        solve="mink", smoothing_cutoff_hz=0.0, joint_ranges=tuple(ranges),
     )
 
 

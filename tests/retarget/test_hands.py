@@ -29,7 +29,8 @@ def hanging_hand(robot):
     """The left hand link's orientation in the standing pose (arms hanging), pelvis frame."""
     q = robot.standing_qpos
     poses = fk(q[None, :3], q[None, 3:7], q[None, 7:], robot, sole_points=False)
-    return poses.rotations[0, robot.body_index("pelvis")].T @ poses.rotations[0, robot.body_index("left_wrist_yaw_link")]
+    rotation = poses.rotations[0]
+    return rotation[robot.body_index("pelvis")].T @ rotation[robot.body_index("left_wrist_yaw_link")]
 
 
 def test_the_leg_box_is_the_legs_mesh_vertices_placed_by_mujoco(robot, geometry):
