@@ -79,8 +79,9 @@ class HandLegGeometry:
         for sign, side in ((1.0, "left"), (-1.0, "right")):
             legs = {robot.body_index(f"{side}_{link}") for link in LEG_LINKS}
             hand = robot.body_index(f"{side}_{HAND_LINK}")
-            points = np.concatenate([mesh.hull_vertices @ poses.rotations[0, mesh.body].T
-                                     + poses.positions[0, mesh.body] for mesh in link_meshes(robot) if mesh.body in legs])
+            meshes = [mesh for mesh in link_meshes(robot) if mesh.body in legs]
+            points = np.concatenate([mesh.hull_vertices @ poses.rotations[0, mesh.body].T + poses.positions[0, mesh.body]
+                                     for mesh in meshes])
             points = (points - poses.positions[0, pelvis]) @ poses.rotations[0, pelvis]
             points[:, 1] *= sign
             boxes.append(np.stack([points.min(axis=0), points.max(axis=0)], axis=1))
