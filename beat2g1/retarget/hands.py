@@ -80,9 +80,9 @@ class HandLegGeometry:
             legs = {robot.body_index(f"{side}_{link}") for link in LEG_LINKS}
             hand = robot.body_index(f"{side}_{HAND_LINK}")
             meshes = [mesh for mesh in link_meshes(robot) if mesh.body in legs]
-            points = np.concatenate([mesh.hull_vertices @ poses.rotations[0, mesh.body].T + poses.positions[0, mesh.body]
-                                     for mesh in meshes])
-            points = (points - poses.positions[0, pelvis]) @ poses.rotations[0, pelvis]
+            rotations, positions = poses.rotations[0], poses.positions[0]
+            points = np.concatenate([m.hull_vertices @ rotations[m.body].T + positions[m.body] for m in meshes])
+            points = (points - positions[pelvis]) @ rotations[pelvis]
             points[:, 1] *= sign
             boxes.append(np.stack([points.min(axis=0), points.max(axis=0)], axis=1))
             hands.append(np.concatenate([mesh.hull_vertices for mesh in link_meshes(robot) if mesh.body == hand]))
