@@ -38,6 +38,8 @@ from beat2g1.robot.collision import link_meshes
 #: The leg bodies whose hulls the hands are kept outside of (the feet lie far below any hand).
 LEG_LINKS = ("hip_pitch_link", "hip_roll_link", "hip_yaw_link", "knee_link")
 HAND_LINK = "wrist_yaw_link"
+#: Directions whose extreme hull vertices stand for a hand (:func:`support_points`).
+SUPPORT_DIRECTIONS = 512
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,8 @@ class HandLegSpec:
 @dataclass(frozen=True)
 class HandLegGeometry:
     """``leg_box (2, 3, 2)``: each leg's hulls' x, lateral ``s y`` and z ranges in the pelvis frame at q = 0
-    (left, right; m); ``hand_points``: each hand's hull vertices ``(V, 3)`` in its ``wrist_yaw_link`` frame (m)."""
+    (left, right; m); ``hand_points``: each hand's hull support points ``(V, 3)`` (:func:`support_points`) in its
+    ``wrist_yaw_link`` frame (m)."""
 
     leg_box: np.ndarray
     hand_points: tuple[np.ndarray, np.ndarray]
@@ -85,8 +88,23 @@ class HandLegGeometry:
             points = (points - positions[pelvis]) @ rotations[pelvis]
             points[:, 1] *= sign
             boxes.append(np.stack([points.min(axis=0), points.max(axis=0)], axis=1))
-            hands.append(np.concatenate([mesh.hull_vertices for mesh in link_meshes(robot) if mesh.body == hand]))
+            hulls = [m.hull_vertices for m in link_meshes(robot) if m.body == hand]
+            hands.append(support_points(np.concatenate(hulls)))
         return cls(np.stack(boxes), (hands[0], hands[1]))
+
+
+def support_points(points: np.ndarray, directions: int = SUPPORT_DIRECTIONS) -> np.ndarray:
+    """The points of ``points (V, 3)`` farthest along each of ``directions`` unit vectors spread evenly over the
+    sphere (a Fibonacci lattice), without repeats: a few hundred of a hull's thousands of vertices, whose extreme
+    along any direction is within ``r (1 - cos(a / 2))`` of the hull's own (``r`` the points' radius, ``a`` the
+    lattice spacing, ``sqrt(4 pi / directions)`` rad: under 1 mm at 512 for the G1's hands, whose hulls reach 18 cm
+    from the wrist_yaw_link origin; measured 0.7 mm at most over 2,000 random directions)."""
+    k = np.arange(directions) + 0.5
+    z = 1.0 - 2.0 * k / directions
+    ring = np.sqrt(1.0 - z * z)
+    angle = np.pi * (1.0 + np.sqrt(5.0)) * k
+    lattice = np.column_stack([ring * np.cos(angle), ring * np.sin(angle), z])
+    return points[np.unique((points @ lattice.T).argmax(axis=0))]
 
 
 def _softplus(x: np.ndarray, softness: float) -> np.ndarray:
@@ -106,11 +124,11 @@ def abduction(shoulder: np.ndarray, wrist: np.ndarray, hand_rotation: np.ndarray
     pelvis position ``(T, 3)`` and orientation ``(T, 3, 3)``."""
     sign = 1.0 if side == 0 else -1.0
     (x0, x1), (_, l_out), (_, z_top) = geometry.leg_box[side]
-    to_pelvis = np.swapaxes(pelvis_rotation, 1, 2)
-    hand = np.einsum("tij,tvj->tvi", hand_rotation, geometry.hand_points[side][None]) + wrist[:, None]
-    hand = np.einsum("tij,tvj->tvi", to_pelvis, hand - pelvis[:, None])
+    # Row vectors: x_pelvis = (x_world - p) R_p, x_world = w + v R_w^T.
+    hand = geometry.hand_points[side] @ np.swapaxes(hand_rotation, 1, 2) + (wrist - pelvis)[:, None]
+    hand = hand @ pelvis_rotation
     hand[..., 1] *= sign
-    pivot = np.einsum("tij,tj->ti", to_pelvis, shoulder - pelvis)
+    pivot = ((shoulder - pelvis)[:, None] @ pelvis_rotation)[:, 0]
     pivot[:, 1] *= sign
     inner = hand[np.arange(len(hand)), hand[..., 1].argmin(axis=1)]
     lateral, down = inner[:, 1] - pivot[:, 1], pivot[:, 2] - inner[:, 2]

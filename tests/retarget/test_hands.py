@@ -5,9 +5,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from beat2g1.retarget.hands import LEG_LINKS, HandLegGeometry, HandLegSpec, abduct, abduction
+from beat2g1.retarget.hands import LEG_LINKS, HandLegGeometry, HandLegSpec, abduct, abduction, support_points
 from beat2g1.robot import fk, load_g1
-from beat2g1.robot.collision import hull_model
+from beat2g1.robot.collision import hull_model, link_meshes
 
 from .test_retarget import ARMS_DOWN, human
 
@@ -136,3 +136,14 @@ def test_arms_hanging_by_the_thighs_are_retargeted_without_touching_the_legs(ret
     spec = retargeter.config.clearance
     # The targets already hold the hands outside the hips: no protected pair came within its margin.
     assert result.report.min_clearance_m is None or result.report.min_clearance_m >= spec.margin_m - spec.tolerance_m
+
+
+def test_support_points_keep_the_hulls_extremes_within_a_millimetre(robot):
+    hand = robot.body_index("left_wrist_yaw_link")
+    vertices = np.concatenate([m.hull_vertices for m in link_meshes(robot) if m.body == hand])
+    support = support_points(vertices)
+    assert len(support) < len(vertices) / 10
+    directions = np.random.default_rng(0).normal(size=(2000, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    shortfall = (vertices @ directions.T).max(axis=0) - (support @ directions.T).max(axis=0)
+    assert shortfall.min() >= 0.0 and shortfall.max() < 1e-3
