@@ -78,12 +78,12 @@ class HandLegGeometry:
     def of(cls, robot: G1) -> HandLegGeometry:
         poses = fk(np.zeros((1, 3)), [[1.0, 0.0, 0.0, 0.0]], np.zeros((1, 29)), robot, sole_points=False)
         pelvis = robot.body_index("pelvis")
+        rotations, positions = poses.rotations[0], poses.positions[0]
         boxes, hands = [], []
         for sign, side in ((1.0, "left"), (-1.0, "right")):
             legs = {robot.body_index(f"{side}_{link}") for link in LEG_LINKS}
             hand = robot.body_index(f"{side}_{HAND_LINK}")
             meshes = [mesh for mesh in link_meshes(robot) if mesh.body in legs]
-            rotations, positions = poses.rotations[0], poses.positions[0]
             points = np.concatenate([m.hull_vertices @ rotations[m.body].T + positions[m.body] for m in meshes])
             points = (points - positions[pelvis]) @ rotations[pelvis]
             points[:, 1] *= sign
@@ -107,9 +107,9 @@ def support_points(points: np.ndarray, directions: int = SUPPORT_DIRECTIONS) -> 
     return points[np.unique((points @ lattice.T).argmax(axis=0))]
 
 
-def _softplus(x: np.ndarray, softness: float) -> np.ndarray:
+def softplus(x: np.ndarray, softness: float) -> np.ndarray:
     """Smooth ``max(x, 0)``: ``softness * log(1 + exp(x / softness))``."""
-    return softness * np.logaddexp(0.0, x / softness)
+    return softness * np.logaddexp(0.0, np.asarray(x) / softness)
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -137,8 +137,8 @@ def abduction(shoulder: np.ndarray, wrist: np.ndarray, hand_rotation: np.ndarray
     gap, band = spec.gap_m, spec.band_m
     overlap = np.minimum(hand[..., 0].max(axis=1) - (x0 - gap), (x1 + gap) - hand[..., 0].min(axis=1))
     gate = _smoothstep(overlap / band) * _smoothstep((z_top + gap - hand[..., 2].min(axis=1)) / band)
-    soft = _softplus(needed, spec.softness_rad)
-    return gate * (soft - _softplus(soft - spec.max_rad, spec.softness_rad))
+    soft = softplus(needed, spec.softness_rad)
+    return gate * (soft - softplus(soft - spec.max_rad, spec.softness_rad))
 
 
 def abduct(points: dict[str, np.ndarray], rotations: dict[str, np.ndarray], pelvis_rotation: np.ndarray,

@@ -37,7 +37,7 @@ from beat2g1.errors import ConfigurationError
 from beat2g1.retarget.config import RetargetConfig
 from beat2g1.retarget.contacts import SubjectContacts
 from beat2g1.retarget.feet import pelvis_height
-from beat2g1.retarget.hands import HandLegGeometry, abduct
+from beat2g1.retarget.hands import HandLegGeometry, abduct, softplus
 from beat2g1.retarget.plan import FootTargets, foot_targets, plan_stances
 from beat2g1.robot import G1, fk
 from beat2g1.rotations import heading, quat_wxyz_to_matrix, rotation_z
@@ -204,11 +204,6 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
 
 
-def _softplus(x: np.ndarray, softness: float) -> np.ndarray:
-    """Smooth ``max(x, 0)``: ``softness * log(1 + exp(x / softness))``."""
-    return softness * np.logaddexp(0.0, np.asarray(x) / softness)
-
-
 def _rotate(v: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rodrigues rotation of vectors ``v (T, 3)`` about unit ``axis (T, 3)`` by ``angle (T,)`` rad."""
     c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
@@ -270,7 +265,7 @@ def segment_targets(
         arm = robot.hip[k] - robot.hip_pitch[k]
         swung = np.column_stack([arm[0] * c + arm[2] * s_, np.full(frames, arm[1]), -arm[0] * s_ + arm[2] * c])
         hip = pelvis_rot @ robot.hip_pitch[k] + np.einsum("tij,tj->ti", pelvis_rot, swung)  # relative to the pelvis
-        floored = spec.knee_min_flexion_rad + _softplus(theta - spec.knee_min_flexion_rad, spec.knee_softness_rad)
+        floored = spec.knee_min_flexion_rad + softplus(theta - spec.knee_min_flexion_rad, spec.knee_softness_rad)
         # Along the subject's own hip -> ankle line, as far as the robot's leg reaches with the floored knee bend: a
         # straight leg bent to the floor shortens, its foot stays below the hip (turning the shin alone would put
         # it 4 cm behind, and pull the pelvis 3 cm forward off its target).
