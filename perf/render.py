@@ -171,7 +171,11 @@ def demo_renders(dataset: str) -> None:
         line = subprocess.run([sys.executable, "-c", PREVIEWS, dataset, out], check=True, capture_output=True,
                               text=True).stdout.split()[-1]
         total += float(line)
-        print(f"demo previews (6 rows x 2 clips, 4 s at 480x270, 15 fps): {float(line):.1f} s")
+        from benchmark.scoring.previews import PreviewConfig
+
+        preview = PreviewConfig()
+        print(f"demo previews (6 rows x 2 clips, {preview.seconds:g} s at {preview.width}x{preview.height}, "
+              f"{preview.fps:g} fps): {float(line):.1f} s")
     print(f"demo renders in all: {total:.1f} s (the replay step includes the exports it renders from)")
 
 
