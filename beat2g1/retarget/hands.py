@@ -51,7 +51,8 @@ class HandLegSpec:
             and more, because the legs turn under a resting hand when a foot steps (the box is the legs at q = 0).
             Measured on 16 of the sample's clean hands-by-thighs clips: with 1.5 cm the stepping leg still pushed
             the hand and one clip's arm swung 1.0 rad in a frame; with 3 cm the largest one-frame joint change was
-            0.47 rad (the others 0.15-0.29, as on clips without the trait).
+            0.47 rad with 3 cm ramps (the others 0.15-0.29), and with 6 cm ramps 0.15-0.30 on all 16, as on clips
+            without the trait (0.12-0.19).
         band_m: width of the gates' ramps (m): a hand sweeping past the front of the thigh at 1 m/s turns the arm
             out at most ``1.5 phi / band_m`` = 25 phi rad/s.
         softness_rad: softness of the required angle's softplus (rad).
