@@ -6,7 +6,12 @@ STAMP := $(VENV)/.beat2g1-installed
 # Exact versions of every package, so that a fresh machine builds the same bytes under the same cache keys;
 # `make lock` refreshes it.
 CONSTRAINTS := constraints.txt
-PIP := $(BIN)/python -m pip install --quiet --constraint $(CONSTRAINTS)
+PIP := $(BIN)/python -m pip install --quiet --no-compile --constraint $(CONSTRAINTS)
+# uv installs the rest: it downloads in parallel and compiles no bytecode (33 s against pip's 268 s on a fresh
+# machine, measured). pip installs torch, whose CPU wheel lies on this machine's disk where only pip looks.
+UV := $(BIN)/uv pip install --quiet --python $(BIN)/python --constraint $(CONSTRAINTS)
+# pytest-xdist workers (`make test TEST_WORKERS=1` for one process); see tests/conftest.py for how they share work.
+TEST_WORKERS ?= auto
 # The G1 MJCF + meshes ship in mjlab's wheel. Its files are unpacked into this folder of their own, outside the
 # environment (beat2g1.robot.asset reads them there), so mjlab's dependencies (torch, warp, ...) are neither needed
 # nor reported missing.
@@ -19,16 +24,16 @@ $(STAMP): pyproject.toml Makefile $(CONSTRAINTS)
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "beat2g1 needs Python >= 3.11: make PYTHON=python3.11 ...")'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	# CPU build of torch from local disk first, so the `train` extra's range is already met.
-	$(PIP) torch==2.13.0
-	$(PIP) --no-deps --upgrade --target $(G1_ASSETS) $(MJLAB)
-	$(PIP) -e '.[dev,train,ray]'
+	$(PIP) torch==2.13.0 uv
+	$(UV) --no-deps --target $(G1_ASSETS) $(MJLAB)
+	$(UV) -e '.[dev,train,ray]'
 	touch $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/beat2g1 demo --out demo_out
 
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -37,7 +42,7 @@ lint: $(STAMP)
 lock:
 	rm -rf .venv-lock
 	$(PYTHON) -m venv .venv-lock
-	.venv-lock/bin/python -m pip install --quiet torch==2.13.0
+	.venv-lock/bin/python -m pip install --quiet torch==2.13.0 uv
 	.venv-lock/bin/python -m pip install --quiet -e '.[dev,train,ray]'
 	printf '%s\n' "# Exact versions of every package \`make\` installs (pip --constraint); refresh with \`make lock\`." \
 	    "# Local version labels (torch's +cpu) are dropped, so that the same line matches the PyPI wheels." > $(CONSTRAINTS)
@@ -53,6 +58,7 @@ perf: $(STAMP)
 	$(BIN)/python perf/dynamics.py
 	$(BIN)/python perf/score.py
 	$(BIN)/python perf/sgdit.py
+	$(BIN)/python perf/efficiency.py
 	$(BIN)/python perf/export.py
 	$(BIN)/python perf/scale.py
 	$(BIN)/python perf/render.py

@@ -149,13 +149,14 @@ def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, renders: Dem
 
 @dataclass(frozen=True)
 class BenchmarkDemoConfig:
-    """Sizes of the demo's benchmark step (version 2): FGD encoder epochs, SGDiT training steps (0: no SGDiT),
-    samples per input, the standard deviation (frames) of the low-pass for a second, smoothed SGDiT row (0: no such
-    row; the smoothing is not part of the paper's method), preview videos per row and their layout, and the val
+    """Sizes of the demo's benchmark step (version 3): FGD encoder epochs and channels, SGDiT training steps (0: no
+    SGDiT), samples per input, the standard deviation (frames) of the low-pass for a second, smoothed SGDiT row (0: no
+    such row; the smoothing is not part of the paper's method), preview videos per row and their layout, and the val
     clips rendered SGDiT beside the reference (:class:`DemoRenders`)."""
 
-    version: int = 2
+    version: int = 3
     fgd_epochs: int | None = None  # None: the encoder recipe's default
+    fgd_channels: tuple[int, ...] | None = None  # None: the encoder's default (benchmark.fgd.EncoderConfig)
     sgdit_steps: int = 1500
     sgdit_samples: int = 20
     sgdit_smooth_sigma: float = 1.0
@@ -220,14 +221,15 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
                        progress: bool = True) -> BenchmarkDemoResult:
     """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``."""
     import leaderboard
-    from benchmark.fgd import ENCODER_FILE, TrainingRecipe, train_encoder
+    from benchmark.fgd import ENCODER_FILE, EncoderConfig, TrainingRecipe, train_encoder
     from benchmark.scoring import ScoreConfig, prepare_reference, read_result
     from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 
     out, dataset = Path(out_dir), Path(dataset)
     encoder_path = dataset / ENCODER_FILE
     recipe = TrainingRecipe() if config.fgd_epochs is None else TrainingRecipe(epochs=config.fgd_epochs)
-    encoder = train_encoder(dataset, encoder_path, recipe=recipe, progress=progress)
+    architecture = EncoderConfig() if config.fgd_channels is None else EncoderConfig(channels=config.fgd_channels)
+    encoder = train_encoder(dataset, encoder_path, architecture, recipe, progress=progress)
     reference = prepare_reference(dataset, ScoreConfig())
     records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
                                              config.previews, reference, config.preview)

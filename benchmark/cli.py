@@ -45,7 +45,8 @@ def _timed_run(args: argparse.Namespace) -> int:
     run = timed_run(command, args.output)
     print(f"{run.output_frames} output frames in {run.seconds:.2f} s: {run.ms_per_frame:.3f} ms/frame; "
           f"peak RAM increase {run.peak_used_increase_mib:.0f} MiB over an idle {run.baseline_used_mib:.0f} MiB "
-          f"(process tree peak RSS {run.peak_tree_rss_mib:.0f} MiB, {run.samples} samples); exit {run.returncode}")
+          f"(process tree peak RSS {run.peak_tree_rss_mib:.0f} MiB, {run.samples} samples, measuring took "
+          f"{run.harness_cpu_seconds:.2f} s CPU); exit {run.returncode}")
     if args.json:
         Path(args.json).write_text(json.dumps(run.to_dict(), indent=1) + "\n")
     return run.returncode

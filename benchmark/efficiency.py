@@ -10,7 +10,10 @@ counts the frames it wrote:
   a measure that other programs on the machine cannot disturb.
 
 Sampling every ``sample_interval_s`` can miss a peak shorter than the interval; the interval is
-recorded with the result.
+recorded with the result. The tree's members are re-listed every ``tree_refresh_s`` only: listing them scans
+every process on the machine (7 ms here), which at every 10 ms sample made the harness itself use about half of
+one core beside the method it measured (version 1, measured on 2 cores). Between listings the known members'
+RSS is read (microseconds each). ``harness_cpu_seconds`` records what the measuring itself cost.
 """
 
 from __future__ import annotations
@@ -29,8 +32,9 @@ MIB = 2**20
 
 @dataclass(frozen=True)
 class EfficiencyConfig:
-    version: int = 1
+    version: int = 2
     sample_interval_s: float = 0.01
+    tree_refresh_s: float = 0.25  # how often the process tree is re-listed (a scan of every process)
     idle_s: float = 0.5  # idle sampling before the launch, for the baseline
 
 
@@ -47,6 +51,7 @@ class TimedRun:
     peak_used_increase_mib: float
     peak_tree_rss_mib: float
     samples: int
+    harness_cpu_seconds: float  # the measuring process's own CPU time while the command ran
     config: EfficiencyConfig
 
     def to_dict(self) -> dict:
@@ -65,9 +70,16 @@ def count_output_frames(folder: str | Path) -> int:
     return total
 
 
-def _tree_rss(process: psutil.Process) -> int:
+def _tree(process: psutil.Process) -> list[psutil.Process]:
+    try:
+        return [process, *process.children(recursive=True)]
+    except psutil.NoSuchProcess:
+        return [process]
+
+
+def _rss(members: Sequence[psutil.Process]) -> int:
     rss = 0
-    for member in [process, *process.children(recursive=True)]:
+    for member in members:
         try:
             rss += member.memory_info().rss
         except (psutil.NoSuchProcess, psutil.AccessDenied):
@@ -84,23 +96,26 @@ def timed_run(command: Sequence[str], output: str | Path, config: EfficiencyConf
         idle.append(psutil.virtual_memory().used)
         time.sleep(config.sample_interval_s)
     baseline = float(np.median(idle))
+    cpu_before = time.process_time()
     start = time.perf_counter()
     child = subprocess.Popen(list(command))
     process = psutil.Process(child.pid)
+    members, listed = [process], start
     peak_used, peak_rss, samples = baseline, 0, 0
     while child.poll() is None:
+        now = time.perf_counter()
+        if now - listed >= config.tree_refresh_s:
+            members, listed = _tree(process), now
         peak_used = max(peak_used, psutil.virtual_memory().used)
-        try:
-            peak_rss = max(peak_rss, _tree_rss(process))
-        except psutil.NoSuchProcess:
-            pass
+        peak_rss = max(peak_rss, _rss(members))
         samples += 1
         time.sleep(config.sample_interval_s)
     seconds = time.perf_counter() - start
+    harness_cpu = time.process_time() - cpu_before
     frames = count_output_frames(output)
     return TimedRun(
         command=tuple(command), returncode=child.returncode, seconds=seconds, output_frames=frames,
         ms_per_frame=1e3 * seconds / frames if frames else float("nan"),
         baseline_used_mib=baseline / MIB, peak_used_increase_mib=max(0.0, peak_used - baseline) / MIB,
-        peak_tree_rss_mib=peak_rss / MIB, samples=samples, config=config,
+        peak_tree_rss_mib=peak_rss / MIB, samples=samples, harness_cpu_seconds=harness_cpu, config=config,
     )

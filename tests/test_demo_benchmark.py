@@ -28,9 +28,9 @@ def test_reference_rows_rank_sensibly(demo_benchmark):
     assert value("random-clip", "mm") > value("mean-pose", "mm") == 0.0
 
 
-def test_results_carry_the_encoder_and_pass_the_leaderboard_schema(demo_benchmark, demo_run):
+def test_results_carry_the_encoder_and_pass_the_leaderboard_schema(demo_benchmark):
     out, result = demo_benchmark
-    assert result.encoder_sha256 == file_sha256(demo_run[0] / "dataset" / "fgd_encoder.safetensors")
+    assert result.encoder_sha256 == file_sha256(out / "dataset" / "fgd_encoder.safetensors")
     for path in sorted((out / "results").glob("*.json")):
         record = json.loads(path.read_text())
         assert check_result_schema(record) == [], path
@@ -62,13 +62,13 @@ def test_two_val_clips_are_rendered_beside_the_reference_with_speech(demo_benchm
         assert video["frames"] == 3 and abs(duration - 0.3) <= 0.1
 
 
-def test_score_command_writes_a_result_and_refuses_an_invalid_submission(demo_benchmark, demo_run, tmp_path, capsys):
+def test_score_command_writes_a_result_and_refuses_an_invalid_submission(demo_benchmark, tmp_path, capsys):
     import numpy as np
 
     from beat2g1.cli import main
 
     out, _ = demo_benchmark
-    dataset = demo_run[0] / "dataset"
+    dataset = out / "dataset"
     result = tmp_path / "mean-pose.json"
     assert main(["score", str(out / "submissions" / "mean-pose"), "--dataset", str(dataset), "--out", str(result),
                  "--previews", "0", "--kind", "baseline"]) == 0

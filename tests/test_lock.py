@@ -28,9 +28,12 @@ def test_make_installs_everything_with_the_lock():
     makefile = (ROOT / "Makefile").read_text()
     recipe = makefile[makefile.index("$(STAMP):"):makefile.index("\ndemo:")]
     assert "$(CONSTRAINTS)" in recipe.splitlines()[0]  # a changed lock reinstalls
-    installs = [line for line in recipe.splitlines() if "pip" in line or "$(PIP)" in line]
-    assert installs and all(line.strip().startswith("$(PIP) ") for line in installs), installs
-    assert re.search(r"^PIP := .*--constraint \$\(CONSTRAINTS\)", makefile, re.MULTILINE)
+    installs = [line for line in recipe.splitlines() if re.search(r"pip|uv|\$\(PIP\)|\$\(UV\)", line)
+                and not line.strip().startswith("#")]
+    assert installs and all(line.strip().startswith(("$(PIP) ", "$(UV) ")) for line in installs), installs
+    for installer in ("PIP", "UV"):
+        assert re.search(rf"^{installer} := .*--constraint \$\(CONSTRAINTS\)", makefile, re.MULTILINE), installer
+    assert "uv" in _lock()  # the installer itself is pinned
     assert "--target $(G1_ASSETS)" in recipe  # the G1 asset outside the environment: no dependency conflicts
 
 

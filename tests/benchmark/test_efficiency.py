@@ -28,6 +28,19 @@ def test_timed_run_counts_frames_and_sees_the_memory(tmp_path):
     assert run.peak_used_increase_mib >= 0.0 and run.baseline_used_mib > 0.0
 
 
+GRANDCHILD = f"""
+import subprocess, sys
+subprocess.run([sys.executable, "-c", {CHILD!r}, sys.argv[1]], check=True)
+"""
+
+
+def test_a_grandchilds_memory_is_seen_once_the_tree_is_listed_again(tmp_path):
+    run = timed_run([sys.executable, "-c", GRANDCHILD, str(tmp_path)], tmp_path)
+    assert run.returncode == 0 and run.output_frames == 150
+    assert run.peak_tree_rss_mib > 180  # the grandchild's 200 MiB block, held 0.4 s > tree_refresh_s
+    assert run.config.tree_refresh_s < 0.4 and 0.0 <= run.harness_cpu_seconds < run.seconds
+
+
 def test_count_output_frames_reads_headers_only(tmp_path):
     folder = tmp_path / "motions" / "a"
     folder.mkdir(parents=True)
