@@ -9,6 +9,13 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     # cores. Set before numpy or torch is first imported.
     for _threads in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(_threads, "1")
+    # A numba cache of its own per worker: two workers compiling librosa's guvectorized functions into librosa's
+    # __pycache__ at once left an index that segfaulted every later process (seen on a fresh clone).
+    import tempfile
+
+    os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(
+        tempfile.gettempdir(), f"beat2g1-numba-{os.environ.get('PYTEST_XDIST_TESTRUNUID', 'run')}-"
+        f"{os.environ['PYTEST_XDIST_WORKER']}"))
 
 import numpy as np  # noqa: E402
 import pytest
