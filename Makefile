@@ -10,6 +10,9 @@ PIP := $(BIN)/python -m pip install --quiet --no-compile --constraint $(CONSTRAI
 # uv installs the rest: it downloads in parallel and compiles no bytecode (33 s against pip's 268 s on a fresh
 # machine, measured). pip installs torch, whose CPU wheel lies on this machine's disk where only pip looks.
 UV := $(BIN)/uv pip install --quiet --python $(BIN)/python --constraint $(CONSTRAINTS)
+# uv writes no bytecode and this machine sets PYTHONDONTWRITEBYTECODE=1, so every process would compile all it imports
+# again (17 s for the stack's imports, 7 s from bytecode, measured): let the first process write it into .venv.
+export PYTHONDONTWRITEBYTECODE :=
 # pytest-xdist workers (`make test TEST_WORKERS=1` for one process); see tests/conftest.py for how they share work.
 TEST_WORKERS ?= auto
 # The G1 MJCF + meshes ship in mjlab's wheel. Its files are unpacked into this folder of their own, outside the
