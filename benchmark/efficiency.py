@@ -11,9 +11,9 @@ counts the frames it wrote:
 
 Sampling every ``sample_interval_s`` can miss a peak shorter than the interval; the interval is
 recorded with the result. The tree's members are re-listed every ``tree_refresh_s`` only: listing them scans
-every process on the machine (7 ms here), which at every 10 ms sample made the harness itself use about half of
-one core beside the method it measured (version 1, measured on 2 cores). Between listings the known members'
-RSS is read (microseconds each). ``harness_cpu_seconds`` records what the measuring itself cost.
+every process on the machine (3.4 ms here), which at every 10 ms sample made the harness itself use a quarter of
+a core beside the method it measured (version 1; 7 % now, ``perf/efficiency.py``). Between listings the known
+members' RSS is read (0.04 ms each). ``harness_cpu_seconds`` records what the measuring itself cost.
 """
 
 from __future__ import annotations
