@@ -28,7 +28,7 @@ def test_make_installs_everything_with_the_lock():
     makefile = (ROOT / "Makefile").read_text()
     recipe = makefile[makefile.index("$(STAMP):"):makefile.index("\ndemo:")]
     assert "$(CONSTRAINTS)" in recipe.splitlines()[0]  # a changed lock reinstalls
-    installs = [line for line in recipe.splitlines() if re.search(r"pip|uv|\$\(PIP\)|\$\(UV\)", line)
+    installs = [line for line in recipe.splitlines() if re.search(r"\bpip\b|\buv\b|\$\((PIP|UV)\)", line)
                 and not line.strip().startswith("#")]
     assert installs and all(line.strip().startswith(("$(PIP) ", "$(UV) ")) for line in installs), installs
     for installer in ("PIP", "UV"):

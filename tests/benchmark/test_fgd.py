@@ -200,7 +200,7 @@ def test_fgd_of_val_against_itself_is_zero_and_against_noisy_motion_is_large(tra
 def test_cli_trains_and_reports(dataset_dir, tmp_path, capsys, monkeypatch):
     import benchmark.fgd.cli as cli
 
-    # The default recipe takes a minute; a hop of 128 frames leaves a window in four of TINY's.
+    # The default recipe takes a minute; a hop of 128 frames keeps one window in eight of TINY's (hop 16).
     monkeypatch.setattr(cli, "default_recipe", lambda: dataclasses.replace(TINY, hop_frames=128))
     parser = build_parser("beat2g1", "", (cli.FGD_TRAIN,))
     assert run_command_line(parser, ["fgd-train", "--dataset", str(dataset_dir), "--out",
