@@ -1,7 +1,9 @@
 """Loading the SMPL-X body model file (the four arrays that joint positions need) and rest joints.
 
-Only ``v_template``, ``shapedirs``, ``J_regressor`` and ``kintree_table`` are read (smplx.md §3): rest joints
-need no skinning, pose blend shapes or faces.  The licensed file (``SMPLX_NEUTRAL_2020.npz`` for BEAT2) is
+``v_template``, ``shapedirs``, ``J_regressor`` and ``kintree_table`` are required (smplx.md §3): rest joints
+need no skinning, pose blend shapes or faces.  The mesh's ``f`` (faces) and ``weights`` (skinning), when the
+file has them (SMPL-X files and the stand-in do), are read too: the subject's segment masses are placed at the
+volume centroids of its mesh (:mod:`beat2g1.smplx.balance`).  The licensed file (``SMPLX_NEUTRAL_2020.npz`` for BEAT2) is
 brought by the user from https://smpl-x.is.tue.mpg.de (registration required) and never bundled; tests use
 the stand-in of :mod:`beat2g1.smplx.standin`, written in the same format.
 
@@ -43,6 +45,8 @@ from beat2g1.smplx.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS
 
 #: Keys read from the model file.
 REQUIRED_KEYS: tuple[str, ...] = ("v_template", "shapedirs", "J_regressor", "kintree_table")
+#: Optional mesh keys: faces ``(F, 3)`` and skinning weights ``(V, >= 55)``.
+MESH_KEYS: tuple[str, ...] = ("f", "weights")
 #: Extra key that marks the beat2g1 stand-in (see :mod:`beat2g1.smplx.standin`).
 NOTICE_KEY = "notice"
 #: A ``J_regressor`` row must sum to 1 within this (a joint is a weighted mean of vertices).
@@ -74,6 +78,9 @@ class BodyModel:
         num_expressions: number of expression columns used (100 for the SMPL-X 2020 files).
         description: the stand-in's notice text, or ``"SMPL-X model file <name>"``.
         is_standin: ``True`` for the beat2g1 stand-in (file has a ``notice`` key).
+        faces: ``(F, 3)`` int64 mesh triangles (vertex indices), or ``None`` when the file has no ``f``.
+        weights: ``(V, 55)`` float64 skinning weights of the skeleton joints (``weights[v, j]``: how much vertex
+            ``v`` moves with joint ``j``), or ``None`` when the file has no ``weights``.
     """
 
     path: Path
@@ -86,6 +93,8 @@ class BodyModel:
     num_expressions: int
     description: str
     is_standin: bool
+    faces: np.ndarray | None = None
+    weights: np.ndarray | None = None
 
     @property
     def num_vertices(self) -> int:
@@ -225,7 +234,7 @@ def _read_npz(path: Path) -> dict:
     try:
         with np.load(path, allow_pickle=True) as npz:
             keys = set(npz.files)
-            data = {key: npz[key] for key in (*REQUIRED_KEYS, NOTICE_KEY) if key in keys}
+            data = {key: npz[key] for key in (*REQUIRED_KEYS, *MESH_KEYS, NOTICE_KEY) if key in keys}
             data["__keys__"] = sorted(keys)
     except (OSError, ValueError, EOFError, ImportError, zipfile.BadZipFile, pickle.UnpicklingError) as error:
         raise BodyModelError(f"{path}: cannot read the file as an .npz archive ({type(error).__name__}: "
@@ -307,14 +316,38 @@ def load_body_model(
     parents = _parents(data, path)
     _check_regressor(j_regressor, path)
 
+    faces, weights = _mesh(data, path, vertices)
     notice = data.get(NOTICE_KEY)
     description = str(np.asarray(notice).item()) if notice is not None else f"SMPL-X model file {path.name}"
     return BodyModel(
         path=path.resolve(), sha256=file_sha256(path), v_template=_readonly(v_template),
         shapedirs=_readonly(shapedirs), j_regressor=_readonly(j_regressor), parents=_readonly(parents),
         num_betas=int(num_betas), num_expressions=int(num_expressions), description=description,
-        is_standin=notice is not None,
+        is_standin=notice is not None, faces=faces, weights=weights,
     )
+
+
+def _mesh(data: Mapping, path: Path, vertices: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The optional faces and skinning weights (:data:`MESH_KEYS`), checked; ``None`` for a key the file lacks.
+    Weights with more than 55 columns keep the first 55 (the skeleton joints), like ``J_regressor``'s rows."""
+    faces = weights = None
+    if "f" in data:
+        faces = _as_array(data["f"], path, "f")
+        if faces.ndim != 2 or faces.shape[1] != 3 or not np.issubdtype(faces.dtype, np.integer):
+            raise BodyModelError(f"{path}: key 'f' has shape {faces.shape} and dtype {faces.dtype}, expected "
+                                 f"(F, 3) integer vertex indices")
+        faces = faces.astype(np.int64)
+        if faces.size and (faces.min() < 0 or faces.max() >= vertices):
+            raise BodyModelError(f"{path}: key 'f' indexes vertices {faces.min()}..{faces.max()}, expected "
+                                 f"0..{vertices - 1}")
+        faces = _readonly(np.ascontiguousarray(faces))
+    if "weights" in data:
+        weights = _float_array(data, "weights", path)
+        if weights.ndim != 2 or weights.shape[0] != vertices or weights.shape[1] < NUM_JOINTS:
+            raise BodyModelError(f"{path}: key 'weights' has shape {weights.shape}, expected ({vertices}, "
+                                 f"{NUM_JOINTS}) (vertices x joints)")
+        weights = _readonly(np.ascontiguousarray(weights[:, :NUM_JOINTS]))
+    return faces, weights
 
 
 def _parents(data: Mapping, path: Path) -> np.ndarray:
