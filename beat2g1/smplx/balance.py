@@ -52,7 +52,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from beat2g1.dynamics.support import support_margins
-from beat2g1.smplx.kinematics import Y_UP_TO_Z_UP, JointPoses
+from beat2g1.smplx.kinematics import JointPoses
 from beat2g1.smplx.model import BodyModel, rest_joints
 from beat2g1.smplx.skeleton import FINGERS, JOINT_NAMES, NUM_JOINTS, finger_joints
 

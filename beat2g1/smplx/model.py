@@ -3,8 +3,8 @@
 ``v_template``, ``shapedirs``, ``J_regressor`` and ``kintree_table`` are required (smplx.md §3): rest joints
 need no skinning, pose blend shapes or faces.  The mesh's ``f`` (faces) and ``weights`` (skinning), when the
 file has them (SMPL-X files and the stand-in do), are read too: the subject's segment masses are placed at the
-volume centroids of its mesh (:mod:`beat2g1.smplx.balance`).  The licensed file (``SMPLX_NEUTRAL_2020.npz`` for BEAT2) is
-brought by the user from https://smpl-x.is.tue.mpg.de (registration required) and never bundled; tests use
+volume centroids of its mesh (:mod:`beat2g1.smplx.balance`).  The licensed file (``SMPLX_NEUTRAL_2020.npz`` for
+BEAT2) is brought by the user from https://smpl-x.is.tue.mpg.de (registration required) and never bundled; tests use
 the stand-in of :mod:`beat2g1.smplx.standin`, written in the same format.
 
 Rest joints (metres, Y-up model frame, facing +z, left +x):
