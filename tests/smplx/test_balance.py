@@ -225,3 +225,35 @@ def test_uniform_horizontal_acceleration_puts_the_zmp_a_h_over_g_behind_the_com(
     np.testing.assert_allclose(balance.zmp_m[:, 1], balance.com_m[:, 1], atol=1e-9)
     # x is sideways (Z-up: the body faces -y), so the ZMP leaves the midline of the stance.
     assert np.all(balance.zmp_margin_m[5:-5] < balance.com_margin_m[5:-5])
+
+
+def test_flesh_in_front_of_the_spine_moves_the_trunk_mass_forward(tmp_path):
+    """A closed box of flesh skinned to spine2 in front of it (the stand-in's trunk is beads on the spine line):
+    spine2's part centroid is the volume-weighted mean of its beads and the box, so the CoM moves forward."""
+    arrays = build_standin_arrays(StandinConfig())
+    spine2 = JOINT_NAMES.index("spine2")
+    centre = arrays["v_template"][6 * spine2:6 * spine2 + 6].mean(axis=0)
+    box, faces, _ = _box(centre + (-0.1, -0.1, 0.02), centre + (0.1, 0.1, 0.14), centre[2] + 0.08)
+    count = len(arrays["v_template"])
+    weights = np.zeros((len(box), 55))
+    weights[:, spine2] = 1.0
+    columns = arrays["shapedirs"].shape[2]
+    arrays.update(v_template=np.concatenate([arrays["v_template"], box]),
+                  shapedirs=np.concatenate([arrays["shapedirs"], np.zeros((len(box), 3, columns))]),
+                  J_regressor=np.concatenate([arrays["J_regressor"], np.zeros((55, len(box)))], axis=1),
+                  f=np.concatenate([arrays["f"], faces + count]).astype(np.uint32),
+                  weights=np.concatenate([arrays["weights"], weights]))
+    np.savez(tmp_path / "belly.npz", **arrays)
+    belly = load_body_model(tmp_path / "belly.npz")
+    parts = mass_parts(belly, (0.0,))
+    q = int(np.flatnonzero(parts.joints == spine2)[0])
+    beads = arrays["v_template"][:count].reshape(-1, 6, 3)
+    mine = np.argmax(arrays["weights"][:count], axis=1)[::6] == spine2
+    cubes = 4.0 / 3.0 * np.linalg.norm(beads[mine, 0] - beads[mine].mean(axis=1), axis=1) ** 3
+    volume = 0.2 * 0.2 * 0.12
+    expected = (cubes @ beads[mine].mean(axis=1) + volume * (centre + (0.0, 0.0, 0.08))) / (cubes.sum() + volume)
+    np.testing.assert_allclose(parts.offsets[q] + rest_joints(belly, np.zeros(1))[spine2], expected, atol=1e-12)
+    plain = mass_parts(load_body_model(write_standin_body_model(tmp_path / "plain.npz")), (0.0,))
+    joints = rest_joints(belly, np.zeros(1))
+    forward = [float(p.masses @ (p.offsets[:, 2] + joints[p.joints, 2])) for p in (plain, parts)]
+    assert forward[1] - forward[0] > 0.01                          # about 0.08 m x the mid trunk's 16 %
