@@ -43,6 +43,7 @@ from beat2g1.dynamics.wrench import contact_joint_torques, foot_constraints, spl
 from beat2g1.motion import RobotMotion
 from beat2g1.motion.contact import ContactDetector, contact_mask
 from beat2g1.robot import G1, BodyPoses, fk, load_g1
+from beat2g1.robot.jacobians import centre_of_mass
 from beat2g1.rotations import quat_wxyz_to_matrix
 
 
@@ -121,7 +122,7 @@ class PhysicalSeries:
 
 
 @functools.cache
-def _sole_frame(robot: G1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sole_frame(robot: G1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per foot: sole-rectangle centre ``(2, 3)`` and half extents ``(2, 2)`` (foot frame), corners ``(2, 4, 3)``."""
     low, high = robot.sole_points.min(axis=1), robot.sole_points.max(axis=1)            # (2, 3)
     plane = robot.sole_points[..., 2].mean(axis=1)
@@ -137,7 +138,7 @@ def _sole_frame(robot: G1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def sole_rectangle_excess_m(robot: G1) -> float:
     """Largest distance (m) from a sole-rectangle corner to the hull of the sole points (both feet)."""
-    _, _, corners = _sole_frame(robot)
+    _, _, corners = sole_frame(robot)
     excess = []
     for f in range(2):
         points = robot.sole_points[f, :, :2]
@@ -148,10 +149,19 @@ def sole_rectangle_excess_m(robot: G1) -> float:
     return max(excess)
 
 
+def support_corners(robot: G1, poses: BodyPoses) -> np.ndarray:
+    """``(T, 8, 2)`` ground projections (m, world) of the sole rectangles' corners, left foot's 0-3 then right's
+    4-7, in order round each sole: the support outline of the balance filter and the retargeter's balance."""
+    _, _, corners = sole_frame(robot)
+    world = poses.positions[:, robot.foot_bodies, None] + np.einsum(
+        "tfij,fkj->tfki", poses.rotations[:, robot.foot_bodies], corners)
+    return world[..., :2].reshape(len(world), 8, 2)
+
+
 #: Candidate hull edges of the two feet's sole parallelograms (corners 0-3 left, 4-7 right, in order round
 #: each sole): two adjacent sides per sole (the other two are parallel to them) and every pair across.
-_SOLE_PAIRS = np.array([(0, 1), (1, 2), (4, 5), (5, 6)] + [(i, j) for i in range(4) for j in range(4, 8)])
-_SOLE_PAIRS.flags.writeable = False
+SOLE_PAIRS = np.array([(0, 1), (1, 2), (4, 5), (5, 6)] + [(i, j) for i in range(4) for j in range(4, 8)])
+SOLE_PAIRS.flags.writeable = False
 
 _WORK = threading.local()
 
@@ -207,18 +217,14 @@ def physical_series(motion: RobotMotion, config: DynamicsConfig = DynamicsConfig
         zmp = np.stack([-moment[:, 1] / force[:, 2], moment[:, 0] / force[:, 2]], axis=1)
     zmp[pulling] = np.nan
 
-    masses = robot.model.body_mass[1:]
-    com = np.einsum("b,tbi->ti", masses, poses.positions + np.einsum(
-        "tbij,bj->tbi", poses.rotations, robot.model.body_ipos[1:])) / masses.sum()
-
-    centres, halves, corners = _sole_frame(robot)
+    com = centre_of_mass(robot, poses)
+    centres, halves, _ = sole_frame(robot)
     foot_rotation = poses.rotations[:, robot.foot_bodies]                         # (T, 2, 3, 3)
     foot_position = poses.positions[:, robot.foot_bodies]                         # (T, 2, 3)
-    corner_world = foot_position[:, :, None] + np.einsum("tfij,fkj->tfki", foot_rotation, corners)
-    support_xy = corner_world[..., :2].reshape(frames, 8, 2)
+    support_xy = support_corners(robot, poses)
     active = np.repeat(contact, 4, axis=1)
     queries = np.stack([com[:, :2], np.nan_to_num(zmp, nan=0.0)], axis=1)              # (T, 2, 2)
-    margins = support_margins(support_xy, active, queries, _SOLE_PAIRS)
+    margins = support_margins(support_xy, active, queries, SOLE_PAIRS)
     com_margin, zmp_margin = margins[:, 0], margins[:, 1]
     zmp_margin[pulling] = -np.inf
 

@@ -85,3 +85,26 @@ def support_margin(points_xy: np.ndarray, active: np.ndarray, x: np.ndarray) -> 
     """``(T,)`` signed margin (m) of ``x`` ``(T, 2)`` to the hull of the active points ``(T, N, 2)``
     (:func:`support_margins` with one query per frame)."""
     return support_margins(points_xy, active, np.asarray(x, dtype=np.float64)[:, None, :])[:, 0]
+
+
+def support_halfplanes(points_xy: np.ndarray, active: np.ndarray, pairs: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """``(normals (T, 2P, 2), offsets (T, 2P))``: half-planes ``n . x <= h`` (unit ``n``, m) whose intersection is
+    the hull of the active points ``(T, N, 2)`` (``active (T, N)``), one per side of the line through each point
+    pair of ``pairs (P, 2)`` (default all; exact under the condition of :func:`support_margins`), with ``h`` the
+    hull's support value ``max_k n . s_k``.  Lines that touch fewer than two active points (not an edge: redundant),
+    degenerate pairs (coincident points) and frames without an active point give ``h = +inf`` (no constraint); the
+    caller decides what an unsupported frame means."""
+    pts = np.asarray(points_xy, dtype=np.float64)
+    i, j = np.triu_indices(pts.shape[1], k=1) if pairs is None else np.asarray(pairs).T
+    edge = pts[:, j] - pts[:, i]                                                 # (T, P, 2)
+    normal = np.stack([edge[..., 1], -edge[..., 0]], axis=-1)
+    length = np.linalg.norm(normal, axis=-1, keepdims=True)
+    valid = (length[..., 0] > 1e-12) & np.asarray(active).any(axis=1)[:, None]
+    normal = normal / np.where(length > 1e-12, length, 1.0)
+    normals = np.concatenate([normal, -normal], axis=1)                          # (T, 2P, 2)
+    dots = np.einsum("tri,tki->trk", normals, pts)                               # (T, 2P, N)
+    offsets = np.where(np.asarray(active)[:, None, :], dots, -np.inf).max(axis=2)
+    # Only edges bound the hull: a supporting line through fewer than two active points is redundant.
+    touching = (np.asarray(active)[:, None, :] & (dots >= offsets[..., None] - 1e-9)).sum(axis=2) >= 2
+    return normals, np.where(np.concatenate([valid, valid], axis=1) & touching, offsets, np.inf)

@@ -17,6 +17,7 @@ from scipy.signal import butter, filtfilt
 from beat2g1.beat2 import Beat2Motion
 from beat2g1.errors import ConfigurationError, NonFiniteError
 from beat2g1.motion import Canonicalization, RobotMotion, canonicalize
+from beat2g1.retarget.balance import BalancePlan, plan_robot_balance
 from beat2g1.retarget.clearance import Clearance, ClearanceRows
 from beat2g1.retarget.config import ContactSpec, RetargetConfig, default_config
 from beat2g1.retarget.contacts import POINT_JOINTS, SubjectContacts, detect_contacts
@@ -106,6 +107,11 @@ class Retargeter:
         step = lean_step(model, robot, config, self.bodies + 1, posture, self.velocity)
         self.frame_pass = FramePass(model, robot, config, step, kept)
         self.refiner = Refiner(robot, config.refine, kept) if config.refine is not None else None
+        if config.balance is not None and config.refine is None:
+            raise ConfigurationError("RetargetConfig.balance: the balance plan is tracked by the refinement; give the "
+                                     "configuration a RefineSpec or set balance=None")
+        self.balancer = (Refiner(robot, replace(config.refine, iterations=config.balance.refine_iterations), kept)
+                         if config.balance is not None else None)
 
     def problem(self, targets: Targets, fps: float) -> ClipProblem:
         """The clip's IK problem from the default targets."""
@@ -137,13 +143,14 @@ class Retargeter:
             targets = segment_targets(human, rest, floor, self.segments, config, contacts)
         _finite("targets", targets.positions, targets.rotations)
         seconds["targets"] = time.perf_counter() - clock
-        refinement, checked = None, None
+        refinement, checked, balance = None, None, None
+        subject = subject_balance(self.body_model, motion.betas, human, contacts.planted, contacts.floor, fps)
         if config.solve == "mink":
             clock = time.perf_counter()
             solution = self.solver.solve(targets)
             seconds["ik"] = time.perf_counter() - clock
         else:
-            solution, refinement, checked = self._lean(targets, fps, seconds)
+            solution, refinement, checked, balance = self._lean(targets, fps, seconds, subject.com_feet_margin_m)
         _finite("IK", solution.qpos)
         clock = time.perf_counter()
         root_pos, quat, q = solution.qpos[:, :3], solution.qpos[:, 3:7], solution.qpos[:, 7:]
@@ -165,16 +172,17 @@ class Retargeter:
         grounded = fk(canonical.root_pos, canonical.root_quat_wxyz, canonical.q, robot)
         report = build_report(robot, config, targets, solution, poses, q, fps, human,
                               contact_report(robot, grounded, canonical.q, contacts, human, targets, fps, solution,
-                                             config.contacts, subject_balance(self.body_model, motion.betas, human,
-                                                                              contacts.planted, contacts.floor, fps)),
-                              refinement, self.clearance, checked)
+                                             config.contacts, subject),
+                              refinement, self.clearance, checked, balance)
         seconds["report"] = time.perf_counter() - clock
         return RetargetResult(canonical, report, applied, contacts, seconds)
 
-    def _lean(self, targets: Targets, fps: float, seconds: dict[str, float]
-              ) -> tuple[Solution, RefineReport | None, ClearanceRows | None]:
-        """The per-frame pass, the refinement and the final clearance check (module docstring); the check's rows
-        hold every protected pair that may be inside its margin (the others are provably outside it)."""
+    def _lean(self, targets: Targets, fps: float, seconds: dict[str, float], subject_margin: np.ndarray
+              ) -> tuple[Solution, RefineReport | None, ClearanceRows | None, BalancePlan | None]:
+        """The per-frame pass, the balance plan, the refinement and the final clearance check (module docstring);
+        the check's rows hold every protected pair that may be inside its margin (the others are provably outside
+        it).  ``subject_margin (T,)``: the subject's own CoM margin to the hull of its feet (m), for the balance
+        plan's lean fallback."""
         clock = time.perf_counter()
         problem = self.problem(targets, fps)
         start = self.robot.standing_qpos.copy()
@@ -182,13 +190,29 @@ class Retargeter:
         passed = self.frame_pass(problem, start)
         _finite("per-frame pass", passed.qpos)
         seconds["ik"] = time.perf_counter() - clock
-        qpos, refinement, checked = passed.qpos, None, None
+        qpos, refinement, checked, balance = passed.qpos, None, None, None
         if self.refiner is not None:
             clock = time.perf_counter()
             reference = _poses(passed.qpos, self.robot)
             known = (reference, passed.bounds) if passed.bounds is not None else None
             qpos, refinement = self.refiner(problem, qpos, passed.clearance, known)
             seconds["refine"] = time.perf_counter() - clock
+            if self.config.balance is not None:
+                # Planned on the refined clip: its CoM path and multibody ZMP are smooth, so the correction is too
+                # (on the per-frame pass's, the CoM task pinned the refined clip to that pass's jitter).
+                clock = time.perf_counter()
+                stance = problem.held[:, problem.feet].all(axis=2)
+                for _ in range(self.config.balance.rounds):
+                    target, plan = plan_robot_balance(self.robot, qpos, stance, fps, self.config.balance,
+                                                      subject_margin, balance)
+                    done = not np.any(plan.shift - (balance.shift if balance is not None else 0.0))
+                    balance = plan
+                    if done:   # the ZMP is inside already: nothing to correct
+                        break
+                    problem = replace(problem, com_target=target, com_cost=self.config.balance.com_cost)
+                    qpos, balanced = self.balancer(problem, qpos, None, known)
+                    refinement = _combined(refinement, balanced)
+                seconds["balance"] = time.perf_counter() - clock
             clock = time.perf_counter()
             qpos, newton, projected, checked = self._exact(problem, qpos, reference, passed.bounds)
             refinement = replace(refinement, newton_frames=newton, projected_frames=projected)
@@ -198,7 +222,7 @@ class Retargeter:
         error = np.linalg.norm(poses.positions[:, self.bodies[tracked]] - problem.target_pos[:, tracked], axis=-1)
         frames = len(qpos)
         return Solution(qpos, passed.iterations, np.zeros(frames, dtype=bool), passed.failed,
-                        error.max(axis=1) > UNREACHED_DISTANCE, passed.lock_fallback), refinement, checked
+                        error.max(axis=1) > UNREACHED_DISTANCE, passed.lock_fallback), refinement, checked, balance
 
 
     def _exact(self, problem: ClipProblem, qpos: np.ndarray, reference: BodyPoses, bounds: np.ndarray | None
@@ -244,6 +268,13 @@ class Retargeter:
         bad |= (poses.sole_points[..., 2] < problem.floor[:, :, None] - EXACT_TOLERANCE).any(axis=(1, 2))
         q = qpos[:, 7:]
         return bad | ((q < self.robot.joint_lower) | (q > self.robot.joint_upper)).any(axis=1)
+
+
+def _combined(first: RefineReport, second: RefineReport) -> RefineReport:
+    """The report of two refinements in turn: their work added, the second's rows and held residual."""
+    return replace(second, iterations=first.iterations + second.iterations,
+                   factorisations=first.factorisations + second.factorisations,
+                   fallback_windows=first.fallback_windows + second.fallback_windows)
 
 
 def _poses(qpos: np.ndarray, robot: G1) -> BodyPoses:

@@ -9,11 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from beat2g1.errors import ConfigurationError
+from beat2g1.retarget.balance import BalanceSpec
 from beat2g1.retarget.hands import HandLegSpec
 from beat2g1.retarget.plan import PlanSpec
 from beat2g1.retarget.refine import RefineSpec
 
-RETARGET_CONFIG_VERSION = 3
+RETARGET_CONFIG_VERSION = 4
 
 #: Joint velocity limits (rad/s) of the Unitree G1 URDF, by joint-name fragment (g1.md, "Effort and velocity").
 G1_VELOCITY_LIMITS: tuple[tuple[str, float], ...] = (
@@ -140,6 +141,8 @@ class RetargetConfig:
         contacts: contact-aware legs and grounding (:class:`ContactSpec`), or None (GMR: none).
         feet: the feet's plan (:class:`~beat2g1.retarget.plan.PlanSpec`).
         refine: the whole-clip refinement (:class:`~beat2g1.retarget.refine.RefineSpec`), or None (GMR: none).
+        balance: the centre-of-mass path the refinement tracks, its ZMP inside the feet
+            (:class:`~beat2g1.retarget.balance.BalanceSpec`; needs ``refine``), or None (GMR: none).
         hand_legs: arm targets abducted to keep the hands outside the legs (:class:`~beat2g1.retarget.hands.
             HandLegSpec`; the ``segments`` targets only), or None (GMR: none).
         solve: ``"lean"`` (the default's per-frame pass, :mod:`beat2g1.retarget.framepass`, then the refinement)
@@ -170,6 +173,7 @@ class RetargetConfig:
     contacts: ContactSpec | None = field(default_factory=ContactSpec)
     feet: PlanSpec = field(default_factory=PlanSpec)
     refine: RefineSpec | None = field(default_factory=RefineSpec)
+    balance: BalanceSpec | None = field(default_factory=BalanceSpec)
     hand_legs: HandLegSpec | None = field(default_factory=HandLegSpec)
     solve: str = "lean"
     smoothing_cutoff_hz: float = 0.0
@@ -240,7 +244,8 @@ def gmr_config() -> RetargetConfig:
     return RetargetConfig(
         name="gmr", targets="gmr", tasks=tuple(tasks), posture_default=0.0, damping=0.5, task_lm_damping=1.0,
         dt=0.002, max_iterations=11, first_frame_iterations=11, position_tolerance=0.0, step_tolerance=0.0,
-        error_decrease=1e-3, velocity_limit=False, clearance=None, contacts=None, refine=None, hand_legs=None,
+        error_decrease=1e-3, velocity_limit=False, clearance=None, contacts=None, refine=None, balance=None,
+        hand_legs=None,
         solve="mink", smoothing_cutoff_hz=0.0, joint_ranges=tuple(ranges),
     )
 

@@ -14,6 +14,9 @@ Constraints, per frame:
 * joint position limits and the motor table's speed limits;
 * every protected pair of the collision model at least the clearance margin apart
   (:mod:`beat2g1.retarget.clearance`).
+
+And, where balance is planned (:mod:`beat2g1.retarget.balance`), a centre-of-mass task: the robot's horizontal CoM
+towards ``com_target[t]`` with cost ``com_cost`` per m (the refinement only).
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ class ClipProblem:
         floor: ``(T, 2)`` minimum sole-point height per foot (m).
         velocity: ``(29,)`` joint speed limits (rad/s).
         fps: frame rate (Hz).
+        com_target: ``(T, 2)`` the horizontal centre-of-mass path the refinement tracks (m, world;
+            :mod:`beat2g1.retarget.balance`), or None.
+        com_cost: that task's cost per m.
     """
 
     bodies: np.ndarray
@@ -55,6 +61,8 @@ class ClipProblem:
     floor: np.ndarray
     velocity: np.ndarray
     fps: float
+    com_target: np.ndarray | None = None
+    com_cost: float = 0.0
 
     @property
     def num_frames(self) -> int:
@@ -67,4 +75,5 @@ class ClipProblem:
             bodies=self.bodies, costs=self.costs, lm_damping=self.lm_damping, damping=self.damping,
             target_quat=self.target_quat[cut], target_pos=self.target_pos[cut], held=self.held[cut],
             posture_cost=self.posture_cost, posture_target=self.posture_target[cut], feet=self.feet,
-            floor=self.floor[cut], velocity=self.velocity, fps=self.fps)
+            floor=self.floor[cut], velocity=self.velocity, fps=self.fps,
+            com_target=None if self.com_target is None else self.com_target[cut], com_cost=self.com_cost)

@@ -3,13 +3,16 @@
 From the per-frame pass's configurations ``q_t``, each Gauss-Newton iteration solves for tangent displacements
 ``d_t`` (MuJoCo's ``qvel`` layout, frame-major) minimising
 
-    sum_t [ 1/2 sum_k |c_k (e_tk + J_tk d_t)|^2_(rows not held) + 1/2 |c_p (q_t - q*_t + d_t)|^2 + 1/2 mu_t |d_t|^2 ]
+    sum_t [ 1/2 sum_k |c_k (e_tk + J_tk d_t)|^2_(rows not held) + 1/2 |c_p (q_t - q*_t + d_t)|^2 + 1/2 mu_t |d_t|^2
+            + 1/2 |c_c (c_t - c*_t + J_c,t d_t)|^2 ]
     + 1/2 sum_t |w o (a_t + d_{t+1} - 2 d_t + d_{t-1})|^2
     + 1/2 rho_in sum_i max(0, g_i . d - s_i)^2
 
 with the per-frame objective of :mod:`beat2g1.retarget.step` (mink's frame tasks, each under a Huber loss
 beyond ``robust_distance_m`` of position error, and posture; its damping and LM term ``mu_t`` as a proximal
-term), ``a_t = (q_{t+1} - q_t) - (q_t - q_{t-1})`` the trajectory's second difference in
+term; where balance is planned, the horizontal centre of mass ``c_t`` towards its planned path ``c*_t`` with cost
+``c_c``, :mod:`beat2g1.retarget.balance`),
+``a_t = (q_{t+1} - q_t) - (q_t - q_{t-1})`` the trajectory's second difference in
 the tangent space (hinges and the world-frame base position exactly, the base rotation through
 ``log(R_t^T R_{t+1})`` to first order), weighted per coordinate by ``w`` (:class:`RefineSpec`: per joint group,
 in cost per rad or m per frame^2), subject to the held rows ``e_tkr + J_tkr d_t = 0`` (planted feet; feet lifting or
@@ -41,7 +44,7 @@ from beat2g1.retarget.clearance import Clearance, ClearanceRows
 from beat2g1.retarget.problem import ClipProblem
 from beat2g1.retarget.se3 import frame_error, frame_jacobian
 from beat2g1.robot import G1, BodyPoses, fk
-from beat2g1.robot.jacobians import body_jacobians, joint_axes, point_jacobians
+from beat2g1.robot.jacobians import body_jacobians, centre_of_mass, com_jacobians, joint_axes, point_jacobians
 from beat2g1.rotations import matrix_to_quat_wxyz, quat_conjugate, quat_multiply, so3_log
 
 #: Inequality kinds, in the order of :attr:`RefineReport.rows`.
@@ -215,7 +218,7 @@ class Refiner:
         info = {"factorisations": 0, "iterations": 0, "held_residual": 0.0, "rows": {}, "fallback": ""}
         current, merit = qpos, None
         for iteration in range(spec.iterations):
-            if iteration > 0 and self.clearance is not None:
+            if (iteration > 0 or clearance_rows is None) and self.clearance is not None:
                 poses = fk(current[:, :3], current[:, 3:7], current[:, 7:], self.robot, sole_points=False)
                 clearance_rows, _ = (self.clearance.measure(poses) if bounds is None
                                      else self.clearance.measure(poses, *bounds))
@@ -274,6 +277,9 @@ class Refiner:
                                                             - (delta_m / np.where(far, distance, 1.0)) ** 2),
                                             squares)))
         value += 0.5 * float(np.sum((problem.posture_cost[6:] * (qpos[:, 7:] - problem.posture_target)) ** 2))
+        if problem.com_target is not None:
+            com = centre_of_mass(self.robot, poses)[:, :2]
+            value += 0.5 * problem.com_cost**2 * float(np.sum((com - problem.com_target) ** 2))
         if len(qpos) >= 3:
             value += 0.5 * float(np.sum((np.diff(tangent_difference(qpos), axis=0) * self.weights) ** 2))
         used = [np.maximum(problem.floor[:, :, None] + spec.floor_buffer - poses.sole_points[..., 2], 0.0)]
@@ -328,6 +334,12 @@ class Refiner:
         t, k, r = np.nonzero(problem.held)
         A, b = _pad(t, jacobian[t, k, r], -error[t, k, r], frames, nv)
         blocks += self.spec.equality_penalty * np.matmul(np.swapaxes(A, 1, 2), A)
+        if problem.com_target is not None:   # the planned CoM path: c(q) + J d towards it, cost com_cost per m
+            com, jac = com_jacobians(robot, poses, axes)
+            wj = problem.com_cost * jac[:, :2]                                          # (T, 2, nv)
+            blocks += np.matmul(np.swapaxes(wj, 1, 2), wj)
+            error = problem.com_cost * (com[:, :2] - problem.com_target)
+            gradient += np.matmul(np.swapaxes(wj, 1, 2), error[..., None])[..., 0]
         G, s, kind = self._inequalities(problem, qpos, poses, axes, clearance_rows)
         return _Model(blocks, gradient, A, b, G, s, kind, self._speed(problem, qpos), clearance_rows)
 

@@ -9,6 +9,7 @@ import numpy as np
 from beat2g1.motion.contact import foot_heights, foot_speeds, sliding_peaks
 from beat2g1.motion.jerk import jerk_magnitudes
 from beat2g1.motion.spectrum import high_frequency_share
+from beat2g1.retarget.balance import BalancePlan
 from beat2g1.retarget.clearance import Clearance, ClearanceRows
 from beat2g1.retarget.config import ContactSpec, RetargetConfig
 from beat2g1.retarget.contacts import POINT_JOINTS, SubjectContacts
@@ -44,7 +45,8 @@ class RetargetReport:
     :class:`~beat2g1.retarget.refine.RefineReport` (None for a preset without one).  ``limb_direction_error_deg`` is the
     mean angle between the robot's thighs, shins, upper arms and forearms and the subject's: unlike the
     position error it does not depend on how a preset scales its targets, so presets compare on it.
-    ``contacts`` holds the contact-preservation figures of :func:`contact_report`.
+    ``contacts`` holds the contact-preservation figures of :func:`contact_report`; ``balance`` what the balance
+    plan did and cost (:func:`balance_report`; None for a preset without one).
     """
 
     preset: str
@@ -64,6 +66,7 @@ class RetargetReport:
     contacts: dict
     target_error_mean_reached_m: float | None = None
     refinement: dict | None = None
+    balance: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -232,9 +235,37 @@ def contact_summary(contacts: list[dict], frames: list[int]) -> dict[str, float 
     return out
 
 
+def balance_report(robot: G1, config: RetargetConfig, targets: Targets, poses: BodyPoses, plan: BalancePlan
+                   ) -> dict:
+    """What balancing cost, in the targets' frame: the pelvis's distance from its target (``pelvis_deviation_m``:
+    p50, p95, max), the change of the torso's lean (angle of its z axis from the vertical, robot minus target;
+    ``torso_lean_change_deg``: p50, p95, max of its magnitude), the mean position error of the arms' tasks
+    (``upper_body_error_m``); and the plan itself (:class:`~beat2g1.retarget.balance.BalancePlan`, its shift's
+    largest magnitude in m)."""
+    bodies = [t.body for t in config.tasks]
+    pelvis, torso = bodies.index("pelvis"), bodies.index("torso_link")
+    deviation = np.linalg.norm(poses.positions[:, robot.body_index("pelvis")] - targets.positions[:, pelvis], axis=1)
+    lean = np.degrees(np.arccos(np.clip(poses.rotations[:, robot.body_index("torso_link"), 2, 2], -1.0, 1.0))
+                      - np.arccos(np.clip(targets.rotations[:, torso, 2, 2], -1.0, 1.0)))
+    arms = [k for k, t in enumerate(config.tasks) if ("elbow" in t.body or "wrist" in t.body) and t.position_cost > 0]
+    arm_error = np.linalg.norm(tracked_points(robot, poses, config)[:, arms] - targets.positions[:, arms], axis=-1)
+
+    def spread(values: np.ndarray) -> tuple[float, float, float]:
+        return (float(np.percentile(values, 50)), float(np.percentile(values, 95)), float(values.max()))
+
+    return {"pelvis_deviation_m": spread(deviation), "torso_lean_change_deg": spread(np.abs(lean)),
+            "upper_body_error_m": float(arm_error.mean()),
+            "shift_max_m": float(np.linalg.norm(plan.shift, axis=1).max(initial=0.0)),
+            "constrained_frames": plan.constrained_frames, "worst_violation_m": plan.worst_violation_m,
+            "infeasible_frames": plan.infeasible_frames, "lean_frames": plan.lean_frames,
+            "reach_frames": plan.reach_frames,
+            "fallbacks": list(plan.fallbacks)}
+
+
 def build_report(robot: G1, config: RetargetConfig, targets: Targets, solution: Solution, poses: BodyPoses,
                  q: np.ndarray, fps: float, human: JointPoses, contacts: dict, refinement: RefineReport | None,
-                 clearance: Clearance, checked: ClearanceRows | None = None) -> RetargetReport:
+                 clearance: Clearance, checked: ClearanceRows | None = None, balance: BalancePlan | None = None
+                 ) -> RetargetReport:
     """Report for the final joint trajectory ``q (T, 29)`` with body ``poses`` in the targets' frame; ``checked``:
     the solve's own final clearance check of these poses (every pair that may be inside its margin), else the
     pairs are measured here."""
@@ -264,4 +295,5 @@ def build_report(robot: G1, config: RetargetConfig, targets: Targets, solution: 
         target_error_p95_reached_m=float(np.percentile(reached, 95)) if reached.size else None,
         contacts=contacts, refinement=asdict(refinement) if refinement is not None else None,
         target_error_mean_reached_m=float(reached.mean()) if reached.size else None,
+        balance=balance_report(robot, config, targets, poses, balance) if balance is not None else None,
     )

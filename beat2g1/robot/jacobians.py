@@ -95,3 +95,38 @@ def body_jacobians(robot: G1, poses: BodyPoses, bodies: np.ndarray,
     jac_rot[..., 3:6] = poses.rotations[:, None, 0]
     jac_rot[..., 6:] = np.swapaxes(axes[0][:, None] * ancestors[bodies][None, :, :, None], -1, -2)
     return jac_pos, jac_rot
+
+
+def centre_of_mass(robot: G1, poses: BodyPoses) -> np.ndarray:
+    """``(T, 3)`` the whole robot's centre of mass (m, world): ``c = sum_b m_b (p_b + R_b i_b) / M`` with body masses
+    ``m_b`` and inertial-frame offsets ``i_b`` of the MJCF (MuJoCo ``body_mass``, ``body_ipos``; ``subtree_com`` of
+    the root)."""
+    masses, offsets = robot.model.body_mass[1:], robot.model.body_ipos[1:]
+    points = poses.positions + np.einsum("tbij,bj->tbi", poses.rotations, offsets)
+    return np.einsum("b,tbi->ti", masses, points) / masses.sum()
+
+
+def com_jacobians(robot: G1, poses: BodyPoses, axes: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """``(com (T, 3), jacobian (T, 3, nv))``: the centre of mass (:func:`centre_of_mass`) and its Jacobian in the
+    tangent space (MuJoCo ``mj_jacSubtreeCom`` of the root).
+
+    Hinge ``j`` moves the subtree below it rigidly about its axis ``a_j`` through ``p_j``, so with that subtree's
+    mass ``M_j`` and mass moment ``S_j = sum_{b below j} m_b x_b``, ``dc/dq_j = a_j x (S_j - M_j p_j) / M``; the base
+    columns are those of :func:`point_jacobians` at ``c`` (the whole body is the root's subtree).
+    """
+    ancestors, _, _ = _structure(robot)
+    hinge_axis, anchor = joint_axes(robot, poses) if axes is None else axes
+    masses, offsets = robot.model.body_mass[1:], robot.model.body_ipos[1:]
+    total = masses.sum()
+    points = poses.positions + np.einsum("tbij,bj->tbi", poses.rotations, offsets)       # (T, B, 3)
+    com = np.einsum("b,tbi->ti", masses, points) / total
+    below = ancestors * masses[:, None]                                                   # (B, 29): m_b if b below j
+    moment = np.einsum("bj,tbi->tji", below, points)                                      # (T, 29, 3): S_j
+    jacobian = np.zeros((len(com), 3, NV))
+    jacobian[:, [0, 1, 2], [0, 1, 2]] = 1.0
+    lever = com - poses.positions[:, 0]
+    jacobian[:, :, 3:6] = _cross(np.swapaxes(poses.rotations[:, 0], -1, -2), lever[:, None]).swapaxes(-1, -2)
+    arms = moment - below.sum(axis=0)[None, :, None] * anchor                              # S_j - M_j p_j
+    jacobian[:, :, 6:] = np.swapaxes(_cross(hinge_axis, arms), -1, -2) / total
+    return com, jacobian

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 
-from beat2g1.dynamics.support import support_margins
+from beat2g1.dynamics.support import support_margin, support_margins
 from beat2g1.smplx.kinematics import JointPoses
 from beat2g1.smplx.model import BodyModel, rest_joints
 from beat2g1.smplx.skeleton import FINGERS, JOINT_NAMES, NUM_JOINTS, finger_joints
@@ -97,13 +97,15 @@ SEGMENT_JOINTS: dict[str, tuple[str, ...]] = {
 @dataclass(frozen=True)
 class SubjectBalance:
     """Per frame: the subject's centre of mass ``com_m (T, 3)`` and ZMP on the floor ``zmp_m (T, 2)`` (m, Z-up
-    world), their signed margins to the support polygon (m, + inside; ``-inf`` with no foot planted), and the
-    shares of frames with each outside."""
+    world), their signed margins to the support polygon (m, + inside; ``-inf`` with no foot planted), the CoM's
+    margin to the hull of both soles whatever they touch (``com_feet_margin_m``: independent of the contact labels,
+    which on real takes call a foot that still bears weight lifted), and the shares of frames with each outside."""
 
     com_m: np.ndarray
     zmp_m: np.ndarray
     com_margin_m: np.ndarray
     zmp_margin_m: np.ndarray
+    com_feet_margin_m: np.ndarray
 
     @property
     def com_outside_share(self) -> float:
@@ -286,6 +288,8 @@ def subject_balance(model: BodyModel, betas: np.ndarray, human: JointPoses, plan
     soles = P[:, feet, None] + np.einsum("tfij,fnj->tfni", human.rotations[:, feet], outline)  # (T, 2, 4, 3)
     count = outline.shape[1]
     active = np.repeat(np.asarray(planted, dtype=bool), count, axis=1)                          # (T, 2N)
-    margins = support_margins(soles[..., :2].reshape(frames, 2 * count, 2), active, np.stack([com[:, :2], zmp], 1))
+    corners = soles[..., :2].reshape(frames, 2 * count, 2)
+    margins = support_margins(corners, active, np.stack([com[:, :2], zmp], 1))
     zmp_margin = np.where(force > 0.0, margins[:, 1], -np.inf)    # a subject that would have to pull on the floor
-    return SubjectBalance(com, zmp, margins[:, 0], zmp_margin)
+    feet = support_margin(corners, np.ones_like(active), com[:, :2])
+    return SubjectBalance(com, zmp, margins[:, 0], zmp_margin, feet)

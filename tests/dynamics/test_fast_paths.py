@@ -113,7 +113,7 @@ def test_split_matches_qpsolvers(robot):
 
 def test_sole_pairs_are_enough_for_two_parallelograms():
     """Two adjacent sides per sole and the pairs across give the margins of all 28 pairs."""
-    from beat2g1.dynamics.series import _SOLE_PAIRS
+    from beat2g1.dynamics.series import SOLE_PAIRS
     rng = np.random.default_rng(5)
     frames = 400
     centre, a, b = (rng.normal(size=(frames, 2, 1, 2)) * scale for scale in (0.15, 0.09, 0.03))
@@ -121,7 +121,7 @@ def test_sole_pairs_are_enough_for_two_parallelograms():
     corners = (centre + signs[..., 0, :] * a + signs[..., 1, :] * b).reshape(frames, 8, 2)
     active = np.repeat(rng.random((frames, 2)) > 0.25, 4, axis=1)
     queries = rng.normal(size=(frames, 2, 2)) * 0.15
-    np.testing.assert_allclose(support_margins(corners, active, queries, _SOLE_PAIRS),
+    np.testing.assert_allclose(support_margins(corners, active, queries, SOLE_PAIRS),
                                support_margins(corners, active, queries), rtol=0, atol=1e-12)
 
 
