@@ -63,14 +63,19 @@ FILTER = Filter(
                   why="cubic fit: exact for constant-jerk motion, so accelerations are unbiased"),
     ),
     rules=(
-        Rule(key="com_outside_share", default=0.8, unit="1",
+        Rule(key="com_outside_share", default=0.75, unit="1",
              meaning="the centre of mass is outside the feet for too long (a sustained lean)",
-             why="a speaker who steps has its CoM outside the single-support foot: the real BEAT2 take's speaker's "
-                 "own CoM (de Leva segment masses on its SMPL-X joints, beat2g1.smplx.balance) leaves its own feet "
-                 "on 0-65 % of the frames of its 6 clips (4 over 0.15), the G1 retargeted from it 0-59 %; the "
-                 "sample's sustained_lean take measures 0.92-1"),
-        Rule(key="zmp_outside_share", default=0.8, unit="1", meaning="the ZMP is outside the support polygon too often",
-             why="the same speaker's own ZMP (segment point masses) leaves its own feet on 0-56 % of the frames of "
-                 "its 6 clips (3 over 0.2), the G1 retargeted from it 3-53 %; the sustained_lean take 0.90-1"),
+             why="a G1 that steps with its ZMP in its feet (retargeting v4) still has its CoM outside the "
+                 "single-support foot, as walking does: 0-51 % of the frames of the real BEAT2 take's 6 clips, 34 % "
+                 "of the PHUMA kick, 0-10 % of the sample's clean takes; the sustained_lean take 0.91-1 (a CoM "
+                 "inside the stance foot on every frame would need slower steps than the speaker's, 9-11 frames of "
+                 "double support between steps with the feet 0.3-0.58 m apart, measured)"),
+        Rule(key="zmp_outside_share", default=0.15, unit="1",
+             meaning="the ZMP is outside the support polygon too often",
+             why="the ZMP is the centre of pressure: a reference whose ZMP leaves the feet can only be tracked by "
+                 "leaving it.  Retargeted by v4 (its ZMP planned inside the planted feet): 0-10 % of the frames of "
+                 "the real BEAT2 take's 6 clips (the rest: stretches the balance plan leaves, a lifted foot still "
+                 "bearing the speaker's weight), 10 % of the kick (5 of its 15 frames with no foot down), 0-1 % of "
+                 "the sample's clean takes; the sustained_lean take 0.84-0.99.  v3 gave 0-46 % on the real take"),
     ),
 )

@@ -23,7 +23,7 @@ from filters.clip import ClipKinematics
 from filters.decide import Decision
 
 #: Retarget phases timed by :class:`~beat2g1.retarget.clip.Retargeter` (``RetargetResult.seconds``).
-PHASES = ("targets", "ik", "refine", "checks", "report")
+PHASES = ("targets", "ik", "refine", "balance", "checks", "report")
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,16 @@ def _contact(key: str, column: int | None = None) -> Callable[[RetargetReport, d
     def read(report: RetargetReport, _: dict) -> float | None:
         value = report.contacts.get(key)
         return value if column is None or value is None else value[column]
+    return read
+
+
+def _balance(key: str, column: int | None = None) -> Callable[[RetargetReport, dict], float | None]:
+    """A figure of the report's balance plan (:func:`beat2g1.retarget.report.balance_report`; None without one)."""
+    def read(report: RetargetReport, _: dict) -> float | None:
+        if report.balance is None:
+            return None
+        value = report.balance[key]
+        return value if column is None else value[column]
     return read
 
 
@@ -96,6 +106,15 @@ FIGURES: tuple[tuple[Figure, Figure | None], ...] = (
     (Figure("torque peak / motor limit", "", "max", _statistic("torque.torque_peak_ratio")), None),
     (Figure("CoM outside support", "%", "max", _statistic("balance.com_outside_share"), 1e2),
      Figure("", "", "max", _contact("subject_com_outside_share"), 1e2)),
+    (Figure("CoM worst outside", "cm", "max", _statistic("balance.com_worst_outside_m"), 1e2), None),
+    (Figure("ZMP outside support", "%", "max", _statistic("balance.zmp_outside_share"), 1e2),
+     Figure("", "", "max", _contact("subject_zmp_outside_share"), 1e2)),
+    (Figure("ZMP worst outside", "cm", "max", _statistic("balance.zmp_worst_outside_m"), 1e2), None),
+    (Figure("balance: frames left unbalanced", "", "sum", _balance("left_frames")), None),
+    (Figure("balance: pelvis deviation p95", "cm", "max", _balance("pelvis_deviation_m", 1), 1e2), None),
+    (Figure("balance: pelvis deviation max", "cm", "max", _balance("pelvis_deviation_m", 2), 1e2), None),
+    (Figure("balance: torso lean change p95", "deg", "max", _balance("torso_lean_change_deg", 1)), None),
+    (Figure("balance: upper-body target error", "mm", "mean", _balance("upper_body_error_m"), 1e3), None),
 )
 
 

@@ -1,38 +1,41 @@
-"""Balance by construction (the ``balanced`` preset): a centre-of-mass path whose ZMP stays in the feet, tracked by
-the refinement.
+"""Balance by construction: a centre-of-mass path whose ZMP stays in the planted feet, carried by the refinement.
 
-After the per-frame pass, the robot's centre of mass ``c_t`` (:func:`beat2g1.robot.jacobians.centre_of_mass`)
-follows the subject's scaled pelvis while the planted feet stay where the plan put them.  This module plans a
-horizontal correction ``u_t`` (m, ``(T, 2)``) of that path, the convex quadratic programme
+After the whole-clip refinement the robot's centre of mass ``c_t`` (:func:`beat2g1.robot.jacobians.centre_of_mass`)
+follows the subject's scaled pelvis while the planted feet stay where the plan put them, and its ZMP leaves the
+feet (the real BEAT2 take, v3: on 0-46 % of a clip's frames).  This module plans a horizontal correction ``u_t``
+(m, ``(T, 2)``) of that path, the convex quadratic programme
 
-    min_u  1/2 sum_t |u_t|^2 + 1/2 w sum_t |u_{t+1} - 2 u_t + u_{t-1}|^2 + 1/2 rho_c sum |max(0, CoM rows)|^2
-    s.t.   n . (p_t + u_t - k_t (D u)_t) <= h_t(n) - m_zmp     (the ZMP inside the support, with a margin)
-    CoM rows: n . (c_t + u_t) - h_t(n) + m_com                  (the CoM inside it, as a soft term of weight rho_c)
+    min_u  1/2 sum_t |u_t|^2 + 1/2 w sum_t |u_{t+1} - 2 u_t + u_{t-1}|^2
+    s.t.   n . (p_t + u_t - k_t (D u)_t) <= h_t(n) - m      (the ZMP inside the support, ``zmp_margin_m`` inside)
 
 over every frame with a foot in stance, for every edge normal ``n`` of the support polygon (the hull of the sole
 rectangles of the feet the plan holds flat, :func:`beat2g1.dynamics.series.support_corners`, the balance filter's
-own outline; :func:`beat2g1.dynamics.support.support_halfplanes`).  The ZMP is the cart-table one (Kajita et al.
-2003), ``c_t - k_t (D c)_t`` with ``k_t = z_t / (g + (D z)_t)``, ``z_t`` the CoM height and ``D`` the balance filter's
-own Savitzky-Golay second-derivative operator (:func:`savgol_operator`), plus a fixed offset: the per-frame pass's
-multibody ZMP (the filter's, :func:`beat2g1.dynamics.physical_series`) minus its cart-table ZMP, the bodies' angular
-momentum.  Only the ZMP is a hard row: physics bounds it, while a CoM outside a single stance foot is what stepping
-does (on the real BEAT2 take, with feet 0.3-0.58 m apart and 9-11 frames of double support between single
-supports, CoM-inside rows made the programme infeasible; ZMP rows alone are feasible, measured).
+own outline; :func:`beat2g1.dynamics.support.support_halfplanes`).  ``p_t`` is the clip's ZMP: the cart-table ZMP
+(Kajita et al. 2003) ``c_t - k_t (D c)_t`` with ``k_t = z_t / (g + (D z)_t)``, ``z_t`` the CoM height and ``D`` the
+balance filter's own Savitzky-Golay second derivative (:func:`savgol_operator`), plus what the filter's multibody
+ZMP (:func:`beat2g1.dynamics.physical_series`) adds to it, the bodies' angular momentum (p50 1.3 cm, p95 6 cm on a
+real BEAT2 clip), held fixed.  The correction changes that offset a little, so the plan is made ``rounds`` times,
+each on the last round's refined clip (the second round takes the real take's ZMP outside share from 0-27 % to
+0-10 %, measured).  The refinement (:mod:`beat2g1.retarget.refine`) tracks ``c_t + u_t`` as a task of cost
+``com_cost`` through the CoM Jacobian with the feet held exactly: the pelvis and torso deviate to carry it.
 
-It is solved by semi-smooth Newton on the quadratic penalty (weight ``penalty`` per m^2 of violation): each step
-solves the sparse normal equations with the rows violated at the current point, then a backtracking line search on
-the penalised objective, until the violated set repeats.  The refinement (:mod:`beat2g1.retarget.refine`) then
-tracks ``c_t + u_t`` as a task of weight ``com_cost`` through the CoM Jacobian, with the feet held exactly.
+Only the ZMP is constrained, not the CoM: physics bounds the ZMP, while a CoM outside a single stance foot is what
+stepping does.  On the real take the speaker's feet are 0.3-0.58 m apart with 9-11 frames of double support between
+steps; rows keeping the CoM inside the stance foot made the programme infeasible there, and as a soft cost they
+asked shifts the held feet cannot reach (measured).  The first and last half-windows of the clip are not
+constrained: their accelerations are the end windows' extrapolations, met only by a jolt (a 1.7x torque peak on a
+clean sample clip, measured).
 
-Where balance cannot be met it falls back, with its reason: a stretch where the subject's own CoM stays outside the
-hull of both its feet, whatever they touch (by more than ``lean_tolerance_m`` for longer than ``lean_seconds``: it leans on something the robot does
-not have) keeps its unbalanced path, and the balance filter drops the clip; a plan whose ZMP rows still miss by more
-than ``infeasible_m`` is kept as the least-violating path and counted.
+It is solved by semi-smooth Newton on the quadratic penalty (``penalty`` per m^2 of violation): each step solves the
+sparse normal equations with the rows violated at the current point, then a backtracking line search on the
+penalised objective, until the violated set repeats (about 10 ms for a 300-frame clip).
 
-Measured on the real BEAT2 take (6 clips, one core): the filter's ZMP outside share per clip goes from 0.46, 0.26,
-0.14, 0, 0.16, 0.34 (default preset) to 0.33, 0.16, 0.10, 0, 0.11, 0.08, but three clips then fail the smoothness
-filter (the tracked CoM path jolts the pelvis) and the planted-foot lift timing is unchanged: that is why it is not
-the default preset yet.
+Where balance cannot be met it falls back, each with its reason in the report: a stretch where the subject's own CoM
+stays outside the hull of both its feet, whatever they touch (by more than ``lean_tolerance_m`` for longer than
+``lean_seconds``: it leans on something the robot does not have), and a stretch whose correction would exceed
+``max_shift_m`` (a foot the plan lifts still bears the subject's weight), keep their path, and the balance filter
+decides; a plan whose ZMP rows still miss by more than ``infeasible_m`` is kept as the least-violating path and
+counted.
 """
 
 from __future__ import annotations
@@ -160,6 +163,10 @@ def plan_balance(com: np.ndarray, corners: np.ndarray, stance: np.ndarray, floor
     frames = len(com)
     lean = lean_mask(subject_margin, fps, spec) if subject_margin is not None else np.zeros(frames, dtype=bool)
     supported = stance.any(axis=1) & ~lean
+    # The first and last half-windows' accelerations are extrapolations (the end windows' polynomials): a ZMP row
+    # there is met by a jolt of the whole body on the clip's last frames (a torque peak of 1.7x, measured).
+    edge = spec.dynamics.window_frames // 2
+    supported[:edge], supported[max(frames - edge, 0):] = False, False
     fallbacks = []
     if lean.any():
         fallbacks.append(f"{int(lean.sum())} frames where the subject's own centre of mass stays more than "

@@ -1,7 +1,9 @@
 """Retargeting one clip: SMPL-X FK -> subject contacts -> targets and the feet's plan -> IK -> canonical G1 motion.
 
 The default preset solves the clip's :class:`~beat2g1.retarget.problem.ClipProblem` with the lean per-frame pass
-(:mod:`beat2g1.retarget.framepass`) and the whole-clip refinement (:mod:`beat2g1.retarget.refine`), then measures
+(:mod:`beat2g1.retarget.framepass`) and the whole-clip refinement (:mod:`beat2g1.retarget.refine`), plans a
+centre-of-mass path whose ZMP stays in the planted feet and refines again to carry it (:mod:`beat2g1.retarget.balance`,
+``rounds`` times, each planned on the last result), then measures
 every protected hull pair that may be inside its margin on the refined clip, for the report.  The ``gmr`` preset
 runs GMR's stages on stock ``mink.solve_ik`` (:mod:`beat2g1.retarget.solver`).
 """
@@ -43,7 +45,7 @@ EXACT_TOLERANCE = 1e-5
 class RetargetResult:
     """A retargeted clip: canonical G1 motion (Z-up, soles grounded, initial heading removed), its report, and
     the subject's foot contacts (stored with the clip: ``contacts.to_arrays()``).  ``seconds`` is the time of each
-    phase (targets, per-frame IK, refinement, checks, report; not stored: it differs from run to run)."""
+    phase (targets, per-frame IK, refinement, balance, checks, report; not stored: it differs from run to run)."""
 
     motion: RobotMotion
     report: RetargetReport
@@ -271,10 +273,11 @@ class Retargeter:
 
 
 def _combined(first: RefineReport, second: RefineReport) -> RefineReport:
-    """The report of two refinements in turn: their work added, the second's rows and held residual."""
+    """The report of two refinements in turn: their work added, the second's rows and held residual, each window
+    that fell back named once."""
     return replace(second, iterations=first.iterations + second.iterations,
                    factorisations=first.factorisations + second.factorisations,
-                   fallback_windows=first.fallback_windows + second.fallback_windows)
+                   fallback_windows=tuple(dict.fromkeys(first.fallback_windows + second.fallback_windows)))
 
 
 def _poses(qpos: np.ndarray, robot: G1) -> BodyPoses:

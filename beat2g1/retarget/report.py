@@ -259,6 +259,7 @@ def balance_report(robot: G1, config: RetargetConfig, targets: Targets, poses: B
             "constrained_frames": plan.constrained_frames, "worst_violation_m": plan.worst_violation_m,
             "infeasible_frames": plan.infeasible_frames, "lean_frames": plan.lean_frames,
             "reach_frames": plan.reach_frames,
+            "left_frames": plan.lean_frames + plan.reach_frames + plan.infeasible_frames,
             "fallbacks": list(plan.fallbacks)}
 
 

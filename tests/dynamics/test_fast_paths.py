@@ -125,6 +125,32 @@ def test_sole_pairs_are_enough_for_two_parallelograms():
                                support_margins(corners, active, queries), rtol=0, atol=1e-12)
 
 
+def test_support_halfplanes_bound_exactly_the_hull():
+    """The half-planes of the sole pairs (edges only) contain exactly the points whose margin is >= 0, and inside
+    the hull the nearest half-plane is the margin (an independent computation: support_margins)."""
+    from beat2g1.dynamics.series import SOLE_PAIRS
+    from beat2g1.dynamics.support import support_halfplanes
+    rng = np.random.default_rng(6)
+    frames = 400
+    centre, a, b = (rng.normal(size=(frames, 2, 1, 2)) * scale for scale in (0.15, 0.09, 0.03))
+    signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)[None, None, :, :, None]
+    corners = (centre + signs[..., 0, :] * a + signs[..., 1, :] * b).reshape(frames, 8, 2)
+    active = np.repeat(rng.random((frames, 2)) > 0.25, 4, axis=1)
+    active[0] = False
+    queries = rng.normal(size=(frames, 3, 2)) * 0.15
+    normals, offsets = support_halfplanes(corners, active, SOLE_PAIRS)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=2), 1.0)
+    slack = (offsets[:, None] - np.einsum("tri,tqi->tqr", normals, queries)).min(axis=2)       # (T, Q)
+    margins = support_margins(corners, active, queries, SOLE_PAIRS)
+    supported = active.any(axis=1)
+    np.testing.assert_array_equal(slack[supported] >= 0.0, margins[supported] >= 0.0)
+    inside = supported[:, None] & (margins > 0.0)
+    np.testing.assert_allclose(slack[inside], margins[inside], rtol=0, atol=1e-12)
+    assert np.isinf(offsets[0]).all()   # no foot down: no constraint
+    edges = np.isfinite(offsets[supported]).sum(axis=1)
+    assert edges.min() >= 4 and edges.max() <= 8   # one sole's four sides; two soles' hull has at most eight
+
+
 def test_given_poses_are_used_and_checked(robot):
     from beat2g1.dynamics import physical_series
     from beat2g1.motion import RobotMotion

@@ -52,18 +52,18 @@ def kick_clip() -> ClipKinematics:
 
 
 def test_real_kick_balance_statistics():
-    """A kick stands on one foot and swings the other leg: retargeted (v3), the CoM leaves the robot's soles on 55
-    of its 146 frames (38 %, by up to 16 cm; the subject's own CoM on its own feet: 20 %, beat2g1.smplx.balance)
-    and the ZMP on 57 (39 %, by up to 59 cm at the swing's fastest); the floor never has to pull; on 5 frames of a
-    quick step no sole is within the contact band.  Both shares stay under the balance rules, which a speaker who
-    steps needs (filters/balance.py: the real BEAT2 speaker's own CoM is outside on up to 65 % of a clip)."""
+    """A kick stands on one foot and swings the other leg: retargeted by v4 (its ZMP planned inside the planted
+    feet, beat2g1.retarget.balance), the ZMP leaves the robot's soles on 15 of its 146 frames (10 %: the 5 frames of a
+    quick step with no sole in the contact band count as outside, the others by up to 8 cm; v3: 57 frames, by up to
+    59 cm at the swing's fastest), the CoM on 49 (34 %, by up to 14 cm: it swings over the stance foot as the kick
+    does; v3: 55, 16 cm); the floor never has to pull.  Both shares stay under the balance rules."""
     clip = kick_clip()
     assert clip.num_frames == 146
     row = get("balance").statistics(clip, default_config().section("balance"))
-    assert row["balance.com_outside_share"] * 146 == pytest.approx(55, abs=3)
-    assert row["balance.com_worst_outside_m"] == pytest.approx(0.164, abs=0.015)
-    assert row["balance.zmp_outside_share"] * 146 == pytest.approx(57, abs=3)
-    assert row["balance.zmp_worst_outside_m"] == pytest.approx(0.59, abs=0.05)
+    assert row["balance.com_outside_share"] * 146 == pytest.approx(49, abs=3)
+    assert row["balance.com_worst_outside_m"] == pytest.approx(0.144, abs=0.015)
+    assert row["balance.zmp_outside_share"] * 146 == pytest.approx(15, abs=3)
+    assert row["balance.zmp_worst_outside_m"] == pytest.approx(0.08, abs=0.02)
     assert row["balance.pulling_frames"] == 0 and row["balance.unsupported_frames"] == pytest.approx(5, abs=2)
     thresholds = default_config().thresholds()
     assert row["balance.com_outside_share"] < thresholds["balance.com_outside_share"]

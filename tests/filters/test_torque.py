@@ -30,13 +30,14 @@ def test_fast_elbow_goes_over_its_motor(robot):
 
 
 def test_real_kick_torque_statistics():
-    """PHUMA's kick (tests/filters/test_balance.py's clip), retargeted (v3: the motor table's joint speeds are
-    bounds of the solve, and the refinement penalises acceleration): the stance ankle pitch needs 0.96x its motor's
-    torque at the peak, the fastest joint 0.39x its motor's speed, no frame over a limit, so the torque filter keeps
-    it (retargeted by v2 the kicking hip needed 1.16x its 88 N·m and a joint moved 1.15x its speed)."""
+    """PHUMA's kick (tests/filters/test_balance.py's clip), retargeted (v4: the motor table's joint speeds are
+    bounds of the solve, the refinement penalises acceleration, the ZMP is planned inside the feet): the stance ankle
+    pitch needs 0.91x its motor's torque at the peak (v3: 0.96x), the fastest joint 0.32x its motor's speed (v3:
+    0.39x), no frame over a limit, so the torque filter keeps it (retargeted by v2 the kicking hip needed 1.16x its
+    88 N·m and a joint moved 1.15x its speed)."""
     clip = kick_clip()
     row = get("torque").statistics(clip, default_config().section("torque"))
-    assert row["torque.torque_peak_ratio"] == pytest.approx(0.96, abs=0.04)
-    assert row["torque.velocity_peak_ratio"] == pytest.approx(0.39, abs=0.03)
+    assert row["torque.torque_peak_ratio"] == pytest.approx(0.91, abs=0.04)
+    assert row["torque.velocity_peak_ratio"] == pytest.approx(0.32, abs=0.03)
     assert row["torque.over_limit_share"] == 0.0
     assert row["torque.worst_joint"] == "right_ankle_pitch_joint" and row["torque.unlimited_joints"] == 0

@@ -9,7 +9,7 @@ import pytest
 from beat2g1.retarget.se3 import frame_error, frame_jacobian, se3_ljacinv
 from beat2g1.retarget.step import FrameTasks, LeanStep, StepInfeasible
 from beat2g1.robot import fk
-from beat2g1.robot.jacobians import body_jacobians, point_jacobians
+from beat2g1.robot.jacobians import body_jacobians, centre_of_mass, com_jacobians, point_jacobians
 from beat2g1.rotations import matrix_to_quat_wxyz
 from tests.conftest import random_motion
 
@@ -38,6 +38,21 @@ def test_batched_jacobians_equal_mujoco(robot):
             np.testing.assert_allclose(jac_rot[t, b], r, atol=1e-12)
             mujoco.mj_jac(model, data, p, r, points[t, b], b + 1)
             np.testing.assert_allclose(jac_points[t, b], p, atol=1e-12)
+
+
+def test_centre_of_mass_and_its_jacobian_equal_mujoco(robot):
+    root, quat, q = random_motion(robot, 6, seed=4)
+    poses = fk(root, quat, q, robot)
+    com, jacobian = com_jacobians(robot, poses)
+    np.testing.assert_array_equal(centre_of_mass(robot, poses), com)
+    model, data = robot.model, mujoco.MjData(robot.model)
+    expected = np.zeros((3, model.nv))
+    for t in range(6):
+        data.qpos[:] = np.concatenate([root[t], quat[t], q[t]])
+        mujoco.mj_forward(model, data)
+        mujoco.mj_jacSubtreeCom(model, data, expected, 1)
+        np.testing.assert_allclose(com[t], data.subtree_com[1], atol=1e-12)
+        np.testing.assert_allclose(jacobian[t], expected, atol=1e-12)
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, 2.5])
