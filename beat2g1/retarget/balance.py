@@ -68,6 +68,9 @@ class BalanceSpec:
     penalty: float = 1e6            # per m^2 of a ZMP row's violation
     iterations: int = 30            # active-set rounds at most
     com_cost: float = 300.0         # the refinement's CoM task, per m (the pelvis task's is 30)
+    carriers: tuple[str, ...] = ("hip", "knee", "ankle", "waist")   # joints (name fragments) that, with the free
+    #                                 base, carry the CoM: the arms are left to their targets (moved for the CoM, the
+    #                                 real take's arm direction error rose from 1-2 to 4-13 degrees, measured)
     dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)   # the balance filter's derivatives
     lean_tolerance_m: float = 0.03  # the subject's own CoM this far outside its own feet ...
     lean_seconds: float = 1.0       # ... for this long: it leans on something; that stretch keeps its path

@@ -114,6 +114,9 @@ class Retargeter:
                                      "configuration a RefineSpec or set balance=None")
         self.balancer = (Refiner(robot, replace(config.refine, iterations=config.balance.refine_iterations), kept)
                          if config.balance is not None else None)
+        if config.balance is not None:
+            self.com_columns = np.concatenate([np.ones(6, dtype=bool), [
+                any(fragment in name for fragment in config.balance.carriers) for name in joints]])
 
     def problem(self, targets: Targets, fps: float) -> ClipProblem:
         """The clip's IK problem from the default targets."""
@@ -204,6 +207,7 @@ class Retargeter:
                 # (on the per-frame pass's, the CoM task pinned the refined clip to that pass's jitter).
                 clock = time.perf_counter()
                 stance = problem.held[:, problem.feet].all(axis=2)
+                upper = ~np.isin(np.arange(len(self.bodies)), problem.feet)
                 for _ in range(self.config.balance.rounds):
                     target, plan = plan_robot_balance(self.robot, qpos, stance, fps, self.config.balance,
                                                       subject_margin, balance)
@@ -211,8 +215,14 @@ class Retargeter:
                     balance = plan
                     if done:   # the ZMP is inside already: nothing to correct
                         break
-                    problem = replace(problem, com_target=target, com_cost=self.config.balance.com_cost)
-                    qpos, balanced = self.balancer(problem, qpos, None, known)
+                    # The body above the feet moves with the shift, so the pelvis, torso and arms keep their
+                    # poses relative to each other (the arms' directions: what a gesture is) and the CoM task
+                    # takes up the rest.
+                    moved = problem.target_pos.copy()
+                    moved[:, upper, :2] += plan.shift[:, None]
+                    shifted = replace(problem, target_pos=moved, com_target=target,
+                                      com_cost=self.config.balance.com_cost, com_columns=self.com_columns)
+                    qpos, balanced = self.balancer(shifted, qpos, None, known)
                     refinement = _combined(refinement, balanced)
                 seconds["balance"] = time.perf_counter() - clock
             clock = time.perf_counter()

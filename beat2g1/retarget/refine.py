@@ -337,6 +337,8 @@ class Refiner:
         if problem.com_target is not None:   # the planned CoM path: c(q) + J d towards it, cost com_cost per m
             com, jac = com_jacobians(robot, poses, axes)
             wj = problem.com_cost * jac[:, :2]                                          # (T, 2, nv)
+            if problem.com_columns is not None:
+                wj = wj * problem.com_columns
             blocks += np.matmul(np.swapaxes(wj, 1, 2), wj)
             error = problem.com_cost * (com[:, :2] - problem.com_target)
             gradient += np.matmul(np.swapaxes(wj, 1, 2), error[..., None])[..., 0]
