@@ -45,7 +45,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.sparse as sparse
 from scipy.ndimage import binary_dilation
-from scipy.sparse.linalg import spsolve
+from scipy.linalg import solveh_banded
 
 from beat2g1.dynamics.derivatives import savgol_coefficients
 from beat2g1.dynamics.series import SOLE_PAIRS, DynamicsConfig, physical_series, support_corners
@@ -209,14 +209,17 @@ def _solve(com: np.ndarray, zmp: np.ndarray, k: np.ndarray, D: sparse.csr_matrix
     if not tt.size:
         return np.zeros((frames, 2)), np.zeros(0), tt
     n = normals[tt, rr]                                                                       # (R, 2)
-    # The ZMP rows n . (u_t - k_t (D u)_t) <= bound over the unknowns u = (u_x over frames, u_y over frames).
+    # The ZMP rows n . (u_t - k_t (D u)_t) <= bound over the unknowns u = (u_0x, u_0y, u_1x, ...), frame-major so
+    # that the normal equations are banded: a row couples frames at most window - 1 apart.
     operator = sparse.csr_matrix((np.ones(tt.size), (np.arange(tt.size), tt)), shape=(tt.size, frames)) @ (
         sparse.identity(frames) - sparse.diags(k) @ D)
-    A = sparse.hstack([sparse.diags(n[:, 0]) @ operator, sparse.diags(n[:, 1]) @ operator]).tocsr()   # (R, 2T)
+    A = sum(sparse.diags(n[:, axis]) @ operator @ sparse.csr_matrix(
+        (np.ones(frames), (np.arange(frames), 2 * np.arange(frames) + axis)), shape=(frames, 2 * frames))
+        for axis in (0, 1)).tocsr()                                                            # (R, 2T)
     bound = offsets[tt, rr] - spec.zmp_margin_m - np.einsum("ri,ri->r", n, zmp[tt])
     second = sparse.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(max(frames - 2, 0), frames))
-    base = sparse.identity(frames) + spec.smoothness * (second.T @ second)
-    H0 = sparse.block_diag([base, base], format="csr")
+    H0 = sparse.kron(sparse.identity(frames) + spec.smoothness * (second.T @ second), sparse.identity(2)).tocsr()
+    width = 2 * max(spec.dynamics.window_frames, 3) - 1                                      # half-bandwidth
 
     def merit(x: np.ndarray) -> float:
         return 0.5 * float(x @ (H0 @ x)) + 0.5 * spec.penalty * float(np.sum(np.maximum(A @ x - bound, 0.0) ** 2))
@@ -231,7 +234,7 @@ def _solve(com: np.ndarray, zmp: np.ndarray, k: np.ndarray, D: sparse.csr_matrix
             break
         active = now
         Aa = A[active]
-        step = spsolve((H0 + spec.penalty * (Aa.T @ Aa)).tocsc(), spec.penalty * (Aa.T @ bound[active])) - u
+        step = _solve_banded(H0 + spec.penalty * (Aa.T @ Aa), spec.penalty * (Aa.T @ bound[active]), width) - u
         scale, trial = 1.0, value
         while scale > 1e-4:
             trial = merit(u + scale * step)
@@ -240,4 +243,16 @@ def _solve(com: np.ndarray, zmp: np.ndarray, k: np.ndarray, D: sparse.csr_matrix
             scale *= 0.5
         u, value = u + scale * step, min(value, trial)
     miss = np.maximum(A @ u - bound, 0.0)
-    return np.stack([u[:frames], u[frames:]], axis=1), miss, tt
+    return u.reshape(frames, 2), miss, tt
+
+
+def _solve_banded(matrix: sparse.spmatrix, rhs: np.ndarray, width: int) -> np.ndarray:
+    """``matrix^-1 rhs`` for a symmetric positive definite sparse ``matrix`` of half-bandwidth ``width``, by LAPACK's
+    banded Cholesky (lower band storage ``ab[k, j] = M[j + k, j]``)."""
+    size = matrix.shape[0]
+    band = np.zeros((width + 1, size))
+    diagonals = matrix.todia()
+    for offset, values in zip(diagonals.offsets, diagonals.data, strict=True):
+        if -width <= offset <= 0:   # dia_matrix keeps M[j - offset, j] at column j
+            band[-offset] += values
+    return solveh_banded(band, rhs, lower=True, check_finite=False)
