@@ -44,8 +44,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sparse
-from scipy.ndimage import binary_dilation
 from scipy.linalg import solveh_banded
+from scipy.ndimage import binary_dilation
 
 from beat2g1.dynamics.derivatives import savgol_coefficients
 from beat2g1.dynamics.series import SOLE_PAIRS, DynamicsConfig, physical_series, support_corners
