@@ -16,6 +16,13 @@ Every frame is then checked on the collision model (:meth:`Clearance.measure
 distances for the pairs within the activation distance); a frame where a protected pair comes more than
 ``tolerance_m`` inside its margin takes one more step from its result with those pairs' rows linearised there, and is
 checked again (``RESOLVE_ROUNDS`` at most).  The last check's rows are the refinement's clearance rows.
+
+With ``PASS_STRIDE = s > 1`` only every ``s``-th frame (and the last) is solved, each from the previous solved
+frame with its speed bounds over the ``s`` frames between them, and the frames between are interpolated
+(:func:`_interpolate`) for the check and the refinement to finish.  Measured on one core (perf/retarget.py's
+inputs): ``s = 2`` cuts the pass by 28-34 % (real take 170 -> 122 us/frame) but the refinement then leaves more
+frames unreached (sample clean takes: 217 -> 395 of 2,321 frames; mean target error 2.2 -> 2.4 mm), so the default
+solves every frame.
 """
 
 from __future__ import annotations
@@ -38,6 +45,8 @@ PROJECTION_TOLERANCE = 1e-6
 HELD_TOLERANCE = 1e-3
 #: Clearance checks, each followed by a step on the frames found inside their margin.
 RESOLVE_ROUNDS = 2
+#: Frames between the pass's solved frames; the ones between are interpolated.
+PASS_STRIDE = 1
 
 
 @dataclass(frozen=True)
@@ -80,8 +89,12 @@ class FramePass:
         self._prepare(problem)
         data.qpos[:] = start
         self._kinematics()
-        for t in range(frames):
+        grid = np.unique(np.r_[np.arange(0, frames, PASS_STRIDE), frames - 1])
+        previous = 0
+        for t in grid.tolist():
             cap = config.first_frame_iterations if t == 0 else config.max_iterations
+            dt = config.dt * max(t - previous, 1)
+            previous = t
             held_tasks = self._held_tasks[t]
             delta = np.zeros(model.nv)
             for it in range(cap):
@@ -92,13 +105,14 @@ class FramePass:
                     if np.all(np.abs(error[problem.held[t, held_tasks]]) < HELD_TOLERANCE):
                         break   # done: the held rows met (and, on frame 0, the last step moved no joint much)
                 try:
-                    delta, fell_back = self._step(problem, t, none)
+                    delta, fell_back = self._step(problem, t, none, dt)
                 except StepInfeasible:
                     failed[t] = True
                     break
                 fallback[t] |= fell_back
                 iterations[t] += 1
             qpos[t] = data.qpos
+        _interpolate(qpos, grid)
         if self.clearance is None:
             return PassResult(qpos, iterations, failed, fallback, resolved, none)
         rows, bounds = self._check(problem, qpos, iterations, resolved)
@@ -136,11 +150,13 @@ class FramePass:
             rows = _merge(kept, again)
         return rows, bounds
 
-    def _step(self, problem: ClipProblem, t: int, clearance: ClearanceRows) -> tuple[np.ndarray, bool]:
-        """One step of frame ``t`` from the data's state, moving it there: ``(delta, held rows fell back)``."""
+    def _step(self, problem: ClipProblem, t: int, clearance: ClearanceRows, dt: float | None = None
+              ) -> tuple[np.ndarray, bool]:
+        """One step of frame ``t`` from the data's state, moving it there: ``(delta, held rows fell back)``; ``dt``
+        is the time since the frame the state came from (default: one frame)."""
         begin = self.data.qpos.copy()
         error, jacobian = self.step.residuals(self.data, self._targets[t])
-        delta, fell_back = self._solve(problem, t, begin, clearance, error, jacobian)
+        delta, fell_back = self._solve(problem, t, begin, clearance, error, jacobian, dt)
         self._move(begin, delta)
         return delta, fell_back
 
@@ -220,12 +236,12 @@ class FramePass:
                              np.zeros((0, self.model.nv)))
 
     def _solve(self, problem: ClipProblem, t: int, qpos: np.ndarray, clearance: ClearanceRows, error: np.ndarray,
-               jacobian: np.ndarray) -> tuple[np.ndarray, bool]:
+               jacobian: np.ndarray, dt: float | None = None) -> tuple[np.ndarray, bool]:
         """One step of frame ``t`` from ``qpos`` (the data's state, where the tasks' ``error`` and ``jacobian`` were
         computed): ``(delta, held rows fell back)``."""
         step = self.step
         held = problem.held[t]
-        low, high = step.bounds(qpos, self.config.dt)
+        low, high = step.bounds(qpos, self.config.dt if dt is None else dt)
         floor_rows, floor_bounds = self._floor_rows(problem, t, held)
         rows_G, rows_h = [floor_rows], [floor_bounds]
         if len(clearance.pair):
@@ -266,6 +282,24 @@ class FramePass:
         if not rows:
             return np.zeros((0, self.model.nv)), np.zeros(0)
         return np.concatenate(rows), np.concatenate(bounds)
+
+
+def _interpolate(qpos: np.ndarray, grid: np.ndarray) -> None:
+    """Fill the frames of ``qpos (T, 36)`` between the solved ``grid`` frames in place: positions and joints
+    linearly, the root quaternion by normalised linear interpolation (signs aligned)."""
+    frames = np.arange(len(qpos))
+    between = np.setdiff1d(frames, grid)
+    if not between.size:
+        return
+    right = np.searchsorted(grid, between)
+    a, b = grid[right - 1], grid[right]
+    w = ((between - a) / (b - a))[:, None]
+    qa, qb = qpos[a], qpos[b]
+    out = (1.0 - w) * qa + w * qb
+    sign = np.where(np.sum(qa[:, 3:7] * qb[:, 3:7], axis=1) < 0.0, -1.0, 1.0)[:, None]
+    quat = (1.0 - w) * qa[:, 3:7] + w * sign * qb[:, 3:7]
+    out[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    qpos[between] = out
 
 
 _FIELDS = ("frame", "pair", "distance", "margin", "jacobian")
