@@ -125,9 +125,10 @@ def abduction(shoulder: np.ndarray, wrist: np.ndarray, hand_rotation: np.ndarray
     pelvis position ``(T, 3)`` and orientation ``(T, 3, 3)``."""
     sign = 1.0 if side == 0 else -1.0
     (x0, x1), (_, l_out), (_, z_top) = geometry.leg_box[side]
-    # Row vectors: x_pelvis = (x_world - p) R_p, x_world = w + v R_w^T.
-    hand = geometry.hand_points[side] @ np.swapaxes(hand_rotation, 1, 2) + (wrist - pelvis)[:, None]
-    hand = hand @ pelvis_rotation
+    # Row vectors: x_pelvis = (x_world - p) R_p, x_world = w + v R_w^T, so x_pelvis = v (R_w^T R_p) + (w - p) R_p:
+    # the rotations are composed once per frame, not applied one after the other to each of the ~400 points.
+    hand = (geometry.hand_points[side] @ (np.swapaxes(hand_rotation, 1, 2) @ pelvis_rotation)
+            + (wrist - pelvis)[:, None] @ pelvis_rotation)
     hand[..., 1] *= sign
     pivot = ((shoulder - pelvis)[:, None] @ pelvis_rotation)[:, 0]
     pivot[:, 1] *= sign
