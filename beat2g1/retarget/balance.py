@@ -14,7 +14,7 @@ own outline; :func:`beat2g1.dynamics.support.support_halfplanes`).  ``p_t`` is t
 (Kajita et al. 2003) ``c_t - k_t (D c)_t`` with ``k_t = z_t / (g + (D z)_t)``, ``z_t`` the CoM height and ``D`` the
 balance filter's own Savitzky-Golay second derivative (:func:`savgol_operator`), plus what the filter's multibody
 ZMP (:func:`beat2g1.dynamics.physical_series`) adds to it, the bodies' angular momentum (p50 1.3 cm, p95 6 cm on a
-real BEAT2 clip), held fixed.  The correction changes that offset a little, so the plan is made ``rounds`` times,
+real BEAT2 clip), held fixed.  The correction changes that offset a little, so the plan is made once per round,
 each on the last round's refined clip (the second round takes the real take's ZMP outside share from 0-27 % to
 0-10 %, measured).  The refinement (:mod:`beat2g1.retarget.refine`) tracks ``c_t + u_t`` as a task of cost
 ``com_cost`` through the CoM Jacobian with the feet held exactly: the pelvis and torso deviate to carry it.
@@ -69,15 +69,19 @@ class BalanceSpec:
     iterations: int = 30            # active-set rounds at most
     com_cost: float = 300.0         # the refinement's CoM task, per m (the pelvis task's is 30)
     carriers: tuple[str, ...] = ("hip", "knee", "ankle", "waist")   # joints (name fragments) that, with the free
-    #                                 base, carry the CoM: the arms are left to their targets (moved for the CoM, the
-    #                                 real take's arm direction error rose from 1-2 to 4-13 degrees, measured)
+    #                                 base, carry the CoM: the balance refinement moves only these, the arms keep
+    #                                 their refined angles (moved for the CoM, the real take's arm direction error
+    #                                 rose from 1-2 to 4-13 degrees, measured); 21 of 35 unknowns a frame, a
+    #                                 fifth of the banded factorisation's work
     dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)   # the balance filter's derivatives
     lean_tolerance_m: float = 0.03  # the subject's own CoM this far outside its own feet ...
     lean_seconds: float = 1.0       # ... for this long: it leans on something; that stretch keeps its path
     max_shift_m: float = 0.08       # per horizontal axis: the pelvis carries the shift, and the held feet must reach
     reach_pad_frames: int = 15      # a stretch beyond it, widened by this, keeps its path
-    rounds: int = 2                 # plan-and-refine rounds: each plans on the previous round's result
-    refine_iterations: int = 2      # Gauss-Newton iterations of each round's refinement
+    refine_iterations: tuple[int, ...] = (2, 1)   # plan-and-refine rounds (each plans on the last round's result),
+    #                                 Gauss-Newton iterations of each: one in the first left a real-take clip's body
+    #                                 jerk p99 2.3x the speaker's (2 allowed), a second in the last changed the ZMP
+    #                                 outside shares by < 0.005 (real take) and 0.014 (kick) at 1.8x its time
     infeasible_m: float = 0.002     # a plan whose rows miss by more than this is counted as infeasible
 
 

@@ -3,7 +3,7 @@
 The default preset solves the clip's :class:`~beat2g1.retarget.problem.ClipProblem` with the lean per-frame pass
 (:mod:`beat2g1.retarget.framepass`) and the whole-clip refinement (:mod:`beat2g1.retarget.refine`), plans a
 centre-of-mass path whose ZMP stays in the planted feet and refines again to carry it (:mod:`beat2g1.retarget.balance`,
-``rounds`` times, each planned on the last result), then measures
+in rounds, each planned on the last result), then measures
 every protected hull pair that may be inside its margin on the refined clip, for the report.  The ``gmr`` preset
 runs GMR's stages on stock ``mink.solve_ik`` (:mod:`beat2g1.retarget.solver`).
 """
@@ -112,10 +112,10 @@ class Retargeter:
         if config.balance is not None and config.refine is None:
             raise ConfigurationError("RetargetConfig.balance: the balance plan is tracked by the refinement; give the "
                                      "configuration a RefineSpec or set balance=None")
-        self.balancer = (Refiner(robot, replace(config.refine, iterations=config.balance.refine_iterations), kept)
-                         if config.balance is not None else None)
+        self.balancers = ({n: Refiner(robot, replace(config.refine, iterations=n), kept)
+                           for n in set(config.balance.refine_iterations)} if config.balance is not None else {})
         if config.balance is not None:
-            self.com_columns = np.concatenate([np.ones(6, dtype=bool), [
+            self.carriers = np.concatenate([np.ones(6, dtype=bool), [
                 any(fragment in name for fragment in config.balance.carriers) for name in joints]])
 
     def problem(self, targets: Targets, fps: float) -> ClipProblem:
@@ -208,7 +208,7 @@ class Retargeter:
                 clock = time.perf_counter()
                 stance = problem.held[:, problem.feet].all(axis=2)
                 upper = ~np.isin(np.arange(len(self.bodies)), problem.feet)
-                for _ in range(self.config.balance.rounds):
+                for iterations in self.config.balance.refine_iterations:
                     target, plan = plan_robot_balance(self.robot, qpos, stance, fps, self.config.balance,
                                                       subject_margin, balance)
                     done = not np.any(plan.shift - (balance.shift if balance is not None else 0.0))
@@ -221,8 +221,8 @@ class Retargeter:
                     moved = problem.target_pos.copy()
                     moved[:, upper, :2] += plan.shift[:, None]
                     shifted = replace(problem, target_pos=moved, com_target=target,
-                                      com_cost=self.config.balance.com_cost, com_columns=self.com_columns)
-                    qpos, balanced = self.balancer(shifted, qpos, None, known)
+                                      com_cost=self.config.balance.com_cost, columns=self.carriers)
+                    qpos, balanced = self.balancers[iterations](shifted, qpos, None, known)
                     refinement = _combined(refinement, balanced)
                 seconds["balance"] = time.perf_counter() - clock
             clock = time.perf_counter()

@@ -46,8 +46,8 @@ class ClipProblem:
         com_target: ``(T, 2)`` the horizontal centre-of-mass path the refinement tracks (m, world;
             :mod:`beat2g1.retarget.balance`), or None.
         com_cost: that task's cost per m.
-        com_columns: ``(nv,)`` bool, the tangent coordinates that task moves (the others still move the CoM, but the
-            task does not move them for it), or None for all.
+        columns: ``(nv,)`` bool, the tangent coordinates the refinement moves (the others keep their values), or
+            None for all.
     """
 
     bodies: np.ndarray
@@ -65,7 +65,7 @@ class ClipProblem:
     fps: float
     com_target: np.ndarray | None = None
     com_cost: float = 0.0
-    com_columns: np.ndarray | None = None
+    columns: np.ndarray | None = None
 
     @property
     def num_frames(self) -> int:
@@ -80,4 +80,4 @@ class ClipProblem:
             posture_cost=self.posture_cost, posture_target=self.posture_target[cut], feet=self.feet,
             floor=self.floor[cut], velocity=self.velocity, fps=self.fps,
             com_target=None if self.com_target is None else self.com_target[cut], com_cost=self.com_cost,
-            com_columns=self.com_columns)
+            columns=self.columns)

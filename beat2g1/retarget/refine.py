@@ -155,7 +155,7 @@ class _Model:
     posture, damping, and the held rows' penalty ``rho_eq A^T A``) and gradient ``(T, nv)`` (tasks, posture,
     damping, accelerations), the held rows ``A d = b`` and the inequality rows
     ``G d <= s`` (padded per frame: ``(T, M, nv)``, ``(T, M)``, kinds ``(T, M)`` with -1 unused), the speed rows
-    (frame, joint, sign, slack), and the clearance rows they came from."""
+    (frame, tangent column, sign, slack), and the clearance rows they came from."""
 
     blocks: np.ndarray
     gradient: np.ndarray
@@ -166,6 +166,17 @@ class _Model:
     kind: np.ndarray
     speed: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     clearance: ClearanceRows | None
+
+    def restricted(self, columns: np.ndarray) -> _Model:
+        """The model in the tangent coordinates ``columns`` only (``(nv,)`` bool, the base's six among them), the
+        others held at zero: blocks, gradient and rows cut to those columns, speed rows of the others dropped."""
+        index = np.flatnonzero(columns)
+        new = np.cumsum(columns) - 1                       # a kept column's index in the restricted model
+        f, c, sign, slack = self.speed
+        keep = columns[c]
+        return _Model(self.blocks[:, index][:, :, index], self.gradient[:, index], self.A[..., index], self.b,
+                      self.G[..., index], self.s, self.kind, (f[keep], new[c[keep]], sign[keep], slack[keep]),
+                      self.clearance)
 
 
 class Refiner:
@@ -223,16 +234,20 @@ class Refiner:
                 clearance_rows, _ = (self.clearance.measure(poses) if bounds is None
                                      else self.clearance.measure(poses, *bounds))
             model = self._model(problem, current, clearance_rows)
+            solved, weights = ((model, self.weights) if problem.columns is None
+                               else (model.restricted(problem.columns), self.weights[problem.columns]))
             if merit is None:
                 merit, _, held = self._merit(problem, current, model, np.zeros_like(current[:, 1:]))
             damping, accepted = 0.0, False
             for _ in range(spec.retries + 1):
                 try:
-                    delta, residual, factorisations = self._solve(model, fixed, damping)
+                    delta, residual, factorisations = self._solve(solved, weights, fixed, damping)
                 except np.linalg.LinAlgError as error:
                     info["fallback"] = f"{type(error).__name__}: {error}"
                     return qpos, info
                 info["factorisations"] += factorisations
+                if problem.columns is not None:
+                    delta = _expanded(delta, problem.columns)
                 if not np.isfinite(delta).all():
                     info["fallback"] = "the step was not finite"
                     return qpos, info
@@ -337,8 +352,6 @@ class Refiner:
         if problem.com_target is not None:   # the planned CoM path: c(q) + J d towards it, cost com_cost per m
             com, jac = com_jacobians(robot, poses, axes)
             wj = problem.com_cost * jac[:, :2]                                          # (T, 2, nv)
-            if problem.com_columns is not None:
-                wj = wj * problem.com_columns
             blocks += np.matmul(np.swapaxes(wj, 1, 2), wj)
             error = problem.com_cost * (com[:, :2] - problem.com_target)
             gradient += np.matmul(np.swapaxes(wj, 1, 2), error[..., None])[..., 0]
@@ -391,22 +404,23 @@ class Refiner:
         parts = []
         for sign in (1.0, -1.0):
             tt, jj = np.nonzero(limit - sign * step < self.spec.watch)
-            parts.append((tt, jj, np.full(tt.size, sign), limit[jj] - sign * step[tt, jj]))
+            parts.append((tt, 6 + jj, np.full(tt.size, sign), limit[jj] - sign * step[tt, jj]))
         return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
 
-    def _solve(self, model: _Model, fixed: int, damping: float) -> tuple[np.ndarray, float, int]:
+    def _solve(self, model: _Model, weights: np.ndarray, fixed: int, damping: float
+               ) -> tuple[np.ndarray, float, int]:
         """The step: the method of multipliers for the held rows, one-sided penalties for the inequality rows whose
         slack is used up (module docstring); ``damping`` is added to every coordinate.  Rows the step itself would
         violate join the penalised set and the step is solved again (``joins`` times at most).  Returns the step,
         the largest held-row residual of its linear model and the factorisations it took."""
         spec = self.spec
         used = (model.kind >= 0) & (model.s < 0.0)
-        f, j, sign, slack = model.speed
+        f, c, sign, slack = model.speed
         hit = slack < 0.0
         for round_ in range(spec.joins + 1):
-            delta, worst = self._penalised(model, used, hit, fixed, damping)
+            delta, worst = self._penalised(model, weights, used, hit, fixed, damping)
             joining = (model.kind >= 0) & ~used & (np.matmul(model.G, delta[..., None])[..., 0] > model.s)
-            step = sign * (delta[f + 1, 6 + j] - delta[f, 6 + j]) if f.size else np.zeros(0)
+            step = sign * (delta[f + 1, c] - delta[f, c]) if f.size else np.zeros(0)
             hitting = ~hit & (step > slack)
             if fixed:
                 joining[:fixed] = False
@@ -415,24 +429,24 @@ class Refiner:
             used, hit = used | joining, hit | hitting
         raise AssertionError("unreachable")
 
-    def _penalised(self, model: _Model, used: np.ndarray, hit: np.ndarray, fixed: int, damping: float
-                   ) -> tuple[np.ndarray, float]:
+    def _penalised(self, model: _Model, weights: np.ndarray, used: np.ndarray, hit: np.ndarray, fixed: int,
+                   damping: float) -> tuple[np.ndarray, float]:
         """One factorisation and the multiplier iterations, with the inequality rows ``used`` and speed rows
         ``hit`` penalised."""
-        spec, nv = self.spec, self.nv
-        frames = len(model.gradient)
+        spec = self.spec
+        frames, nv = model.gradient.shape
         rho, rho_in = spec.equality_penalty, spec.inequality_penalty
         weight = np.where(model.kind == KINDS.index("clearance"), spec.clearance_penalty / rho_in, 1.0)
         G = (used * np.sqrt(weight))[..., None] * model.G
-        f, j, sign, slack = model.speed
+        f, c, sign, slack = model.speed
         system = BandedSystem(frames, nv)
         blocks = model.blocks + rho_in * np.matmul(np.swapaxes(G, 1, 2), G)
         if damping:
             blocks = blocks + damping * np.eye(nv)
         system.add_blocks(blocks)
-        system.add_second_differences(self.weights)
+        system.add_second_differences(weights)
         if hit.any():
-            system.add_first_differences(f[hit], 6 + j[hit], rho_in)
+            system.add_first_differences(f[hit], c[hit], rho_in)
         if fixed:
             system.fix(np.arange(fixed))
         factor = system.factor()
@@ -440,7 +454,7 @@ class Refiner:
         base = -model.gradient + rho_in * np.matmul(np.swapaxes(G, 1, 2), target)[..., 0]
         if hit.any():  # rho_in * a * s for rows a = sign (e_{t+1,j} - e_{t,j})
             flat = base.reshape(-1)
-            index = f[hit] * nv + 6 + j[hit]
+            index = f[hit] * nv + c[hit]
             np.add.at(flat, index + nv, rho_in * sign[hit] * slack[hit])
             np.add.at(flat, index, -rho_in * sign[hit] * slack[hit])
         lam = np.zeros(model.b.shape)
@@ -512,6 +526,13 @@ def _pad(frame: np.ndarray, rows: np.ndarray, bound: np.ndarray, frames: int, wi
     out_bound = np.zeros(out_rows.shape[:2])
     out_rows[frame, slot], out_bound[frame, slot] = rows, bound
     return out_rows, out_bound
+
+
+def _expanded(delta: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """A step ``(T, n)`` in the tangent coordinates ``columns`` as a full step ``(T, nv)``, zero elsewhere."""
+    out = np.zeros((len(delta), columns.size))
+    out[:, columns] = delta
+    return out
 
 
 def _frames_of(poses: BodyPoses, frames: np.ndarray) -> BodyPoses:

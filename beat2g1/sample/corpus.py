@@ -49,7 +49,7 @@ from beat2g1.sample.speech import SAMPLE_RATE, Voice, synthesize
 from beat2g1.sample.stance import STANCE_JOINTS, LegGeometry, plan_stance, sliding_offset, stance_motion
 from beat2g1.smplx import BodyModel, StandinConfig, joint_fk, load_body_model, rest_joints, write_standin_body_model
 
-SAMPLE_VERSION = 4
+SAMPLE_VERSION = 5
 LANGUAGE_DIR = "beat_english_v2.0.0"
 BODY_MODEL_FILE = "standin_body_model.npz"
 
@@ -68,7 +68,7 @@ EXTRA_NAMES = ("gwen", "hugo", "ines", "jonas", "kira", "lars", "mina", "nils", 
 #: The val take of an extra speaker, by ``speaker id % 7``: one take of each emotion but neutral's.
 _EXTRA_VAL_TAKES = (65, 73, 81, 87, 95, 103, 111)
 #: Takes whose motion is deliberately bad: (kind, the quality filter that must drop its clips, or None where the
-#: default retargeter must make the motion feasible, why).  The two physical defects replace clean test-split takes
+#: default retargeter must make the motion feasible, why).  The defects of takes 1 replace clean test-split takes
 #: (the train and val splits keep their takes).
 MOTION_DEFECTS = {
     "3_cleo_0_73_73": ("arms_through_torso", "self_collision", "the forearms fold into the chest"),
@@ -86,6 +86,10 @@ MOTION_DEFECTS = {
     "2_bram_0_1_1": ("sustained_lean", "balance",
                      "the speaker leans forward from the ankles for the whole take, feet planted, joints smooth: "
                      "the centre of mass stays ahead of the toes"),
+    "5_eun_0_1_1": ("one_leg_stance", "balance",
+                    "the speaker holds one foot 15-20 cm up for the whole take, as if on a step the capture does not "
+                    "see, the pelvis between both feet: on its one planted foot the robot's centre of mass would "
+                    "have to move half a stance width beside it, beyond what its legs carry"),
     "6_farid_0_1_1": ("fast_wrists", None,
                       "every stroke ends in a 0.4 s hand flap at 3.5 Hz, 1.3 rad (28.6 rad/s): too fast for the "
                       "wrist motors, yet smooth, in range and below 6 Hz; the default retargeter holds every joint to "
@@ -94,7 +98,7 @@ MOTION_DEFECTS = {
                       "the flaps on to the torque filter)"),
 }
 #: Defects of motion that is kinematically clean: their clips are dropped by their expected filter *alone*.
-PHYSICAL_DEFECTS = frozenset({"sustained_lean"})
+PHYSICAL_DEFECTS = frozenset({"sustained_lean", "one_leg_stance"})
 #: Clean takes recorded with the floor away from y = 0 (m, Y-up, the whole take shifted), like PHUMA's floor
 #: at y = 1.35 - pelvis height: per-clip grounding must remove it.
 FLOOR_OFFSETS = {"3_cleo_0_1_1": 0.30, "6_farid_0_2_2": -0.20}
@@ -139,7 +143,9 @@ MOTION_RECORD = (
     "ankle ground positions (Z-up after FK: (x, -z)), floor at y = 0 before floor_offset_m. steps: foot, lift "
     "and land times, peak ankle lift (height), start/end ground positions, foot headings, peak toe-up pitch, "
     "length_m. dip: deepest from time to time + hold, depth, down/up durations, forward pelvis pitch. lean (the "
-    "sustained_lean take only): start and rise time of the minimum-jerk ramp and the forward pelvis offset. glitch: "
+    "sustained_lean take only): start and rise time of the minimum-jerk ramp and the forward pelvis offset. "
+    "raised_foot (the one_leg_stance take only): the foot, start and rise time of its minimum-jerk ramp and the "
+    "ankle's height above its planted spot. glitch: "
     "frame index and depth_m of the one-frame drop of the whole body. noise: MocapNoise settings and the "
     "measured joint-position jitter RMS over body joints 0-21 (joint_rms_m). pelvis_path_clean_m: horizontal "
     "pelvis path without jitter. knee_flexion_standing_deg: planned flexion of the straighter standing knee.")
@@ -153,8 +159,8 @@ BROKEN_FILES = {
 
 @dataclass(frozen=True)
 class SampleConfig:
-    """Generator settings (version 4).  ``mocap_artefacts = False`` writes the same takes without the jitter
-    and the glitch frame (for measuring them); everything else is identical."""
+    """Generator settings (version 5: the one_leg_stance defect).  ``mocap_artefacts = False`` writes the same
+    takes without the jitter and the glitch frame (for measuring them); everything else is identical."""
 
     version: int = SAMPLE_VERSION
     seed: int = 20261212
@@ -224,7 +230,7 @@ def _take_motion(poses: np.ndarray, betas: np.ndarray, take_id: str, duration: f
     legs = LegGeometry.from_rest(rest, _floor_y(model, betas))
     stance_rng, noise_rng = (np.random.default_rng([*seeds, k]) for k in (1, 2))
     plan = plan_stance(stance_rng, duration, style.facing, legs, moving=style.defect != "feet_sliding",
-                       lean=style.defect == "sustained_lean")
+                       lean=style.defect == "sustained_lean", raised=style.defect == "one_leg_stance")
     lower = stance_motion(plan, legs, frames, FPS)
     rotvec = poses.reshape(frames, 55, 3).astype(np.float64)
     rotvec[:, list(STANCE_JOINTS)] = lower.rotvecs
@@ -239,6 +245,7 @@ def _take_motion(poses: np.ndarray, betas: np.ndarray, take_id: str, duration: f
     record = {"steps": [{**asdict(s), "length_m": s.length} for s in plan.steps],
               "dip": asdict(plan.dip) if plan.dip else None,
               **({"lean": asdict(plan.lean)} if plan.lean else {}),
+              **({"raised_foot": asdict(plan.raised)} if plan.raised else {}),
               "knee_flexion_standing_deg": float(np.degrees(plan.knee_flexion)),
               "pelvis_path_clean_m": float(np.linalg.norm(np.diff(lower.trans[:, [0, 2]], axis=0), axis=1).sum())}
     if config.mocap_artefacts:

@@ -31,7 +31,7 @@ from beat2g1.smplx import JOINT_NAMES
 FPS = 30
 J = {name: JOINT_NAMES.index(name) for name in JOINT_NAMES[:25]}
 DEFECTS = ("arms_through_torso", "beyond_reach", "jitter", "feet_sliding", "length_mismatch", "sustained_lean",
-           "fast_wrists")
+           "fast_wrists", "one_leg_stance")
 #: The ``fast_wrists`` defect: on every stroke the hand flaps (wrist about z) at this frequency (Hz) and amplitude
 #: (rad) for :data:`FLAP_CYCLES` cycles, peak speed ``2 pi f A`` = 28.6 rad/s, past the G1 wrist pitch/yaw motors'
 #: 22 rad/s but below 6 Hz (the high-frequency filter's band) and at most 0.94 rad per frame.

@@ -18,6 +18,10 @@ on every frame at once (:func:`stance_motion`, vectorised):
 * **lean** (the ``sustained_lean`` defect only, :class:`Lean`): the pelvis target moves ``forward`` m along
   the body's forward axis by a minimum-jerk ramp and stays there; the legs' IK follows with the feet planted
   and flat, so the whole body tilts forward from the ankles and its centre of mass passes the toes;
+* **raised foot** (the ``one_leg_stance`` defect only, :class:`RaisedFoot`): one ankle rises ``height`` m above
+  its planted spot by a minimum-jerk ramp and stays up to the end of the take, while the weight shifts keep the
+  pelvis between the two feet, as if the raised foot rested on a prop the capture does not see (a step, a
+  chair's rung): the body stands on one foot with its centre of mass half a stance width beside it;
 * **pelvis orientation**: ``R_p = R_y(psi) R_z(gamma) R_x(theta)``: heading ``psi`` = mean of the feet's
   headings; roll ``gamma`` lowers the hip of the leg that has farther to reach, taking up 75 % of the two
   legs' difference (so both knees stay near straight when the weight is on one foot, the loaded one a
@@ -175,6 +179,21 @@ class Lean:
 
 
 @dataclass(frozen=True)
+class RaisedFoot:
+    """The ``one_leg_stance`` defect: foot ``foot``'s ankle rises ``height`` m over ``rise`` s from ``start`` s
+    (minimum-jerk) and stays up to the end of the take, the pelvis still between both feet."""
+
+    foot: str
+    start: float
+    rise: float
+    height: float
+
+    def profile(self, t: np.ndarray) -> np.ndarray:
+        """0 -> 1 share of the raise at times ``t`` (s)."""
+        return _quintic((t - self.start) / self.rise)
+
+
+@dataclass(frozen=True)
 class Shift:
     """A weight shift: the left foot's share of the weight moves to ``left_share`` from ``start`` s over
     ``duration`` s (minimum-jerk)."""
@@ -199,6 +218,7 @@ class StancePlan:
     sway: tuple[tuple[float, float, float], ...]           # (lateral m, forward m, frequency Hz) per component
     sway_phases: tuple[tuple[float, float], ...]
     lean: Lean | None = None                               # the ``sustained_lean`` defect only
+    raised: RaisedFoot | None = None                       # the ``one_leg_stance`` defect only
 
 
 def _body_axes(heading: float) -> tuple[np.ndarray, np.ndarray]:
@@ -253,14 +273,16 @@ def _plan_steps(rng, count: int, duration: float, blocked: list[tuple[float, flo
 
 
 def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: LegGeometry,
-                moving: bool = True, lean: bool = False) -> StancePlan:
+                moving: bool = True, lean: bool = False, raised: bool = False) -> StancePlan:
     """Draw a take's stance: feet about hip width apart, turned out 3-8 degrees; with ``moving``, steps, one dip
     of 8-12 cm, idle weight shifts and postural sway; without, a still stance (the ``feet_sliding`` defect holds
     the legs still relative to the pelvis).  Moving takes step 2-3 times (2 under 40 s), so both feet step and
     every take has a hover (:func:`_plan_steps`).  With ``lean`` (the
     ``sustained_lean`` defect) a :class:`Lean` of 30-34 cm reached within the first 1.2-1.6 s and no steps: on
     one foot with the centre of pressure at the toe edge the ankle needs about its motor's full 50 N·m (0.99 of
-    it, measured with this take's steps), and the lean must be the balance filter's alone."""
+    it, measured with this take's steps), and the lean must be the balance filter's alone.  With ``raised`` (the
+    ``one_leg_stance`` defect) a :class:`RaisedFoot` of 15-20 cm reached within the first 0.8-1.0 s, no steps
+    and no dip."""
     lateral, _ = _body_axes(facing)
     half = float(np.abs(legs.hip_offsets[:, 0]).mean()) + float(rng.uniform(0.0, 0.03))
     turnout = float(rng.uniform(0.05, 0.14))
@@ -275,8 +297,10 @@ def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: 
     dip_time = float(rng.uniform(0.25, 0.7) * duration)
     dip = Dip(time=dip_time, depth=float(rng.uniform(0.08, 0.12)), down=float(rng.uniform(0.5, 0.7)),
               hold=float(rng.uniform(0.1, 0.25)), up=float(rng.uniform(0.6, 0.8)), pitch=float(rng.uniform(0.05, 0.1)))
-    count = 0 if lean else min(int(rng.integers(2, 4)), 2 if duration < 40.0 else 3)
+    count = 0 if lean or raised else min(int(rng.integers(2, 4)), 2 if duration < 40.0 else 3)
     steps = _plan_steps(rng, count, duration, [dip.window()], feet, headings)
+    lifted = RaisedFoot(foot=SIDES[int(rng.integers(2))], start=0.1, rise=float(rng.uniform(0.7, 0.9)),
+                        height=float(rng.uniform(0.15, 0.20))) if raised else None
     # Weight: onto the stance foot before each step, back over the new support after it.
     shifts = []
     for step in steps:
@@ -299,9 +323,10 @@ def plan_stance(rng: np.random.Generator, duration: float, facing: float, legs: 
     initial_share = float(rng.uniform(0.4, 0.6))
     leaning = Lean(start=0.1, rise=float(rng.uniform(1.1, 1.5)), forward=float(rng.uniform(0.30, 0.34))) if lean \
         else None
-    return StancePlan(feet=feet, headings=headings, steps=steps, dip=dip, initial_share=initial_share,
-                      shifts=tuple(sorted(shifts, key=lambda s: s.start)), knee_flexion=flexion, knee_wander=wander,
-                      sway=sway, sway_phases=phases, lean=leaning)
+    return StancePlan(feet=feet, headings=headings, steps=steps, dip=None if raised else dip,
+                      initial_share=initial_share, shifts=tuple(sorted(shifts, key=lambda s: s.start)),
+                      knee_flexion=flexion, knee_wander=wander, sway=sway, sway_phases=phases, lean=leaning,
+                      raised=lifted)
 
 
 @dataclass(frozen=True)
@@ -336,6 +361,8 @@ def _feet_tracks(plan: StancePlan, legs: LegGeometry, t: np.ndarray):
         heading[:, k] += (step.heading_end - step.heading_start) * _quintic(s)
         lift[:, k] += step.height * _bump(s)
         pitch[:, k] += step.pitch * _bump(s)
+    if plan.raised is not None:
+        lift[:, SIDES.index(plan.raised.foot)] += plan.raised.height * plan.raised.profile(t)
     ankles = np.stack([ground[..., 0], legs.ankle_height + lift, ground[..., 1]], axis=-1)
     return ankles, heading, pitch
 

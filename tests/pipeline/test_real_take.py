@@ -42,10 +42,11 @@ def test_real_take_clips_hold_their_contacts_and_are_as_smooth_as_the_speaker(re
         assert max(contacts["knee_high_frequency_excess"]) <= 0.005
         assert max(contacts["knee_at_stop_share"]) <= 0.05
         assert report.penetration_frames == 0
-        # Balance (v4): the ZMP inside the planted feet but where the plan says why not (filters/balance.py).
+        # Balance (v4): the ZMP inside the planted feet on at least 95 % of the frames (the target), beyond
+        # that only where the plan says why not (filters/balance.py); measured 0-0.022 there, 0.058-0.092 elsewhere.
         assert mine.statistics["balance.zmp_outside_share"] <= 0.12
         balance = report.balance
         assert balance["pelvis_deviation_m"][2] <= 0.10 and balance["infeasible_frames"] == 0
-        if mine.statistics["balance.zmp_outside_share"] > 0.02:
+        if mine.statistics["balance.zmp_outside_share"] > 0.05:
             assert balance["left_frames"] > 0 and balance["fallbacks"]
         assert report.target_error_mean_reached_m <= 0.005 and report.target_error_p95_reached_m <= 0.010

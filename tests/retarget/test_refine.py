@@ -143,3 +143,22 @@ def test_integrate_inverts_the_tangent_difference(robot):
     moved = integrate(qpos[:-1], delta)
     both = np.stack([qpos[:-1], moved], axis=1).reshape(-1, 36)
     np.testing.assert_allclose(tangent_difference(both)[::2], delta, atol=1e-12)
+
+
+def test_a_refinement_of_some_coordinates_solves_the_cut_system_and_leaves_the_rest(retargeter, kick, monkeypatch):
+    """The balance refinement's unknowns are the base, legs and waist (``ClipProblem.columns``): its step equals the
+    full system's with the other coordinates pinned by a stiff spring, and those keep their values exactly."""
+    recorder = Recorder(retargeter, monkeypatch)
+    retargeter(kick)
+    problem, (qpos, _) = recorder.seen["problem"], recorder.seen["refined"]
+    refiner, columns = retargeter.refiner, retargeter.carriers
+    assert 0 < columns.sum() < columns.size and columns[:6].all()
+    model = refiner._model(problem, qpos, None)
+    cut, _, _ = refiner._solve(model.restricted(columns), refiner.weights[columns], 0, 1.0)
+    pinned = dataclasses.replace(model, blocks=model.blocks + np.diag(np.where(columns, 0.0, 1e10)))
+    full, _, _ = refiner._solve(pinned, refiner.weights, 0, 1.0)
+    assert np.abs(full[:, ~columns]).max() < 1e-7
+    assert np.abs(full[:, columns] - cut).max() < 1e-6 * max(np.abs(cut).max(), 1e-3)
+    moved, _ = refiner(dataclasses.replace(problem, columns=columns), qpos)
+    assert np.array_equal(moved[:, 7:][:, ~columns[6:]], qpos[:, 7:][:, ~columns[6:]])
+    assert not np.array_equal(moved[:, :7], qpos[:, :7])

@@ -105,7 +105,7 @@ def measured(sample, loaded):
         positions = joint_fk(rest, take.motion.poses, take.motion.trans, z_up=True).positions
         result[take_id] = Measured(take, positions, meta[take_id], float(rest[J["left_ankle"], 1]
                                                                           - vertices[:, 1].min()))
-    assert len(result) == 11
+    assert len(result) == 10
     return result
 
 
@@ -351,7 +351,7 @@ def test_defects_are_present(sample, loaded):
         spectrum = np.abs(np.fft.rfft(elbow - elbow.mean(0), axis=0)) ** 2
         return spectrum[np.fft.rfftfreq(elbow.shape[0], 1 / 30) > 8].sum() / spectrum.sum()
 
-    assert high_frequency_share(by_kind["jitter"]) > 50 * high_frequency_share(loaded["5_eun_0_1_1"])
+    assert high_frequency_share(by_kind["jitter"]) > 50 * high_frequency_share(loaded["5_eun_0_95_95"])
     slide = joints(sample, by_kind["feet_sliding"])
     feet = slide.positions[:, [J["left_ankle"], J["right_ankle"]], :2]
     assert (np.linalg.norm(np.diff(feet, axis=0), axis=-1) * 30).max() > 0.3
@@ -392,14 +392,31 @@ def test_physical_defects_are_kinematically_clean(sample, loaded, measured):
     assert len(bursts) >= 20 and all(b - a <= 3 for a, b in bursts)    # short bursts, many strokes
 
 
+def test_one_leg_stance_holds_a_foot_up_with_the_pelvis_between_the_feet(sample, loaded):
+    """After its 0.8-1 s raise one ankle stays 15-20 cm above its planted spot (clean takes' steps: a 0.45-0.65 s
+    swing) while the other foot is planted throughout, and the pelvis stays far from the planted ankle sideways
+    (over 6 cm: between the feet, as on two), so the body stands on one foot beside its centre of mass."""
+    take = next(t for t, (kind, _, _) in MOTION_DEFECTS.items() if kind == "one_leg_stance")
+    p = joints(sample, loaded[take]).positions
+    height = p[:, ANKLES, 2] - p[:1, ANKLES, 2]
+    raised = int(np.argmax(height[-1]))
+    assert 0.15 <= height[FPS:, raised].min() and height[:, raised].max() <= 0.205
+    planted = [ANKLES[1 - raised], TOES[1 - raised]]
+    assert np.ptp(p[:, planted, :2], axis=0).max() < 0.01
+    beside = np.linalg.norm(p[FPS:, J["pelvis"], :2] - p[FPS:, ANKLES[1 - raised], :2], axis=1)
+    assert beside.min() > 0.06
+
+
 def test_traits_and_expectations_are_recorded(sample, measured):
     out, _, _ = sample
     meta = json.loads((out / "beat2g1_sample.json").read_text())
-    assert meta["sample_version"] == SAMPLE_VERSION == 4
+    assert meta["sample_version"] == SAMPLE_VERSION == 5
     defects = {t["id"]: t for t in meta["takes"] if "defect" in t}
     assert {t["defect"]["kind"] for t in defects.values() if t["defect"]["only_that_filter"]} == PHYSICAL_DEFECTS
     lean = next(t["motion"]["lean"] for t in defects.values() if t["defect"]["kind"] == "sustained_lean")
     assert 0.30 <= lean["forward"] <= 0.34 and lean["start"] + lean["rise"] <= 1.6
+    raised = next(t["motion"]["raised_foot"] for t in defects.values() if t["defect"]["kind"] == "one_leg_stance")
+    assert 0.15 <= raised["height"] <= 0.20 and raised["start"] + raised["rise"] <= 1.0
     expectations = meta["trait_expectations"]
     assert {"knees", "steps", "hover_steps", "hands_by_thighs", "pelvis_travel", "dip", "noise", "glitch",
             "floor_offset", "all"} <= set(expectations)
