@@ -11,13 +11,16 @@
   read from a timing record), with the interval method it states.
 
 Every aggregation returns a :class:`Measured`; the metric's declaration (label, unit, ...) turns it into the
-result file's metric object.
+result file's metric object.  The per-clip aggregations' numbers (value, interval, ``n``) follow from the per-clip
+columns and the :class:`ClusterBootstrap` alone (:meth:`WeightedMean.estimate`, :meth:`Gap.estimate`), so a result
+file's aggregates can be recomputed from its per-clip file (:mod:`benchmark.scoring.recheck`).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
@@ -32,6 +35,44 @@ if TYPE_CHECKING:
 
 #: What an interval computed by :func:`benchmark.scoring.cluster_bootstrap` is called in the declarations.
 CLUSTER_BOOTSTRAP = "cluster bootstrap over takes"
+_BOOTSTRAP_METHOD = re.compile(re.escape(CLUSTER_BOOTSTRAP) + r" \((?P<takes>\d+) takes\), (?P<resamples>\d+) "
+                               r"resamples, seed (?P<seed>\d+), percentile (?P<percent>\d+)%")
+
+
+@dataclass(frozen=True)
+class ClusterBootstrap:
+    """The cluster bootstrap of a run: ``takes`` ``(N,)`` take id per clip (the clusters), ``resamples`` draws with
+    seed ``seed``, percentile interval at ``level`` (0-1).  :attr:`method` is the text a result file records as the
+    interval method; :meth:`from_method` reads it back."""
+
+    takes: np.ndarray
+    resamples: int
+    seed: int
+    level: float
+
+    @property
+    def method(self) -> str:
+        """``cluster bootstrap over takes (T takes), R resamples, seed S, percentile P%``."""
+        return (f"{CLUSTER_BOOTSTRAP} ({len(np.unique(self.takes))} takes), {self.resamples} resamples, "
+                f"seed {self.seed}, percentile {int(round(self.level * 100))}%")
+
+    @classmethod
+    def from_method(cls, method: str, takes: np.ndarray) -> ClusterBootstrap:
+        """The bootstrap a recorded ``method`` text (:attr:`method`) names, over ``takes``.
+
+        Raises:
+            ValueError: ``method`` is not such a text (the message quotes it).
+        """
+        match = _BOOTSTRAP_METHOD.fullmatch(method)
+        if match is None:
+            raise ValueError(f"interval method {method!r} is not of the form {CLUSTER_BOOTSTRAP!r} (T takes), "
+                             "R resamples, seed S, percentile P%")
+        return cls(np.asarray(takes), int(match["resamples"]), int(match["seed"]), int(match["percent"]) / 100.0)
+
+    def interval(self, sums: Mapping[str, np.ndarray],
+                 statistic: Callable[[Mapping[str, np.ndarray]], np.ndarray]) -> tuple[float, float] | None:
+        """Cluster-bootstrap interval of ``statistic`` over per-clip additive ``sums`` (see ``intervals``)."""
+        return cluster_bootstrap(self.takes, sums, statistic, self.resamples, self.seed, self.level)
 
 
 @dataclass(frozen=True)
@@ -77,17 +118,20 @@ class ScoringRun:
         return self.submission.info.samples_per_input
 
     @property
+    def cluster_bootstrap(self) -> ClusterBootstrap:
+        """The cluster bootstrap of this run's per-clip metrics (over its takes, with the config's constants)."""
+        c = self.config
+        return ClusterBootstrap(self.takes, c.bootstrap_resamples, c.seed, c.level)
+
+    @property
     def bootstrap_method(self) -> str:
         """The interval method text of every cluster-bootstrap interval of this run."""
-        c = self.config
-        return (f"{CLUSTER_BOOTSTRAP} ({len(np.unique(self.takes))} takes), {c.bootstrap_resamples} resamples, "
-                f"seed {c.seed}, percentile {int(c.level * 100)}%")
+        return self.cluster_bootstrap.method
 
     def bootstrap(self, sums: Mapping[str, np.ndarray],
                   statistic: Callable[[Mapping[str, np.ndarray]], np.ndarray]) -> tuple[float, float] | None:
         """Cluster-bootstrap interval of ``statistic`` over per-clip additive ``sums`` (see ``intervals``)."""
-        c = self.config
-        return cluster_bootstrap(self.takes, sums, statistic, c.bootstrap_resamples, c.seed, c.level)
+        return self.cluster_bootstrap.interval(sums, statistic)
 
     def note(self, template: str | None) -> str | None:
         """``template`` with ``{mm_samples}`` and ``{samples_per_input}`` filled in."""
@@ -127,8 +171,12 @@ class Aggregation(Protocol):
 FRAMES = "frames"
 
 
-def _weights(run: ScoringRun, name: str | None, valid: np.ndarray) -> np.ndarray:
-    weight = np.ones(valid.size) if name is None else run.columns[name]
+#: Per-clip columns ``name -> (N,)`` float64, as :attr:`ScoringRun.columns` holds them.
+Columns = Mapping[str, np.ndarray]
+
+
+def _weights(columns: Columns, name: str | None, valid: np.ndarray) -> np.ndarray:
+    weight = np.ones(valid.size) if name is None else columns[name]
     return np.where(valid, weight, 0.0)
 
 
@@ -171,30 +219,33 @@ class WeightedMean:
     def weight_columns(self) -> tuple[str, ...]:
         return () if self.weight is None else (self.weight,)
 
-    def _valid(self, run: ScoringRun) -> np.ndarray:
-        valid = np.isfinite(run.columns[self.value])
-        return valid if self.reference is None else valid & np.isfinite(run.columns[self.reference])
+    def _valid(self, columns: Columns) -> np.ndarray:
+        valid = np.isfinite(columns[self.value])
+        return valid if self.reference is None else valid & np.isfinite(columns[self.reference])
 
-    def statistics(self, run: ScoringRun) -> tuple[float | None, float | None]:
+    def statistics(self, columns: Columns) -> tuple[float | None, float | None]:
         """The prediction's and the reference's weighted means on the same clips (None without a weight)."""
-        valid = self._valid(run)
-        weight = _weights(run, self.weight, valid)
+        valid = self._valid(columns)
+        weight = _weights(columns, self.weight, valid)
         den = float(weight.sum())
-        pred = float((np.where(valid, run.columns[self.value], 0.0) * weight).sum())
-        ref = float((np.where(valid, run.columns[self.reference], 0.0) * weight).sum()) if self.reference else 0.0
+        pred = float((np.where(valid, columns[self.value], 0.0) * weight).sum())
+        ref = float((np.where(valid, columns[self.reference], 0.0) * weight).sum()) if self.reference else 0.0
         return _ratio_or_none(pred, den), (_ratio_or_none(ref, den) if self.reference else None)
 
-    def score(self, run: ScoringRun) -> Measured:
-        values = run.columns[self.value]
-        valid = self._valid(run)
-        weight = _weights(run, self.weight, valid)
-        sums = {"num": np.where(valid, values, 0.0) * weight, "den": weight}
+    def estimate(self, columns: Columns, bootstrap: ClusterBootstrap) -> Measured:
+        """Value, interval, its method and ``n`` from the per-clip ``columns`` alone (no parameters, no note)."""
+        valid = self._valid(columns)
+        weight = _weights(columns, self.weight, valid)
+        sums = {"num": np.where(valid, columns[self.value], 0.0) * weight, "den": weight}
         value = _ratio_or_none(float(sums["num"].sum()), float(sums["den"].sum()))
         n = int(np.count_nonzero(weight)) if self.counts == "clips" else int(weight.sum())
         if value is None:
-            return Measured(None, n=n, parameters=self.parameters(run), note=run.note(self.empty_note))
-        interval = run.bootstrap(sums, lambda s: s["num"] / s["den"])
-        return Measured(value, interval, run.bootstrap_method, n, self.parameters(run))
+            return Measured(None, n=n)
+        return Measured(value, bootstrap.interval(sums, lambda s: s["num"] / s["den"]), bootstrap.method, n)
+
+    def score(self, run: ScoringRun) -> Measured:
+        measured = replace(self.estimate(run.columns, run.cluster_bootstrap), parameters=self.parameters(run))
+        return measured if measured.value is not None else replace(measured, note=run.note(self.empty_note))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -223,27 +274,33 @@ class Gap:
     def weight_columns(self) -> tuple[str, ...]:
         return (self.weight,)
 
-    def _sums(self, run: ScoringRun) -> dict[str, np.ndarray]:
-        pred, ref = run.columns[self.prediction], run.columns[self.reference]
+    def _sums(self, columns: Columns) -> dict[str, np.ndarray]:
+        pred, ref = columns[self.prediction], columns[self.reference]
         valid = np.isfinite(pred) & np.isfinite(ref)
-        weight = _weights(run, self.weight, valid)
+        weight = _weights(columns, self.weight, valid)
         return {"pred": np.where(valid, pred, 0.0) * weight, "ref": np.where(valid, ref, 0.0) * weight,
                 "den": weight}
 
-    def statistics(self, run: ScoringRun) -> tuple[float | None, float | None]:
+    def statistics(self, columns: Columns) -> tuple[float | None, float | None]:
         """The prediction's and the reference's weighted means (None without a weight)."""
-        sums = self._sums(run)
+        sums = self._sums(columns)
         den = float(sums["den"].sum())
         return _ratio_or_none(float(sums["pred"].sum()), den), _ratio_or_none(float(sums["ref"].sum()), den)
 
-    def score(self, run: ScoringRun) -> Measured:
-        sums = self._sums(run)
-        p, r = self.statistics(run)
+    def estimate(self, columns: Columns, bootstrap: ClusterBootstrap) -> Measured:
+        """Value, interval, its method and ``n`` from the per-clip ``columns`` alone (no parameters, no note)."""
+        sums = self._sums(columns)
+        p, r = self.statistics(columns)
         n = int(np.count_nonzero(sums["den"]))
         if p is None or r is None:
-            return Measured(None, n=n, parameters=self.parameters(run), note=run.note(self.empty_note))
-        interval = run.bootstrap(sums, lambda s: np.abs(s["pred"] / s["den"] - s["ref"] / s["den"]))
-        return Measured(abs(p - r), interval, run.bootstrap_method, n, self.parameters(run), note=self.note(run))
+            return Measured(None, n=n)
+        interval = bootstrap.interval(sums, lambda s: np.abs(s["pred"] / s["den"] - s["ref"] / s["den"]))
+        return Measured(abs(p - r), interval, bootstrap.method, n)
+
+    def score(self, run: ScoringRun) -> Measured:
+        measured = replace(self.estimate(run.columns, run.cluster_bootstrap), parameters=self.parameters(run))
+        note = self.note(run) if measured.value is not None else run.note(self.empty_note)
+        return replace(measured, note=note)
 
 
 def recorded_statistic(aggregate: Aggregation) -> str | None:

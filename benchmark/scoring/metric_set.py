@@ -193,15 +193,21 @@ def _dynamics_parameters(value: str):
 
 # --- efficiency ---------------------------------------------------------------------------------------------
 
+#: What a measured efficiency figure records of the ``beat2g1 timed-run`` record it was read from (its parameters);
+#: a figure without them is the submission's own, ``self-reported`` (:mod:`benchmark.scoring.recheck`).
+TIMED_RUN_FIELDS = ("command", "config", "output_frames")
+
+
 def _efficiency(measured_field: str, runtime_field: str, scale: float):
     """Efficiency from a ``beat2g1 timed-run`` record's ``measured_field`` (one run), else the submission's
     self-reported ``runtime.<runtime_field>``; both multiplied by ``scale`` (MiB -> MB for RAM)."""
+    empty = {"command": [], "config": {}, "output_frames": None}
 
     def score(run: ScoringRun) -> Measured:
         measured, submission = run.efficiency, run.submission
         if measured is not None and measured.get(measured_field) is not None:
-            parameters = {"command": list(measured.get("command", [])), "config": measured.get("config", {}),
-                          "output_frames": measured.get("output_frames")}
+            parameters = {name: measured.get(name, empty[name]) for name in TIMED_RUN_FIELDS}
+            parameters["command"] = list(parameters["command"])
             return Measured(float(measured[measured_field]) * scale, None, None, 1, parameters, "measured",
                             "beat2g1 timed-run, one run")
         runtime = submission.info.runtime

@@ -29,7 +29,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -155,6 +155,11 @@ def submission_sha256(submission: Submission) -> str:
     return hashlib.sha256("".join(lines).encode()).hexdigest()
 
 
+def clip_ids_sha256(clip_ids: Sequence[str]) -> str:
+    """sha256 (hex) of a split's clip ids, sorted, joined by newlines: names the exact clip list a result scored."""
+    return hashlib.sha256("\n".join(clip_ids).encode()).hexdigest()
+
+
 def entry_slug(method: str) -> str:
     """A leaderboard entry id from a method name: lower-case letters, digits and single hyphens."""
     slug = re.sub(r"[^a-z0-9]+", "-", method.lower()).strip("-")[:48].strip("-")
@@ -237,7 +242,7 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
                      robot, submission, efficiency)
     metrics = {m.key: m.entry(m.aggregate.score(run), config.version) for m in declared}
     sided = [m.aggregate for m in declared if recorded_statistic(m.aggregate) is not None]
-    means = [aggregate.statistics(run) for aggregate in sided]
+    means = [aggregate.statistics(run.columns) for aggregate in sided]
     statistics = {side: {recorded_statistic(a): mean[k] for a, mean in zip(sided, means, strict=True)}
                   for k, side in enumerate(("prediction", "reference"))}
     record = _record(submission, reference, encoder, config, entry_id, kind, clip_ids, run.clips, retargeter,
@@ -307,7 +312,7 @@ def _record(submission: Submission, reference: ReferenceData, encoder: Any, conf
         "benchmark_version": config.version,
         "entry": entry,
         "dataset": {"manifest_sha256": reference.dataset.manifest_sha256, "split": config.split,
-                    "clip_ids_sha256": hashlib.sha256("\n".join(split_ids).encode()).hexdigest(),
+                    "clip_ids_sha256": clip_ids_sha256(split_ids),
                     "clips_in_split": len(split_ids), "frames_in_split": int(frames_in_split)},
         "encoder": encoder.record(),
         "coverage": {"clips_scored": len(clip_ids), "clips_in_split": len(split_ids),
