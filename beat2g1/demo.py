@@ -14,7 +14,8 @@
    (``export/<format>/``), replay the first mjlab file in MuJoCo and render it with its speech
    (``export/replay/<clip>.mp4``).
 5. The benchmark (:func:`run_benchmark_demo`): train the FGD encoder on the training split
-   (``dataset/fgd_encoder.safetensors``), write the reference rows (ground truth and the simple baselines,
+   (``dataset/fgd_encoder.safetensors``, named official in the dataset's ``manifest.json``: the demo's dataset is
+   its release), write the reference rows (ground truth and the simple baselines,
    ``submissions/``), train a small SGDiT for a few minutes, predict the val split with 20 samples per input
    under the efficiency harness (once as sampled, once low-passed: a step the paper does not have), score
    everything (``results/``, one table, each row with preview videos beside the reference), render two val clips
@@ -221,7 +222,7 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
                        progress: bool = True) -> BenchmarkDemoResult:
     """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``."""
     import leaderboard
-    from benchmark.fgd import ENCODER_FILE, EncoderConfig, TrainingRecipe, train_encoder
+    from benchmark.fgd import ENCODER_FILE, EncoderConfig, TrainingRecipe, name_official_encoder, train_encoder
     from benchmark.scoring import ScoreConfig, prepare_reference, read_result
     from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 
@@ -230,6 +231,7 @@ def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLi
     recipe = TrainingRecipe() if config.fgd_epochs is None else TrainingRecipe(epochs=config.fgd_epochs)
     architecture = EncoderConfig() if config.fgd_channels is None else EncoderConfig(channels=config.fgd_channels)
     encoder = train_encoder(dataset, encoder_path, architecture, recipe, progress=progress)
+    name_official_encoder(dataset, encoder.sha256)  # the demo's dataset is its release: scored from here on
     reference = prepare_reference(dataset, ScoreConfig())
     records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
                                              config.previews, reference, config.preview)

@@ -36,7 +36,8 @@ _EXPORTS = {
                               "load_encoder", "pooling_groups", "train_encoder", "training_windows"),
     "benchmark.fgd.features": ("NODE_CHANNELS", "node_features", "num_windows", "windows"),
     "benchmark.fgd.model": ("SkeletonAutoencoder", "SkeletonConv", "neighbourhood_mask", "tree_distances"),
-    "benchmark.fgd.official": ("OFFICIAL_ENCODER_KEY", "encoder_warning", "official_encoder_sha256"),
+    "benchmark.fgd.official": ("OFFICIAL_ENCODER_KEY", "encoder_warning", "name_official_encoder",
+                               "official_encoder_sha256"),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 __all__ = sorted([*_MODULE_OF, "ENCODER_FILE"])

@@ -8,8 +8,10 @@ dataset release names the file it publishes as official in ``manifest.json``::
 
     "fgd_encoder": {"sha256": "<64 hex digits>"}
 
-:func:`official_encoder_sha256` reads that entry; :func:`encoder_warning` is what ``beat2g1 score`` prints when
-the encoder it scores with is not that file.
+:func:`official_encoder_sha256` reads that entry, :func:`name_official_encoder` writes it (the release's last step:
+the entry is part of ``manifest.json``, so it changes the manifest's sha256, the dataset's identity in every result
+scored on it afterwards); :func:`encoder_warning` is what ``beat2g1 score`` prints when the encoder it scores with is
+not that file.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import os
 import re
 from pathlib import Path
 
+from beat2g1.atomic import atomic_path
 from beat2g1.dataset import MANIFEST_NAME, DatasetError
 
 #: Key of ``manifest.json`` naming the official encoder: ``{"sha256": hex}``.
@@ -48,6 +51,28 @@ def official_encoder_sha256(dataset_dir: str | os.PathLike[str]) -> str | None:
     return sha256
 
 
+def name_official_encoder(dataset_dir: str | os.PathLike[str], encoder_sha256: str) -> Path:
+    """Name the encoder file of sha256 ``encoder_sha256`` (hex) as the official one of ``dataset_dir``: writes
+    ``{"sha256": ...}`` under :data:`OFFICIAL_ENCODER_KEY` into its ``manifest.json`` (atomically, in the manifest's
+    own layout: sorted keys, one-space indent); returns the manifest's path.
+
+    The manifest's sha256 changes with it, so name the encoder before scoring anything on the release.
+
+    Raises:
+        DatasetError: ``manifest.json`` is unreadable, or ``encoder_sha256`` is not 64 lower-case hex digits.
+    """
+    path = Path(dataset_dir) / MANIFEST_NAME
+    if not _SHA256.fullmatch(encoder_sha256):
+        raise DatasetError(f"{path}: the official encoder's sha256 must be 64 lower-case hex digits, got "
+                           f"{encoder_sha256!r}")
+    official_encoder_sha256(dataset_dir)  # the manifest reads, and any entry it has is well formed
+    data = json.loads(path.read_text())
+    data[OFFICIAL_ENCODER_KEY] = {"sha256": encoder_sha256}
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, sort_keys=True, indent=1, allow_nan=False) + "\n")
+    return path
+
+
 def encoder_warning(dataset_dir: str | os.PathLike[str], encoder_path: str | os.PathLike[str],
                     encoder_sha256: str) -> str | None:
     """The warning for scoring with ``encoder_path`` (sha256 ``encoder_sha256``), None when it is the official one.
@@ -64,4 +89,4 @@ def encoder_warning(dataset_dir: str | os.PathLike[str], encoder_path: str | os.
             "score with the official file via --encoder PATH to compare with published results")
 
 
-__all__ = ["OFFICIAL_ENCODER_KEY", "encoder_warning", "official_encoder_sha256"]
+__all__ = ["OFFICIAL_ENCODER_KEY", "encoder_warning", "name_official_encoder", "official_encoder_sha256"]
