@@ -10,8 +10,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-import leaderboard.cli
-from beat2g1 import __version__, demo_cli, segment_cli
+from beat2g1 import __version__, demo_cli, leaderboard_cli, segment_cli
 from beat2g1.beat2 import download_cli
 from beat2g1.command import Command, run_command_line
 from beat2g1.command import build_parser as _build_parser
@@ -25,17 +24,12 @@ from beat2g1.sample import cli as sample_cli
 from benchmark.cli import COMMANDS as BENCHMARK_COMMANDS
 from filters.cli import ABLATE, FILTER
 
-#: The leaderboard imports nothing of this toolkit, so its command is declared here from its parser and runner.
-LEADERBOARD = Command(name="leaderboard", help="build the static leaderboard site from result files",
-                      description="Build the leaderboard site (index, one page per entry, JSON and CSV downloads) from "
-                                  "the result files under RESULTS_DIR.",
-                      arguments=leaderboard.cli.configure_parser, run=leaderboard.cli.run)
-
 #: Every command, in the order ``beat2g1 --help`` lists them.
 COMMANDS: tuple[Command, ...] = (
     demo_cli.COMMAND, robot_cli.COMMAND, download_cli.COMMAND, sample_cli.COMMAND, segment_cli.COMMAND,
     retarget_cli.COMMAND, FILTER, ABLATE,
-    pipeline_cli.COMMAND, export_cli.COMMAND, render_cli.COMMAND, *BENCHMARK_COMMANDS, LEADERBOARD, dataset_cli.COMMAND,
+    pipeline_cli.COMMAND, export_cli.COMMAND, render_cli.COMMAND, *BENCHMARK_COMMANDS, leaderboard_cli.COMMAND,
+    dataset_cli.COMMAND,
 )
 
 

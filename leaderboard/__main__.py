@@ -11,7 +11,8 @@ from leaderboard.cli import configure_parser
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` and run the leaderboard command."""
-    parser = configure_parser(argparse.ArgumentParser(prog="python -m leaderboard"))
+    parser = argparse.ArgumentParser(prog="python -m leaderboard")
+    configure_parser(parser)
     args = parser.parse_args(argv)
     return args.run(args)
 

@@ -13,7 +13,7 @@ from leaderboard.model import Result
 from leaderboard.paper import Paper
 from leaderboard.table import Group
 
-_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 
 def table_rows(groups: list[Group], results: dict[str, Result], columns: tuple[Column, ...]) -> list[dict[str, Any]]:
@@ -72,7 +72,7 @@ def _csv_cell(value: Any) -> Any:
     """Numbers as is, None empty; text that a spreadsheet would run as a formula gets a leading apostrophe."""
     if value is None:
         return ""
-    if isinstance(value, str) and value.startswith(_FORMULA_START):
+    if isinstance(value, str) and value.startswith(FORMULA_START):
         return "'" + value
     return value
 

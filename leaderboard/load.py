@@ -93,15 +93,24 @@ def _metrics(raw: dict[str, Any]) -> dict[str, Metric]:
     return metrics
 
 
-def _parse(path: Path) -> dict[str, Any]:
+def read_document(path: Path) -> Any:
+    """The JSON document of a result file, read safely (size cap, UTF-8, no NaN/Infinity); not yet schema-checked.
+
+    Raises:
+        ValueError: the file is too large, not UTF-8 or not JSON (the message says where).
+    """
     if path.stat().st_size > MAX_RESULT_BYTES:
         raise _Reject(f"file is larger than {MAX_RESULT_BYTES} bytes")
     try:
-        document = json.loads(path.read_bytes().decode("utf-8"), parse_constant=_no_constants)
+        return json.loads(path.read_bytes().decode("utf-8"), parse_constant=_no_constants)
     except UnicodeDecodeError as error:
         raise _Reject(f"not UTF-8 ({error.reason} at byte {error.start})") from None
     except json.JSONDecodeError as error:
         raise _Reject(f"not valid JSON: {error.msg} at line {error.lineno} column {error.colno}") from None
+
+
+def _parse(path: Path) -> dict[str, Any]:
+    document = read_document(path)
     problems = validate(document)
     if problems:
         more = len(problems) - 1
@@ -112,37 +121,49 @@ def _parse(path: Path) -> dict[str, Any]:
     return document
 
 
-def _attachments(path: Path, raw: dict[str, Any], name: str) -> tuple[Path | None, tuple[Preview, ...], list[str]]:
-    folder, warnings = path.parent, []
+@dataclass(frozen=True)
+class Attachments:
+    """A result's files that passed the path and content checks (the per-clip Parquet, the previews), and a
+    ``(field, message)`` pair for each one refused or left out (the field of the result JSON that names it)."""
+
+    per_clip: Path | None
+    previews: tuple[Preview, ...]
+    problems: tuple[tuple[str, str], ...]
+
+
+def attachments(path: Path, raw: dict[str, Any]) -> Attachments:
+    """The files the schema-valid result ``raw`` (read from ``path``) names, checked (module docstring)."""
+    folder, problems = path.parent, []
     per_clip = _inside(folder, raw["per_clip"]["file"])
     if per_clip is None:
-        warnings.append(f"{name}: per_clip.file leaves the result folder; refused, no per-clip plots")
+        problems.append(("per_clip.file", "per_clip.file leaves the result folder; refused, no per-clip plots"))
     elif not per_clip.is_file():
-        warnings.append(f"{name}: per-clip file {raw['per_clip']['file']!r} is missing; no per-clip plots")
+        problems.append(("per_clip.file", f"per-clip file {raw['per_clip']['file']!r} is missing; no per-clip plots"))
         per_clip = None
     elif sha256_file(per_clip) != raw["per_clip"]["sha256"]:
-        warnings.append(f"{name}: per-clip file does not match per_clip.sha256; no per-clip plots")
+        problems.append(("per_clip.sha256", "per-clip file does not match per_clip.sha256; no per-clip plots"))
         per_clip = None
     previews = []
     for k, item in enumerate(raw["previews"]):
         target = _inside(folder, item["file"])
+        where = f"previews.{k}.file"
         if target is None:
-            warnings.append(f"{name}: previews.{k}.file leaves the result folder; preview refused")
+            problems.append((where, f"{where} leaves the result folder; preview refused"))
         elif not target.is_file():
-            warnings.append(f"{name}: previews.{k}.file {item['file']!r} is missing; preview left out")
+            problems.append((where, f"{where} {item['file']!r} is missing; preview left out"))
         elif not _is_media(target):
             kind = {".webp": "a WebP", ".mp4": "an MP4"}.get(target.suffix, target.suffix)
-            warnings.append(f"{name}: previews.{k}.file is not {kind} file of at most {MAX_PREVIEW_BYTES} bytes; "
-                            "preview left out")
+            problems.append((where, f"{where} is not {kind} file of at most {MAX_PREVIEW_BYTES} bytes; preview left "
+                                    "out"))
         else:
             poster = _inside(folder, item["poster"]) if "poster" in item else None
             if "poster" in item and (poster is None or not poster.is_file() or not _is_media(poster)):
-                warnings.append(f"{name}: previews.{k}.poster is outside the folder, missing or not an image; "
-                                "the video is shown without it")
+                problems.append((f"previews.{k}.poster", f"previews.{k}.poster is outside the folder, missing or not "
+                                                         "an image; the video is shown without it"))
                 poster = None
             previews.append(Preview(item["clip_id"], target, item["caption"], poster, item.get("frames"),
                                     item.get("fps")))
-    return per_clip, tuple(previews), warnings
+    return Attachments(per_clip, tuple(previews), tuple(problems))
 
 
 def result_files(results_dir: Path) -> list[Path]:
@@ -171,7 +192,8 @@ def load_results(results_dir: str | Path) -> Loaded:
                                                 f"{seen[entry_id]})"))
             continue
         seen[entry_id] = name
-        per_clip, previews, warnings = _attachments(path, raw, name)
+        attached = attachments(path, raw)
+        warnings = tuple(f"{name}: {message}" for _, message in attached.problems)
         loaded.warnings.extend(warnings)
-        loaded.results.append(Result(path, raw, metrics, previews, per_clip, tuple(warnings)))
+        loaded.results.append(Result(path, raw, metrics, attached.previews, attached.per_clip, warnings))
     return loaded
