@@ -12,7 +12,7 @@ from beat2g1.command import Command
 from beat2g1.errors import InputFileError
 from benchmark.fgd import ENCODER_FILE
 from benchmark.scoring.metric_set import METRIC_SET
-from benchmark.scoring.result import results_table
+from benchmark.scoring.result import read_result, results_table
 from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 from benchmark.scoring.score import ScoreConfig, ScoreError, prepare_reference
 
@@ -45,7 +45,10 @@ def configure_score_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``beat2g1 score``."""
     parser.add_argument("submission", help="submission folder (submission.json + motions/)")
     parser.add_argument("--dataset", required=True, help="dataset folder (from `beat2g1 build`)")
-    parser.add_argument("--out", required=True, help="result file to write, NAME.json (NAME.clips.parquet beside it)")
+    parser.add_argument("--out", default=None, help="result file to write, NAME.json (NAME.clips.parquet beside it)")
+    parser.add_argument("--verify", default=None, metavar="RESULT.json",
+                        help="instead of writing a result, score SUBMISSION again and compare with RESULT.json: "
+                             "'identical', or every field that differs (exit 1)")
     parser.add_argument("--encoder", default=None,
                         help=f"FGD encoder (default: DATASET/{ENCODER_FILE}, from `beat2g1 fgd-train`)")
     parser.add_argument("--split", default="val", help="evaluated split (default: val)")
@@ -59,8 +62,38 @@ def configure_score_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--retarget-preset", default="default", help="retarget preset for smplx submissions")
 
 
+def _verify(args: argparse.Namespace, encoder, efficiency, retargeter) -> int:
+    """``beat2g1 score --verify``: re-score, print 'identical' or every difference; exit 0 or 1."""
+    from benchmark.scoring.verify import verify_result
+
+    record = read_result(args.verify) if Path(args.verify).is_file() else None
+    if record is None:
+        raise ScoreError(f"{args.verify}: no such result file (--verify); pass the NAME.json `beat2g1 score` wrote")
+    reference = prepare_reference(args.dataset, ScoreConfig(split=record["dataset"]["split"]))
+    try:
+        verification = verify_result(args.verify, args.submission, reference, encoder, efficiency=efficiency,
+                                     retargeter=retargeter)
+    except ScoreError as error:
+        print(error)
+        return 1
+    print(verification.encoder_line())
+    for field, why in verification.not_compared.items():
+        print(f"not compared: {field}: {why}")
+    if verification.identical:
+        print(f"{args.verify}: identical (re-scored {args.submission})")
+        return 0
+    print(f"{args.verify}: {len(verification.differences)} field(s) differ from re-scoring {args.submission}:")
+    for difference in verification.differences:
+        print(f"  {difference}")
+    return 1
+
+
 def run_score(args: argparse.Namespace) -> int:
-    """``beat2g1 score``: validate, score, print the table, write the result; exit 1 if it does not validate."""
+    """``beat2g1 score``: validate, score, print the table, write the result; exit 1 if it does not validate.
+    With ``--verify``, re-score and compare instead (:mod:`benchmark.scoring.verify`)."""
+    if (args.out is None) == (args.verify is None):
+        raise ScoreError("give --out RESULT.json (score and write) or --verify RESULT.json (re-score and compare), "
+                         "one of them")
     config = ScoreConfig(split=args.split)
     retargeter = None
     if args.body_model:
@@ -71,6 +104,8 @@ def run_score(args: argparse.Namespace) -> int:
     efficiency = json.loads(Path(args.efficiency).read_text()) if args.efficiency else None
     start = time.perf_counter()
     encoder = _encoder(args)  # a missing encoder is a usage error (exit 2), not an invalid submission
+    if args.verify is not None:
+        return _verify(args, encoder, efficiency, retargeter)
     reference = prepare_reference(args.dataset, config)
     try:
         result = score_to_file(args.submission, reference, encoder, args.out, config, previews=args.previews,
@@ -114,10 +149,11 @@ def _check_score_inputs(args: argparse.Namespace) -> None:
 
 
 SCORE = Command(
-    name="score", help="score a submission: every metric of the paper with 95%% intervals, written as a result file",
+    name="score", help="score a submission: every metric of the paper with 95% intervals, written as a result file",
     description="Validate SUBMISSION against the dataset's split, score it (" + ", ".join(m.label for m in METRIC_SET)
-                + ") with 95%% intervals, print the table and write RESULT.json with per-clip values in "
-                  "RESULT.clips.parquet and preview animations in RESULT.previews/.",
+                + ") with 95% intervals, print the table and write RESULT.json with per-clip values in "
+                  "RESULT.clips.parquet and preview animations in RESULT.previews/. With --verify RESULT.json "
+                  "instead of --out, score it again and compare with that result file.",
     arguments=configure_score_parser, run=run_score, check_inputs=_check_score_inputs)
 BASELINES = Command(
     name="baselines", help="write (and score) the reference rows: ground truth, mean pose, random clip, audio energy",
