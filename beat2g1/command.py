@@ -43,7 +43,9 @@ class Command:
 
     def add_to(self, commands: argparse._SubParsersAction) -> argparse.ArgumentParser:
         """Add this command's parser to ``commands`` (an ``add_subparsers()`` result); returns it."""
-        parser = commands.add_parser(self.name, help=self.help, description=self.description or self.help)
+        # argparse %-formats a command's help line (not its description): declarations write a plain "95%"
+        parser = commands.add_parser(self.name, help=self.help.replace("%", "%%"),
+                                     description=self.description or self.help)
         self.arguments(parser)
         parser.set_defaults(run=self.run, check_inputs=self.check_inputs, command_name=self.name)
         return parser

@@ -260,3 +260,12 @@ def test_valid_shared_inputs_pass(sample, tmp_path, capsys):
     assert main(["build", "--beat2", str(root), "--out", str(tmp_path / "out"), "--body-model", str(body),
                  "--dry-run"]) == 0
     assert "summary: segment run" in capsys.readouterr().out
+
+
+def test_help_texts_print_a_single_percent_sign(capsys):
+    """argparse %-formats a command's help line but not its description: both print "95%", never "95%%"."""
+    for argv in (["--help"], ["score", "--help"]):
+        with pytest.raises(SystemExit):
+            main(argv)
+        printed = capsys.readouterr().out
+        assert "95%" in printed and "%%" not in printed, argv
