@@ -20,12 +20,20 @@ TEST_WORKERS ?= auto
 # nor reported missing.
 G1_ASSETS := $(VENV)/share/beat2g1/assets
 MJLAB := mjlab==1.6.0
+# torchcodec (datasets decodes the dataset's Audio column with it) loads FFmpeg 4-8's shared libraries from the
+# system; where none is installed, Debian's libavdevice package brings all seven (FFmpeg 5.1 on Debian 12: 93
+# packages, 158 MiB, 13 s measured). PyPI's FFmpeg wheels (PyAV) rename their libraries, so torchcodec cannot load them.
+FFMPEG_SONAMES := 'libavdevice\.so\.(58|59|60|61|62) '
 
 .PHONY: demo test lint perf lock clean
 
 $(STAMP): pyproject.toml Makefile $(CONSTRAINTS)
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "beat2g1 needs Python >= 3.11: make PYTHON=python3.11 ...")'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	ldconfig -p | grep -qE $(FFMPEG_SONAMES) || { command -v apt-get >/dev/null && apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+	    $$(apt-cache pkgnames libavdevice | grep -xE 'libavdevice[0-9]+') >/dev/null; } || \
+	    { echo "beat2g1 needs FFmpeg's shared libraries (4 to 8: libavdevice.so.58-62) for torchcodec; install them (Debian: apt-get install libavdevice59)"; exit 1; }
 	# CPU build of torch from local disk first, so the `train` extra's range is already met.
 	$(PIP) torch==2.13.0 uv
 	$(UV) --no-deps --target $(G1_ASSETS) $(MJLAB)

@@ -186,8 +186,9 @@ def dataset_card(root: Path, manifest: Manifest, inputs: CardInputs = CardInputs
                   f'"{s}": [{", ".join(repr(f) for f in files)}]' for s, files in sorted(splits.items())) + "})",
               f'ds["{first}"].features["audio"]  # Audio(sampling_rate={HF_FEATURES["audio"]["sampling_rate"]})',
               "```", "", "```python",
-              "import pandas as pd", "", "frame = pd.read_parquet(\".\", columns=[\"clip_id\", \"speaker\", "
-              "\"split\", \"num_frames\", \"transcript\"])", "```", "", "```python",
+              "import pandas as pd", "", "frame = pd.read_parquet([" + ", ".join(
+                  repr(f) for files in sorted(splits.values()) for f in files) + "], columns=[\"clip_id\", "
+              "\"speaker\", \"split\", \"num_frames\", \"transcript\"])", "```", "", "```python",
               "import beat2g1.dataset", "", "ds = beat2g1.dataset.open_dataset(\".\")  # clips by id, splits, "
               "TorchDataset", f'clip = ds.split("{first}")[ds.split("{first}").clip_ids[0]]', "```", "",
               "`beat2g1 verify .` checks every shard against `manifest.json`; `beat2g1 render . --split "

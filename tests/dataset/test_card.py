@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 
 import numpy as np
 import soundfile
@@ -64,12 +65,15 @@ def test_datasets_loads_each_split_with_the_audio_feature(demo_run, tmp_path):
     for split, part in loaded.items():
         assert part.num_rows == len(ours.split(split)) and set(part["split"]) == {split}
         assert part.features["audio"] == datasets.Audio(sampling_rate=16000)
-    # datasets decodes Audio with torchcodec (and FFmpeg's libraries); the stored bytes are FLAC that any decoder
-    # reads back to the clip's samples exactly.
-    row = loaded["val"].cast_column("audio", datasets.Audio(decode=False))[0]
-    samples, rate = soundfile.read(io.BytesIO(row["audio"]["bytes"]), dtype="float32")
-    assert rate == 16000 and row["audio"]["path"] == f"{row['clip_id']}.flac"
-    np.testing.assert_array_equal(samples, ours[row["clip_id"]].audio.samples)
+    # datasets decodes Audio with torchcodec (and FFmpeg's libraries, both installed by `make`), as a user reads a
+    # row; the stored bytes are FLAC that any decoder reads back to the clip's samples exactly.
+    row = loaded["val"][0]
+    assert row["audio"]["sampling_rate"] == 16000
+    np.testing.assert_array_equal(row["audio"]["array"], ours[row["clip_id"]].audio.samples)
+    stored = loaded["val"].data.column("audio")[0].as_py()
+    samples, rate = soundfile.read(io.BytesIO(stored["bytes"]), dtype="float32")
+    assert rate == 16000 and stored["path"] == f"{row['clip_id']}.flac"
+    np.testing.assert_array_equal(samples, row["audio"]["array"])
 
 
 def test_a_rebuild_into_a_folder_of_the_same_name_loads_its_own_rows(robot, tmp_path):
@@ -102,3 +106,14 @@ def test_body_tables_agree_with_the_manifest_and_the_decisions(demo_run):
     assert sum(clips for clips, _ in drops.values()) >= len(dropped) > 0
     assert f"`{config_sha256(manifest.stage_configs['retarget'])}`" in body
     assert manifest.robot_asset_sha256 in body and "load_dataset(\"parquet\"" in body
+
+
+def test_the_cards_pandas_load_runs_in_the_dataset_folder(demo_run, monkeypatch):
+    """The folder holds statistics.parquet and the card beside the shards: the card's pandas load names the shards."""
+    dataset = demo_run[0] / "dataset"
+    _, body = _card(dataset)
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", body, re.S) if "import pandas" in b]
+    monkeypatch.chdir(dataset)
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    assert sorted(namespace["frame"]["clip_id"]) == sorted(open_dataset(dataset).clip_ids)
