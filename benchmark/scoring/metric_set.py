@@ -42,8 +42,10 @@ from benchmark.scoring.intervals import subset_interval
 
 MIB_TO_MB = 2**20 / 1e6
 
+#: The group of the efficiency figures: measured by ``beat2g1 timed-run`` or self-reported, never re-computed.
+EFFICIENCY_GROUP = "efficiency"
 GROUPS = (MetricGroup(key="co-speech", title="Co-speech characteristics"),
-          MetricGroup(key="robot", title="Robot motion quality"), MetricGroup(key="efficiency", title="Efficiency"),
+          MetricGroup(key="robot", title="Robot motion quality"), MetricGroup(key=EFFICIENCY_GROUP, title="Efficiency"),
           MetricGroup(key="physical", title="Physical feasibility"))
 
 _FIXED_BASE = {"bodies": "all 30 G1 bodies", "positions": "fixed base (root at the origin, unrotated)"}
@@ -286,12 +288,12 @@ for _metric in (
                                       **asdict(run.config.contact),
                                       "value": "max horizontal sole speed per contact interval, mean over intervals"}),
            per_clip=_slide, plot=PerClipPlot(title="Contact sliding per clip", axis="{unit}")),
-    Metric(key="ms_per_frame", label="ms/frame", group="efficiency", direction="lower", unit="ms/frame", decimals=2,
+    Metric(key="ms_per_frame", label="ms/frame", group=EFFICIENCY_GROUP, direction="lower", unit="ms/frame", decimals=2,
            since=1, description="end-to-end inference time per output frame (ms), batch size one, after warm-up",
            aggregate=DatasetLevel(function=_efficiency("ms_per_frame", "ms_per_frame", 1.0))),
-    Metric(key="peak_ram_delta_mb", label="Peak RAM Δ", group="efficiency", direction="lower", unit="MB", decimals=0,
-           since=1, description="peak system-memory use during the request window above the idle baseline (MB = "
-                                "10^6 bytes)",
+    Metric(key="peak_ram_delta_mb", label="Peak RAM Δ", group=EFFICIENCY_GROUP, direction="lower", unit="MB",
+           decimals=0, since=1,
+           description="peak system-memory use during the request window above the idle baseline (MB = 10^6 bytes)",
            aggregate=DatasetLevel(function=_efficiency("peak_used_increase_mib", "peak_ram_mib", MIB_TO_MB))),
     Metric(key="zmp_outside", label="ZMP out", group="physical", direction="lower", unit="", decimals=3, since=2,
            description="share of frames (0-1) whose zero-moment point (from inverse dynamics of the floating base) is "

@@ -31,12 +31,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from beat2g1.dataset import open_dataset
+from beat2g1.dataset import MANIFEST_NAME, open_dataset
 from beat2g1.hashing import file_sha256
 from benchmark.fgd.official import OFFICIAL_ENCODER_KEY, official_encoder_sha256
 from benchmark.scoring.aggregation import ClusterBootstrap, Measured, recorded_statistic
-from benchmark.scoring.metric_set import METRIC_SET, TIMED_RUN_FIELDS
-from benchmark.scoring.score import ScoreConfig, clip_ids_sha256
+from benchmark.scoring.metric_set import EFFICIENCY_GROUP, METRIC_SET, TIMED_RUN_FIELDS
+from benchmark.scoring.score import ScoreConfig, ScoreError, clip_ids_sha256
 
 #: Recomputed numbers equal the recorded ones within this relative difference: the same code on the same columns
 #: gives the same bits, another CPU's BLAS may sum the bootstrap's matrix product in another order (last bits).
@@ -76,8 +76,6 @@ def open_release(dataset: str | os.PathLike[str] | None = None,
         DatasetError: ``dataset`` is not a readable dataset (the message names the file).
         ScoreError: ``encoder`` is missing, or is not the file the dataset's manifest names as official.
     """
-    from benchmark.scoring.score import ScoreError
-
     encoder_sha = None
     if encoder is not None:
         if not Path(encoder).is_file():
@@ -88,7 +86,7 @@ def open_release(dataset: str | os.PathLike[str] | None = None,
         return Release(official_encoder=encoder_sha, official_source=None if encoder is None else str(encoder))
     opened = open_dataset(dataset)
     official = official_encoder_sha256(dataset)
-    manifest = Path(dataset) / "manifest.json"
+    manifest = Path(dataset) / MANIFEST_NAME
     if official is not None and encoder_sha is not None and encoder_sha != official:
         raise ScoreError(f"{encoder}: sha256 {encoder_sha[:12]} is not the official encoder of {manifest} (field "
                          f"{OFFICIAL_ENCODER_KEY!r}: {official[:12]}); pass the release's own file or leave --encoder "
@@ -175,7 +173,7 @@ def recheck_self_reported(record: Mapping[str, Any]) -> list[ResultProblem]:
     problems = []
     for metric in METRIC_SET:
         recorded = record["metrics"].get(metric.key)
-        if recorded is None or metric.group != "efficiency" or recorded["value"] is None:
+        if recorded is None or metric.group != EFFICIENCY_GROUP or recorded["value"] is None:
             continue
         parameters = recorded["parameters"]
         timed = all(name in parameters for name in TIMED_RUN_FIELDS) and bool(parameters["command"])
@@ -193,8 +191,8 @@ def recheck_release(record: Mapping[str, Any], release: Release, scored: Sequenc
     problems = []
     if release.official_encoder is None and release.manifest_sha256 is not None:
         problems.append(ResultProblem(ENCODER, "encoder.sha256", f"the release {release.root} names no official FGD "
-                                      f"encoder (manifest.json field {OFFICIAL_ENCODER_KEY!r}), so this encoder cannot "
-                                      "be confirmed; check against the published release, or pass --encoder"))
+                                      f"encoder ({MANIFEST_NAME} field {OFFICIAL_ENCODER_KEY!r}), so this encoder "
+                                      "cannot be confirmed; check against the published release, or pass --encoder"))
     elif release.official_encoder is not None and record["encoder"]["sha256"] != release.official_encoder:
         problems.append(ResultProblem(ENCODER, "encoder.sha256", f"is {record['encoder']['sha256'][:12]}, not the "
                                       f"official encoder {release.official_encoder[:12]} of {release.official_source}; "

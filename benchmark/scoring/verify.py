@@ -28,7 +28,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from benchmark.scoring.metric_set import METRIC_SET
+from benchmark.scoring.metric_set import EFFICIENCY_GROUP, METRIC_SET
 from benchmark.scoring.result import PER_CLIP_SUFFIX, read_result
 from benchmark.scoring.score import ReferenceData, ScoreConfig, ScoreError, score_submission
 
@@ -105,7 +105,7 @@ def _left_out(record: Mapping[str, Any], same_encoder: bool, efficiency: bool) -
     if not efficiency:
         for metric in METRIC_SET:
             recorded = record["metrics"].get(metric.key)
-            if metric.group == "efficiency" and recorded is not None and recorded["source"] == "measured" \
+            if metric.group == EFFICIENCY_GROUP and recorded is not None and recorded["source"] == "measured" \
                     and recorded["value"] is not None:
                 left[f"metrics.{metric.key}"] = "measured by `beat2g1 timed-run`, not re-run (pass --efficiency)"
     return left
@@ -135,7 +135,7 @@ def verify_result(result_json: str | os.PathLike[str], submission: str | os.Path
     written = json.loads(json.dumps(rescored.record, allow_nan=False))  # as the result file holds it
     differences = [d for d in _differences(record, written, "")
                    if not any(d.field == f or d.field.startswith(f + ".") for f in left)]
-    per_clip = path.with_name(record["per_clip"]["file"]) if "per_clip" in record else None
+    per_clip = path.parent / record["per_clip"]["file"] if "per_clip" in record else None
     if per_clip is None or not per_clip.is_file():
         differences.append(Difference("per_clip.file", str(per_clip), f"a {PER_CLIP_SUFFIX} file"))
     else:
