@@ -70,12 +70,13 @@ FILTER = Filter(
                  "of the PHUMA kick, 0-10 % of the sample's clean takes; the sustained_lean take 0.91-1 (a CoM "
                  "inside the stance foot on every frame would need slower steps than the speaker's, 9-11 frames of "
                  "double support between steps with the feet 0.3-0.58 m apart, measured)"),
-        Rule(key="zmp_outside_share", default=0.15, unit="1",
+        Rule(key="zmp_outside_share", default=0.10, unit="1",
              meaning="the ZMP is outside the support polygon too often",
              why="the ZMP is the centre of pressure: a reference whose ZMP leaves the feet can only be tracked by "
-                 "leaving it.  Retargeted by v4 (its ZMP planned inside the planted feet): 0-10 % of the frames of "
+                 "leaving it.  Retargeted by v4 (its ZMP planned inside the planted feet): 0-9.2 % of the frames of "
                  "the real BEAT2 take's 6 clips (the rest: stretches the balance plan leaves, a lifted foot still "
-                 "bearing the speaker's weight), 10 % of the kick (5 of its 15 frames with no foot down), 0-1 % of "
-                 "the sample's clean takes; the sustained_lean take 0.84-0.99.  v3 gave 0-46 % on the real take"),
+                 "bearing the speaker's weight), 8.2 % of the PHUMA kick (5 of its 15 frames with no foot down), "
+                 "0-3.9 % of the sample's clean clips; the sustained_lean take 0.85-0.99, the one_leg_stance take "
+                 "0.97-1.  v3 gave 0-46 % on the real take"),
     ),
 )

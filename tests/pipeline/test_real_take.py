@@ -44,7 +44,7 @@ def test_real_take_clips_hold_their_contacts_and_are_as_smooth_as_the_speaker(re
         assert report.penetration_frames == 0
         # Balance (v4): the ZMP inside the planted feet on at least 95 % of the frames (the target), beyond
         # that only where the plan says why not (filters/balance.py); measured 0-0.022 there, 0.058-0.092 elsewhere.
-        assert mine.statistics["balance.zmp_outside_share"] <= 0.12
+        assert mine.statistics["balance.zmp_outside_share"] <= 0.10
         balance = report.balance
         assert balance["pelvis_deviation_m"][2] <= 0.10 and balance["infeasible_frames"] == 0
         if mine.statistics["balance.zmp_outside_share"] > 0.05:
