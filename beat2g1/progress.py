@@ -3,9 +3,10 @@
 Every long loop of the toolkit (segmenting, retargeting, filtering, the build's stages, training and sampling
 SGDiT, training the FGD encoder) reports through :class:`Progress` or :class:`StageProgress`, written to standard
 error.  On a terminal that is a rich progress bar, redrawn in place.  Written to a file or a pipe (CI, ``| tee``,
-``nohup``) a redrawn bar would repeat thousands of times, so there it is one plain line at the start, then one
-whenever :data:`LINE_FRACTION` more of the work is done or :data:`LINE_SECONDS` have passed since the last line,
-whichever comes first, and one at the end: at most about a dozen lines plus one per 10 s.
+``nohup``) a redrawn bar would repeat thousands of times, so there it is one plain line at the start, one at the
+end, and between them a line only once both :data:`LINE_FRACTION` more of the work is done and :data:`LINE_SECONDS`
+have passed since the last line (whichever is rarer; a loop of unknown total: every :data:`LINE_SECONDS`): at most
+11 lines per loop, one per 30 s.
 """
 
 from __future__ import annotations
@@ -17,10 +18,10 @@ from typing import IO, TypeVar
 
 T = TypeVar("T")
 
-#: Off a terminal: a line at least every this share of the total ...
+#: Off a terminal: a line once this share more of the total is done ...
 LINE_FRACTION = 0.1
-#: ... or after this many seconds without one (when the total is unknown, only this).
-LINE_SECONDS = 10.0
+#: ... and this many seconds have passed since the last line (when the total is unknown, only this).
+LINE_SECONDS = 30.0
 
 
 def _stream(stream: IO[str] | None) -> IO[str]:
@@ -47,8 +48,8 @@ class _Lines:
 
     def due(self, fraction: float | None, final: bool = False) -> bool:
         now = time.monotonic()
-        if final or now - self.last_time >= LINE_SECONDS or (
-                fraction is not None and fraction - self.last_fraction >= LINE_FRACTION - 1e-12):
+        if final or now - self.last_time >= LINE_SECONDS and (
+                fraction is None or fraction - self.last_fraction >= LINE_FRACTION - 1e-12):
             self.last_time, self.last_fraction = now, fraction if fraction is not None else self.last_fraction
             return True
         return False

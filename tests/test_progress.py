@@ -1,4 +1,5 @@
-"""Progress: a bar on a terminal; off a terminal a plain line at most every 10 % or 10 s (never a redrawn bar)."""
+"""Progress: a bar on a terminal; off a terminal a plain line at the start and the end, and between them at most one
+per 10 % and 30 s, whichever is rarer (never a redrawn bar)."""
 
 import io
 
@@ -11,7 +12,13 @@ class Terminal(io.StringIO):
         return True
 
 
-def test_off_a_terminal_progress_is_a_line_per_tenth(monkeypatch):
+def _clock(monkeypatch, seconds_per_call: float) -> None:
+    ticks = iter(range(10**7))
+    monkeypatch.setattr(progress.time, "monotonic", lambda: next(ticks) * seconds_per_call)
+
+
+def test_off_a_terminal_a_fast_loop_is_its_first_and_last_line(monkeypatch):
+    _clock(monkeypatch, 0.001)  # 1,500 steps in about 3 s: no 30 s pass, so no line between
     log = io.StringIO()
     with Progress("SGDiT train", 1500, unit="steps", stream=log) as bar:
         for step in range(1500):
@@ -19,19 +26,30 @@ def test_off_a_terminal_progress_is_a_line_per_tenth(monkeypatch):
             if step == 749:
                 bar.write("step 750: loss 0.0013")
     lines = log.getvalue().splitlines()
-    assert len(lines) <= 14 and "\r" not in log.getvalue()  # a first line, one per 10 %, the end, one message
-    assert lines[0].startswith("SGDiT train: 0/1500 steps (0%)") and "step 750: loss 0.0013" in lines
+    assert len(lines) == 3 and "\r" not in log.getvalue()
+    assert lines[0].startswith("SGDiT train: 0/1500 steps (0%)") and lines[1] == "step 750: loss 0.0013"
     assert lines[-1].startswith("SGDiT train: 1500/1500 steps (100%); loss 0.0007")
 
 
-def test_off_a_terminal_a_slow_loop_reports_every_ten_seconds(monkeypatch):
-    clock = iter(range(0, 10_000, 4))  # 4 s per call of the clock
-    monkeypatch.setattr(progress.time, "monotonic", lambda: next(clock))
+def test_off_a_terminal_a_slow_loop_reports_each_tenth_at_most(monkeypatch):
+    _clock(monkeypatch, 4.0)  # 4 s per call of the clock, 0.1 % per step: 30 s pass every 8 steps
     log = io.StringIO()
-    list(track(range(1000), "retargeting", stream=log))  # 0.1 % per step: only the time triggers lines
+    list(track(range(1000), "retargeting", stream=log))
     lines = log.getvalue().splitlines()
-    assert 150 <= len(lines) <= 700 < 1000  # about one line per 10 s of the (fake) clock, not one per step
+    shares = [int(line.split("(")[1].split("%")[0]) for line in lines]
+    assert shares == [*range(0, 101, 10), 100]  # the start, one per 10 %, the end
     assert all(line.startswith("retargeting: ") for line in lines)
+
+
+def test_off_a_terminal_a_long_loop_reports_every_30_seconds_at_most(monkeypatch):
+    _clock(monkeypatch, 1.0)  # 1 s per call: 10 % of 20 steps every 2 s, so the 30 s bound decides
+    log = io.StringIO()
+    list(track(range(20), "rendering", stream=log))
+    assert len(log.getvalue().splitlines()) == 2 + 20 // 30
+    unknown = io.StringIO()
+    list(track(iter(range(300)), "reading", stream=unknown))  # no total: a line per 30 s only
+    lines = unknown.getvalue().splitlines()
+    assert 1 + 300 // 30 <= len(lines) <= 2 + 300 // 30
 
 
 def test_on_a_terminal_it_is_a_bar_and_disabled_it_is_nothing():
