@@ -32,7 +32,7 @@ def render_clips(clips: Iterable[ExportClip], out: str | Path, *, robot: G1, con
     for clip in clips:
         other = None if reference is None else reference(clip.clip_id)
         for motion in clip.motions:
-            panels = [Panel(label=clip.clip_id if other is None else f"{what}  {clip.clip_id}", qpos=motion.qpos,
+            panels = [Panel(label=clip.clip_id if other is None else f"{what}\n{clip.clip_id}", qpos=motion.qpos,
                             fps=clip.fps)]
             if other is not None:
                 panels.append(Panel(label="reference", qpos=other.motions[0].qpos, fps=other.fps))

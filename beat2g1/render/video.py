@@ -65,7 +65,8 @@ class RenderConfig:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Panel:
-    """One motion of a video: ``qpos (T, 36)`` at ``fps`` frames/s, and its label (top left).
+    """One motion of a video: ``qpos (T, 36)`` at ``fps`` frames/s, and its label (top left, fitted inside the panel
+    on a dark band, ``\n`` between its parts: :func:`beat2g1.render.captions.draw_label`).
 
     ``images`` are the panel's frames already rendered at the video's size and rate (:func:`render_frames`), for a
     motion shown in several videos (the reference beside each entry's prediction); ``qpos`` then only sets the

@@ -37,3 +37,21 @@ def test_words_at_frames_matches_a_per_frame_search():
         expected.append(next((w for w, start, end in words if start <= t < end), ""))
     assert words_at_frames(list(reversed(words)), frames, fps) == expected
     assert words_at_frames([], 3, fps) == ["", "", ""]
+
+
+def test_a_long_label_stays_inside_its_panel_on_a_dark_band():
+    """A method name and clip id far wider than a 640x360 video's panel: wrapped (the clip id whole on its own
+    line, readable), on a dark band, and no pixel of the left panel's label reaches the right panel or its margin."""
+    from beat2g1.render.captions import LABEL_MARGIN, LABEL_MIN_SCALE, draw_label, fit_label
+
+    label = "SGDiT (beat2g1 reference), demo-size: 712 steps, 3.0 min CPU, recipe demo\n4_dario_0_1_1-000010"
+    sky = np.full((360, 320, 3), 230, np.uint8)  # the light sky behind a label
+    left, right = draw_label(sky.copy(), label), draw_label(sky.copy(), "reference")
+    frame = np.concatenate([left, right], axis=1)
+    changed = np.argwhere((frame != np.concatenate([sky, sky], axis=1)).any(axis=2))
+    in_left = changed[changed[:, 1] < 320]
+    assert in_left[:, 1].max() < 320 - LABEL_MARGIN and changed[changed[:, 1] >= 320][:, 1].min() >= 320 + LABEL_MARGIN
+    lines, scale = fit_label(label, 320, 360)
+    assert lines[-1] == "4_dario_0_1_1-000010" and scale >= LABEL_MIN_SCALE and len(lines) <= 3
+    band = left[in_left[:, 0].min():in_left[:, 0].max() + 1, in_left[:, 1].min():in_left[:, 1].max() + 1]
+    assert np.median(band) < 120 and band.max() > 200  # white text on a dark band, not light on the light sky
