@@ -30,7 +30,7 @@ from beat2g1.render.scene import SceneConfig
 from beat2g1.robot import G1
 
 #: Version of what a rendered video shows and how (recorded with every video).
-RENDER_VERSION = 1
+RENDER_VERSION = 2  # 2: labels fitted inside their panel on a dark band
 _EXPLAINED: set[str] = set()
 
 
