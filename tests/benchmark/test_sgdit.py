@@ -338,6 +338,27 @@ def test_training_writes_checkpoints_and_resumes_exactly(trained):
               resume=True, progress=False)
 
 
+def test_a_time_box_fits_the_step_count_and_is_recorded(trained, tmp_path):
+    from benchmark.baselines.sgdit.config import size_name
+    from benchmark.baselines.sgdit.predict import training_budget
+    from benchmark.baselines.sgdit.train import train
+
+    dataset, _, fixed = trained
+    boxed = train(dataset, tmp_path / "boxed", TINY, TEST_RECIPE, encoders=fake_encoders(), progress=False,
+                  time_box_s=1.5)
+    meta = read_meta(boxed.last)
+    assert meta.budget.time_box_s == 1.5 and meta.budget.device == "cpu" and meta.recipe.steps > TEST_RECIPE.steps
+    assert boxed.step == meta.step <= meta.recipe.steps and 0.0 < meta.budget.seconds < 1.5 + 0.5
+    assert dataclasses.replace(meta.recipe, steps=TEST_RECIPE.steps) == TEST_RECIPE  # only the step count fitted
+    assert training_budget(meta) == (f"{size_name(TINY)}-size: {meta.step} steps, {meta.budget.seconds / 60:.1f} "
+                                     f"min CPU time-boxed, recipe test")
+    assert read_meta(fixed.last).budget.time_box_s is None
+    assert size_name(model_preset("demo", audio_dim=7)) == "demo" and size_name(TINY) == f"{TINY.num_blocks}x{TINY.dim}"
+    with pytest.raises(ValueError, match="time box"):
+        train(dataset, tmp_path / "boxed", TINY, TEST_RECIPE, encoders=fake_encoders(), progress=False,
+              time_box_s=1.0, resume=True)
+
+
 def test_predict_writes_a_valid_reproducible_submission(trained, tmp_path):
     from benchmark.baselines.sgdit.predict import predict
     from benchmark.submission import open_submission, validate
@@ -353,6 +374,8 @@ def test_predict_writes_a_valid_reproducible_submission(trained, tmp_path):
                     progress=False)
     sub_a, sub_b, sub_c = (open_submission(p) for p in (first, again, other))
     assert sub_a.info.seeds == (3, 4) and sub_a.clip_ids == sub_b.clip_ids
+    assert sub_a.info.method.endswith(f"-size: {result.step} steps, {read_meta(result.best).budget.seconds / 60:.1f} "
+                                      "min CPU, recipe test")  # its training budget, in every table
     for clip_id in sub_a.clip_ids:
         for k in (0, 1):
             assert Path(sub_a.sample_path(clip_id, k)).read_bytes() == Path(sub_b.sample_path(clip_id, k)).read_bytes()

@@ -4,9 +4,9 @@
 in the resumable ``last`` checkpoint, ``model.<param>`` (the raw optimised weights).  Its safetensors metadata
 has one key, ``"sgdit"``, a JSON object (:class:`CheckpointMeta`): model config, training recipe, conditioning
 encoder names (and how to rebuild them), the sha256 of the dataset's ``manifest.json``, the training split's
-normalisation statistics, the step and the losses.  ``<name>.state.pt`` (``torch.save``, read back with
-``torch.load(weights_only=True)``) holds the optimizer and scheduler states and the random-generator states.
-Nothing is unpickled beyond plain containers and tensors.
+normalisation statistics, the step, the losses and what the training cost (:class:`TrainingBudget`).
+``<name>.state.pt`` (``torch.save``, read back with ``torch.load(weights_only=True)``) holds the optimizer and
+scheduler states and the random-generator states.  Nothing is unpickled beyond plain containers and tensors.
 """
 
 from __future__ import annotations
@@ -50,6 +50,22 @@ class EncoderSpec:
     max_tokens: int | None = None
 
 
+@dataclass(frozen=True, kw_only=True)
+class TrainingBudget:
+    """What training to a checkpoint cost (the steps are :attr:`CheckpointMeta.step`).
+
+    Attributes:
+        seconds: wall time of the training loop (s), over every resumed run.
+        device: the torch device trained on (``"cpu"``, ``"cuda"``, ...).
+        time_box_s: the wall time (s) the recipe's step count was fitted to (:func:`~.train.fit_steps`); None when
+            the step count was given.
+    """
+
+    seconds: float
+    device: str
+    time_box_s: float | None = None
+
+
 @dataclass(frozen=True)
 class CheckpointMeta:
     """The JSON metadata of a checkpoint (see the module docstring)."""
@@ -64,6 +80,7 @@ class CheckpointMeta:
     losses: Mapping[str, float] = field(default_factory=dict)
     best_val_loss: float | None = None
     holdout_clip_ids: tuple[str, ...] = ()
+    budget: TrainingBudget | None = None  # None: a checkpoint written before budgets were recorded
     format: str = CHECKPOINT_FORMAT
     version: int = CHECKPOINT_VERSION
 
@@ -74,6 +91,7 @@ class CheckpointMeta:
             "text_encoder": asdict(self.text_encoder), "dataset_manifest_sha256": self.dataset_manifest_sha256,
             "norm_stats": self.norm_stats.to_dict(), "step": self.step, "losses": dict(self.losses),
             "best_val_loss": self.best_val_loss, "holdout_clip_ids": list(self.holdout_clip_ids),
+            "budget": None if self.budget is None else asdict(self.budget),
         }
         return json.dumps(data, sort_keys=True, allow_nan=False)
 
@@ -91,6 +109,7 @@ class CheckpointMeta:
                 norm_stats=NormStats.from_dict(data["norm_stats"], f"{source}: norm_stats"), step=int(data["step"]),
                 losses={k: float(v) for k, v in data["losses"].items()}, best_val_loss=data["best_val_loss"],
                 holdout_clip_ids=tuple(data.get("holdout_clip_ids", ())),
+                budget=None if data.get("budget") is None else TrainingBudget(**data["budget"]),
             )
         except (json.JSONDecodeError, KeyError, TypeError, AttributeError, ValueError) as error:
             raise CheckpointError(f"{source}: malformed SGDiT checkpoint metadata ({error}); was it written by "
@@ -198,6 +217,6 @@ def load_state(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 __all__ = [
-    "CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "CheckpointMeta", "EncoderSpec", "load_model", "load_state",
-    "read_meta", "read_weights", "resolve_checkpoint", "save_checkpoint", "save_state", "state_path",
+    "CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "CheckpointMeta", "EncoderSpec", "TrainingBudget", "load_model",
+    "load_state", "read_meta", "read_weights", "resolve_checkpoint", "save_checkpoint", "save_state", "state_path",
 ]

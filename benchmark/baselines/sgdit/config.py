@@ -188,6 +188,14 @@ def model_preset(name: str, **overrides: Any) -> SGDiTConfig:
     return dataclasses.replace(base, **overrides)
 
 
+def size_name(config: SGDiTConfig) -> str:
+    """The :data:`MODEL_PRESETS` name of ``config``'s size (its conditioning widths and modality aside), else
+    ``"<blocks>x<dim>"``."""
+    sized = {name: dataclasses.replace(preset, audio_dim=config.audio_dim, text_dim=config.text_dim,
+                                       modality=config.modality) for name, preset in MODEL_PRESETS.items()}
+    return next((name for name, preset in sized.items() if preset == config), f"{config.num_blocks}x{config.dim}")
+
+
 def recipe_preset(name: str, **overrides: Any) -> TrainRecipe:
     """The named training recipe (:data:`RECIPE_PRESETS`) with ``overrides`` applied (e.g. ``steps=...``)."""
     try:

@@ -37,6 +37,7 @@ from beat2g1.motion.frame39 import JOINTS
 from beat2g1.progress import track
 from beat2g1.robot import G1, JOINT_NAMES, ROBOT_NAME, load_g1
 from benchmark.baselines.sgdit.checkpoint import CheckpointMeta, load_model
+from benchmark.baselines.sgdit.config import size_name
 from benchmark.baselines.sgdit.data import Batch, collate
 from benchmark.baselines.sgdit.flow import euler_sample, guided
 from benchmark.baselines.sgdit.model import SGDiT
@@ -133,6 +134,15 @@ def sample_clip(model: SGDiT, clip: DatasetClip, conditions: Any, seeds: Sequenc
     return arrays
 
 
+def training_budget(meta: CheckpointMeta) -> str:
+    """What a checkpoint is and cost, for its method name: size, steps, wall minutes, device and recipe, e.g.
+    ``demo-size: 712 steps, 3.0 min CPU, recipe demo`` (``time-boxed`` when the step count was fitted to a box)."""
+    budget = meta.budget
+    cost = "" if budget is None else (f", {budget.seconds / 60:.1f} min {budget.device.split(':')[0].upper()}"
+                                      + (" time-boxed" if budget.time_box_s is not None else ""))
+    return f"{size_name(meta.config)}-size: {meta.step} steps{cost}, recipe {meta.recipe.name}"
+
+
 def submission_info(meta: CheckpointMeta, manifest_sha: str, seeds: Sequence[int], steps: int, cfg_scale: float,
                     smooth_sigma: float, batch_size: int, device: str, ms_per_frame: float, method: str,
                     authors: Sequence[str]) -> SubmissionInfo:
@@ -141,6 +151,7 @@ def submission_info(meta: CheckpointMeta, manifest_sha: str, seeds: Sequence[int
     trained_on = meta.dataset_manifest_sha256
     note = "" if trained_on == manifest_sha else f" (NOTE: scored dataset manifest sha256 {manifest_sha[:12]}...)"
     smoothing = f"Gaussian smoothing of the output, sigma {smooth_sigma:g} frames" if smooth_sigma else ""
+    method = f"{method}, {training_budget(meta)}"
     return SubmissionInfo(
         method=f"{method}, smoothed (sigma {smooth_sigma:g} frames)" if smoothing else method,
         authors=tuple(authors), robot=ROBOT_NAME, joint_order=tuple(JOINT_NAMES), fps=int(FPS),
@@ -229,4 +240,4 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
 
 
 __all__ = ["check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_clip", "sample_noise",
-           "sample_seed", "smooth_frames", "submission_info"]
+           "sample_seed", "smooth_frames", "submission_info", "training_budget"]

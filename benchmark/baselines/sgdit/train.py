@@ -11,7 +11,13 @@ Checkpoint selection: the benchmark scores the dataset's ``val`` split, so valid
 slice of the TRAIN split -- every ``holdout_every``-th training clip in clip-id order (clips 0, k, 2k, ...),
 which is not trained on.  Its loss is the EMA model's L_gen with a fixed noise/time seed (deterministic).
 ``OUT/best.safetensors`` keeps the lowest EMA validation loss, ``OUT/last.safetensors`` + ``last.state.pt``
-the latest state for ``resume``; ``OUT/history.jsonl`` logs the losses.
+the latest state for ``resume``; ``OUT/history.jsonl`` logs the losses.  Every checkpoint records what its training
+cost (:class:`~.checkpoint.TrainingBudget`: wall time, device, and the time box its step count was fitted to).
+
+Time-boxed training (``time_box_s``, the demo's ``--sgdit-minutes``): :func:`fit_steps` times a few steps of a
+throwaway model and sets the recipe's step count so that training, validations included, ends within the box, with
+the cosine schedule reaching 0 at its last step; the fitted count is the recipe's ``steps`` in the checkpoint, so
+the same count trains the same model again without a box.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from beat2g1.progress import Progress
 from benchmark.baselines.sgdit.checkpoint import (
     CheckpointMeta,
     EncoderSpec,
+    TrainingBudget,
     load_state,
     read_meta,
     read_weights,
@@ -276,6 +283,7 @@ class TrainingState:
     step: int = 0
     best_val: float | None = None
     history: list[dict] = field(default_factory=list)
+    budget: TrainingBudget = field(default_factory=lambda: TrainingBudget(seconds=0.0, device="cpu"))
 
 
 def new_state(data: TrainingData, device: torch.device) -> TrainingState:
@@ -304,6 +312,8 @@ def resume_state(state: TrainingState, data: TrainingData, last_path: Path) -> N
     state.rng.bit_generator.state = json.loads(stored["numpy_rng"])
     state.generator.set_state(stored["torch_rng"])
     state.step, state.best_val = meta.step, meta.best_val_loss
+    if meta.budget is not None:
+        state.budget = replace(state.budget, seconds=meta.budget.seconds)
 
 
 def save_state_files(state: TrainingState, data: TrainingData, out: Path, losses: dict[str, float]) -> None:
@@ -315,7 +325,7 @@ def save_state_files(state: TrainingState, data: TrainingData, out: Path, losses
         state.best_val = val
     meta = CheckpointMeta(data.config, data.recipe, data.encoders.audio_spec, data.encoders.text_spec,
                           data.dataset.manifest_sha256, data.dataset.norm_stats, state.step, losses, state.best_val,
-                          data.held_ids)
+                          data.held_ids, state.budget)
     if improved:
         save_checkpoint(out / BEST, meta, state.ema.state_dict())
     save_checkpoint(out / LAST, meta, state.ema.state_dict(), state.model.state_dict())
@@ -343,11 +353,31 @@ def train_step(state: TrainingState, data: TrainingData, device: torch.device) -
     return {"loss": loss.total.item(), "flow": loss.flow.item(), "temp": loss.temp.item()}, float(grad_norm)
 
 
+def fit_steps(data: TrainingData, device: torch.device, seconds: float, *, probe_steps: int = 8) -> int:
+    """The step count whose training fits ``seconds`` of wall time (at least 1): one warm-up step, then
+    ``probe_steps`` timed steps and one timed validation on a throwaway state; the time they took is spent, and the
+    rest holds ``n`` steps and the ``ceil(n / val_every)`` validations they bring."""
+    start = time.perf_counter()
+    probe = new_state(data, device)
+    train_step(probe, data, device)
+    timed = time.perf_counter()
+    for _ in range(probe_steps):
+        train_step(probe, data, device)
+    per_step = (time.perf_counter() - timed) / probe_steps
+    timed = time.perf_counter()
+    if data.held:
+        validation_loss(probe.ema, data.held, data.recipe, device)
+    per_validation = time.perf_counter() - timed
+    left = seconds - (time.perf_counter() - start)
+    return max(1, int(left / (per_step + per_validation / data.recipe.val_every)))
+
+
 def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
           config: SGDiTConfig | str = "demo", recipe: TrainRecipe | str = "demo", *,
           encoders: Encoders | None = None, cache_dir: str | os.PathLike[str] | None = None,
           resume: bool = False, progress: bool = True, device: str = "cpu", stop_at_step: int | None = None,
-          time_limit_s: float | None = None, log: Callable[[str], None] | None = None) -> TrainResult:
+          time_limit_s: float | None = None, time_box_s: float | None = None,
+          log: Callable[[str], None] | None = None) -> TrainResult:
     """Train SGDiT on the ``train`` split of a beat2g1 dataset and write checkpoints to ``out_dir``.
 
     Steps: :func:`prepare_training`, :func:`new_state` (or :func:`resume_state`), then :func:`train_step` until the
@@ -370,6 +400,9 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         stop_at_step: end this call (validating and checkpointing) once this step is reached, without changing
             the schedule: ``resume`` later continues exactly as an uninterrupted run would.
         time_limit_s: likewise, end after this many seconds of training (e.g. "train the demo for 3 minutes").
+        time_box_s: fit the recipe's step count to this many seconds of training (:func:`fit_steps`; the schedule
+            then ends within the box, and training stops at the box's end should the machine slow down); not with
+            ``resume``.
         log: receives one-line messages (default: print unless ``progress`` is False).
 
     Raises:
@@ -382,8 +415,18 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = prepare_training(dataset_dir, config, recipe, encoders, cache_dir, say)
-    config, recipe, device_ = data.config, data.recipe, torch.device(device)
+    device_ = torch.device(device)
+    loop_start = time.perf_counter()
+    if time_box_s is not None:
+        if resume:
+            raise ConfigurationError("a time box fits a new run's step count; resume with a step count (--steps)")
+        steps = fit_steps(data, device_, time_box_s)
+        data = replace(data, recipe=replace(data.recipe, steps=steps))
+        say(f"SGDiT: {steps} steps fit the time box of {time_box_s / 60:g} min on {device}")
+        time_limit_s = time_box_s if time_limit_s is None else min(time_limit_s, time_box_s)
+    config, recipe = data.config, data.recipe
     state = new_state(data, device_)
+    state.budget = TrainingBudget(seconds=0.0, device=str(device_), time_box_s=time_box_s)
     if resume:
         resume_state(state, data, out / LAST)
         say(f"SGDiT: resumed at step {state.step} from {out / LAST}")
@@ -392,7 +435,7 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         f"recipe {recipe.name}: {recipe.steps} steps x batch {recipe.batch_size}, lr {recipe.lr:g}")
     sums, count = dict.fromkeys(("loss", "flow", "temp"), 0.0), 0
     state.model.train()
-    loop_start = time.perf_counter()
+    spent = state.budget.seconds
     with Progress("SGDiT train", recipe.steps, initial=state.step, unit="steps", enabled=progress) as bar:
         while state.step < recipe.steps:
             values, grad_norm = train_step(state, data, device_)
@@ -410,6 +453,7 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
                 if data.held:
                     row["val_loss"] = validation_loss(state.ema, data.held, recipe, device_)
                 state.history.append(row)
+                state.budget = replace(state.budget, seconds=spent + time.perf_counter() - loop_start)
                 save_state_files(state, data, out, {k: float(v) for k, v in row.items()
                                                     if k in ("loss", "flow", "temp", "val_loss")})
                 val_text = f", EMA val {row['val_loss']:.4f}" if "val_loss" in row else ""
@@ -430,6 +474,6 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
 
 
 __all__ = ["BEST", "HISTORY", "LAST", "Encoders", "TrainResult", "TrainingData", "TrainingState", "clip_example",
-           "condition_source", "cosine_factor", "custom_encoders", "ema_update", "holdout_split", "make_encoders",
-           "new_state", "prepare_training", "resume_state", "save_state_files", "train", "train_step",
+           "condition_source", "cosine_factor", "custom_encoders", "ema_update", "fit_steps", "holdout_split",
+           "make_encoders", "new_state", "prepare_training", "resume_state", "save_state_files", "train", "train_step",
            "validation_loss"]
