@@ -15,10 +15,14 @@
    (``export/replay/<clip>.mp4``).
 5. The benchmark (:func:`run_benchmark_demo`): train the FGD encoder on the training split
    (``dataset/fgd_encoder.safetensors``), write the reference rows (ground truth and the simple baselines,
-   ``submissions/``), train a small SGDiT for a few minutes, predict the val split with 20 samples per input
+   ``submissions/``), train the demo-size SGDiT for a few minutes of wall time (time-boxed: the step count is fitted
+   to the box and recorded with the row), predict the val split with 20 samples per input
    under the efficiency harness (once as sampled, once low-passed: a step the paper does not have), score
    everything (``results/``, one table, each row with preview videos beside the reference), render two val clips
    SGDiT beside the reference with their speech (``renders/``) and build the leaderboard site (``site/index.html``).
+
+Each step is a stage of a :class:`~beat2g1.stages.StageLog`: a line when it starts and when it ends, its wall time
+kept in :attr:`DemoResult.times` for the summary ``beat2g1 demo`` prints at the end.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import numpy as np
 import filters
 from beat2g1 import __version__
 from beat2g1.dataset import open_dataset, verify
+from beat2g1.errors import ConfigurationError
 from beat2g1.export import dataset_clips
 from beat2g1.motion import canonicalize
 from beat2g1.pipeline import Beat2Source, BuildConfig, BuildReport, SplitConfig, build
@@ -41,6 +46,7 @@ from beat2g1.pipeline.presets import PresetRun, compare_presets, format_comparis
 from beat2g1.preview import contact_sheet, draw_pose
 from beat2g1.robot import G1, ROBOT_NAME, fk, load_g1
 from beat2g1.sample import BODY_MODEL_FILE, write_sample_corpus
+from beat2g1.stages import StageLog, StageTime
 from benchmark.scoring.previews import PreviewConfig
 from filters import AblationResult, StatisticsTable, apply_grid, load_grid, write_reports
 
@@ -149,20 +155,34 @@ def draw_clip(qpos: np.ndarray, clip_id: str, png: Path, robot: G1, renders: Dem
 
 @dataclass(frozen=True)
 class BenchmarkDemoConfig:
-    """Sizes of the demo's benchmark step (version 3): FGD encoder epochs and channels, SGDiT training steps (0: no
-    SGDiT), samples per input, the standard deviation (frames) of the low-pass for a second, smoothed SGDiT row (0: no
-    such row; the smoothing is not part of the paper's method), preview videos per row and their layout, and the val
-    clips rendered SGDiT beside the reference (:class:`DemoRenders`)."""
+    """Sizes of the demo's benchmark step (version 4): FGD encoder epochs and channels, the demo SGDiT's training
+    budget (``sgdit_minutes`` of wall time, its step count fitted to them; or ``sgdit_steps`` steps, no time box;
+    ``sgdit_minutes=0`` with no ``sgdit_steps``: no SGDiT), samples per input, the standard deviation (frames) of the
+    low-pass for a second, smoothed SGDiT row (0: no such row; the smoothing is not part of the paper's method),
+    preview videos per row and their layout, and the val clips rendered SGDiT beside the reference
+    (:class:`DemoRenders`)."""
 
-    version: int = 3
+    version: int = 4
     fgd_epochs: int | None = None  # None: the encoder recipe's default
     fgd_channels: tuple[int, ...] | None = None  # None: the encoder's default (benchmark.fgd.EncoderConfig)
-    sgdit_steps: int = 1500
+    sgdit_minutes: float = 3.0
+    sgdit_steps: int | None = None
     sgdit_samples: int = 20
     sgdit_smooth_sigma: float = 1.0
     previews: int = 2
     preview: PreviewConfig = field(default_factory=PreviewConfig)
     renders: DemoRenders = field(default_factory=DemoRenders)
+
+    def __post_init__(self) -> None:
+        if not self.sgdit_minutes >= 0:
+            raise ConfigurationError(f"--sgdit-minutes: expected minutes >= 0 (0: no SGDiT), got {self.sgdit_minutes}")
+        if self.sgdit_steps is not None and self.sgdit_steps < 1:
+            raise ConfigurationError(f"sgdit_steps: expected a positive step count, got {self.sgdit_steps}")
+
+    @property
+    def sgdit(self) -> bool:
+        """Whether the demo trains and scores SGDiT."""
+        return self.sgdit_steps is not None or self.sgdit_minutes > 0
 
 
 @dataclass(frozen=True)
@@ -182,6 +202,7 @@ class DemoResult:
     benchmark: BenchmarkDemoResult | None = None
     exports: tuple[str, ...] = ()  # one line per export format and the replay: what was written where
     real_take: RealTakeDemo | None = None
+    times: tuple[StageTime, ...] = ()  # every stage's wall time, in order
 
 
 @dataclass(frozen=True)
@@ -217,36 +238,45 @@ def real_take_demo(out_dir: str | os.PathLike[str], body_model: str | os.PathLik
 
 
 def run_benchmark_demo(out_dir: str | os.PathLike[str], dataset: str | os.PathLike[str],
-                       config: BenchmarkDemoConfig = BenchmarkDemoConfig(),
-                       progress: bool = True) -> BenchmarkDemoResult:
-    """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``."""
+                       config: BenchmarkDemoConfig = BenchmarkDemoConfig(), progress: bool = True,
+                       stages: StageLog | None = None) -> BenchmarkDemoResult:
+    """Step 5 of the module docstring, on a built ``dataset``; everything is written under ``out_dir``, each step a
+    stage of ``stages`` (default: a silent log)."""
     import leaderboard
     from benchmark.fgd import ENCODER_FILE, EncoderConfig, TrainingRecipe, train_encoder
     from benchmark.scoring import ScoreConfig, prepare_reference, read_result
     from benchmark.scoring.run import score_to_file, write_and_score_reference_rows
 
+    stages = stages or StageLog(enabled=False)
     out, dataset = Path(out_dir), Path(dataset)
     encoder_path = dataset / ENCODER_FILE
     recipe = TrainingRecipe() if config.fgd_epochs is None else TrainingRecipe(epochs=config.fgd_epochs)
     architecture = EncoderConfig() if config.fgd_channels is None else EncoderConfig(channels=config.fgd_channels)
-    encoder = train_encoder(dataset, encoder_path, architecture, recipe, progress=progress)
-    reference = prepare_reference(dataset, ScoreConfig())
-    records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
-                                             config.previews, reference, config.preview)
-    if config.sgdit_steps > 0:
-        checkpoints = _train_sgdit_demo(out, dataset, config, progress)
+    with stages.stage("FGD encoder"):
+        encoder = train_encoder(dataset, encoder_path, architecture, recipe, progress=progress)
+    with stages.stage("reference rows: write and score"):
+        reference = prepare_reference(dataset, ScoreConfig())
+        records = write_and_score_reference_rows(dataset, out / "submissions", out / "results", "val", encoder,
+                                                 config.previews, reference, config.preview)
+    if config.sgdit:
+        with stages.stage("SGDiT: train"):
+            checkpoints = _train_sgdit_demo(out, dataset, config, progress)
         rows = [("sgdit-demo", 0.0)] + ([("sgdit-demo-smoothed", config.sgdit_smooth_sigma)]
                                         if config.sgdit_smooth_sigma > 0 else [])
         for entry_id, sigma in rows:
-            submission, efficiency = _predict_sgdit_demo(out / "submissions" / entry_id, checkpoints, dataset, config,
-                                                         sigma)
-            result = out / "results" / f"{entry_id}.json"
-            score_to_file(submission, reference, encoder, result, previews=config.previews,
-                          preview_config=config.preview, entry_id=entry_id, kind="baseline", efficiency=efficiency)
-            records.append(read_result(result))
-    shown = out / "submissions" / ("sgdit-demo" if config.sgdit_steps > 0 else "ground-truth")
-    renders = render_val_clips(shown, dataset, out / "renders", config.renders, progress)
-    report = leaderboard.build_site(out / "results", out / "site")
+            with stages.stage(f"{entry_id}: predict and score"):
+                submission, efficiency = _predict_sgdit_demo(out / "submissions" / entry_id, checkpoints, dataset,
+                                                             config, sigma)
+                result = out / "results" / f"{entry_id}.json"
+                score_to_file(submission, reference, encoder, result, previews=config.previews,
+                              preview_config=config.preview, entry_id=entry_id, kind="baseline",
+                              efficiency=efficiency)
+                records.append(read_result(result))
+    shown = out / "submissions" / ("sgdit-demo" if config.sgdit else "ground-truth")
+    with stages.stage("render val clips beside the reference"):
+        renders = render_val_clips(shown, dataset, out / "renders", config.renders, progress)
+    with stages.stage("leaderboard site"):
+        report = leaderboard.build_site(out / "results", out / "site")
     return BenchmarkDemoResult(records, encoder.sha256, report.index, renders)
 
 
@@ -275,28 +305,40 @@ def render_val_clips(submission: Path, dataset: Path, out: Path, renders: DemoRe
 
 def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: int | None = None,
              benchmark: BenchmarkDemoConfig | None = BenchmarkDemoConfig(),
-             renders: DemoRenders = DemoRenders(), real_take: bool = True) -> DemoResult:
+             renders: DemoRenders = DemoRenders(), real_take: bool = True, stages: StageLog | None = None
+             ) -> DemoResult:
     """Steps 1-4 of the module docstring (the real take too, with ``real_take`` and where the checkout has it),
-    then step 5 unless ``benchmark`` is None."""
+    then step 5 unless ``benchmark`` is None; each step a stage of ``stages`` (default: a silent log)."""
+    stages = stages or StageLog(enabled=False)
     out = Path(out_dir)
-    robot = load_g1()
-    written = write_pose_sheet(out, robot)
-    root = write_sample_corpus(out / "sample")
+    body_model = out / "sample" / BODY_MODEL_FILE
     dataset = out / "dataset"
-    report = build(Beat2Source(root), dataset, str(out / "sample" / BODY_MODEL_FILE), workers=workers,
-                   progress=progress)
-    real = real_take_demo(out / "real_take", out / "sample" / BODY_MODEL_FILE, progress=progress) \
-        if real_take and REAL_TAKE.is_dir() else None
-    first = next(iter(open_dataset(dataset)))
-    written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot, renders))
-    exports = export_demo(out / "export", dataset, robot, renders=renders)
-    table = StatisticsTable.read_parquet(dataset / "statistics.parquet")
-    grid = load_grid(EXAMPLE_GRID, table.config)
-    ablation = apply_grid(table, grid)
-    written += list(write_reports(ablation, dataset / "ablation", table, grid,
-                                  str(dataset / "statistics.parquet")).values())
-    scored = None if benchmark is None else run_benchmark_demo(out, dataset, benchmark, progress)
-    return DemoResult(written, report, verify(dataset), ablation, scored, exports, real)
+    with stages.stage("G1 poses"):
+        robot = load_g1()
+        written = write_pose_sheet(out, robot)
+    with stages.stage("sample corpus"):
+        root = write_sample_corpus(out / "sample")
+    with stages.stage("build the sample dataset"):
+        report = build(Beat2Source(root), dataset, str(body_model), workers=workers, progress=progress)
+    with stages.stage("verify the shards"):
+        problems = verify(dataset)
+    real = None
+    if real_take and REAL_TAKE.is_dir():
+        with stages.stage("real BEAT2 take: build and compare presets"):
+            real = real_take_demo(out / "real_take", body_model, progress=progress)
+    with stages.stage("clip frames (g1_clip.png)"):
+        first = next(iter(open_dataset(dataset)))
+        written.append(draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot, renders))
+    with stages.stage("export, replay and render the replay"):
+        exports = export_demo(out / "export", dataset, robot, renders=renders)
+    with stages.stage("threshold ablation"):
+        table = StatisticsTable.read_parquet(dataset / "statistics.parquet")
+        grid = load_grid(EXAMPLE_GRID, table.config)
+        ablation = apply_grid(table, grid)
+        written += list(write_reports(ablation, dataset / "ablation", table, grid,
+                                      str(dataset / "statistics.parquet")).values())
+    scored = None if benchmark is None else run_benchmark_demo(out, dataset, benchmark, progress, stages)
+    return DemoResult(written, report, problems, ablation, scored, exports, real, tuple(stages.times))
 
 
 def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3,
@@ -331,12 +373,15 @@ def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3,
 
 
 def _train_sgdit_demo(out: Path, dataset: Path, config: BenchmarkDemoConfig, progress: bool) -> Path:
-    """Train the demo SGDiT (recipe ``demo``) into ``out/sgdit``; returns that checkpoint folder."""
+    """Train the demo SGDiT (size and recipe ``demo``) into ``out/sgdit``, time-boxed to ``config.sgdit_minutes``
+    unless ``config.sgdit_steps`` is given; returns that checkpoint folder."""
     from benchmark.baselines.sgdit.config import recipe_preset
     from benchmark.baselines.sgdit.train import train
 
-    return train(dataset, out / "sgdit", "demo", recipe_preset("demo", steps=config.sgdit_steps),
-                 progress=progress).out_dir
+    steps = config.sgdit_steps
+    recipe = recipe_preset("demo") if steps is None else recipe_preset("demo", steps=steps)
+    return train(dataset, out / "sgdit", "demo", recipe, progress=progress,
+                 time_box_s=60.0 * config.sgdit_minutes if steps is None else None).out_dir
 
 
 def _predict_sgdit_demo(submission: Path, checkpoints: Path, dataset: Path, config: BenchmarkDemoConfig,

@@ -9,14 +9,21 @@ from beat2g1.command import Command
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
+    from beat2g1.demo import BenchmarkDemoConfig
+
     parser.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
+    parser.add_argument("--sgdit-minutes", type=float, default=BenchmarkDemoConfig.sgdit_minutes, metavar="M",
+                        help="wall minutes of SGDiT training, its step count fitted to them (default "
+                             f"{BenchmarkDemoConfig.sgdit_minutes:g}; 0: no SGDiT rows)")
 
 
 def _run(args: argparse.Namespace) -> int:
-    from beat2g1.demo import run_demo
+    from beat2g1.demo import BenchmarkDemoConfig, run_demo
     from beat2g1.pipeline.cli import print_build_summary
+    from beat2g1.stages import StageLog
 
-    result = run_demo(args.out)
+    stages = StageLog("demo")
+    result = run_demo(args.out, benchmark=BenchmarkDemoConfig(sgdit_minutes=args.sgdit_minutes), stages=stages)
     for path in result.written:
         print(f"wrote {path}")
     print(f"sample corpus in {args.out}/sample: {_sample_traits(f'{args.out}/sample/beat2g1_sample.json')}")
@@ -33,16 +40,40 @@ def _run(args: argparse.Namespace) -> int:
     print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
           f"reports in {args.out}/dataset/ablation")
     if result.benchmark is not None:
-        from rich.console import Console
-
-        from benchmark.scoring import results_table
-
-        Console(width=max(160, Console().width)).print(results_table(result.benchmark.records))
         print(f"results in {args.out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
         for line in result.benchmark.renders:
             print(line)
-        print(f"leaderboard: open {result.benchmark.site_index}")
+    print_summary(result, args.out, stages.elapsed)
     return 0 if not result.problems else 1
+
+
+def print_summary(result, out: str, wall_s: float) -> None:
+    """The end of the demo: what was built and kept (the real take's share beside the sample's), the benchmark
+    table, where the site, videos, dataset and export are, and the wall time of every step."""
+    from rich.console import Console
+    from rich.table import Table
+
+    def share(report) -> str:
+        return f"{report.kept} of {report.clips} clips kept ({100 * report.kept / max(report.clips, 1):.0f} %)"
+
+    console = Console(width=max(160, Console().width))
+    console.rule("beat2g1 demo: what happened")
+    console.print(f"built: the sample corpus, {result.build.takes} takes -> {share(result.build)}"
+                  + ("" if result.real_take is None else f"; the real BEAT2 take: {share(result.real_take.build)}"),
+                  highlight=False)
+    if result.benchmark is not None:
+        from benchmark.scoring import results_table
+
+        console.print(results_table(result.benchmark.records))
+        console.print(f"site:    {result.benchmark.site_index} (open it in a browser)", highlight=False)
+        console.print(f"videos:  {out}/renders/*.mp4, {out}/export/replay/*.mp4, previews in "
+                      f"{out}/results/*.previews/", highlight=False)
+    console.print(f"dataset: {out}/dataset (manifest.json, shards, statistics.parquet, ablation/)", highlight=False)
+    console.print(f"export:  {out}/export (mjlab, csv, gmr, with speech)", highlight=False)
+    times = Table("step", "wall s", title=f"wall time per step: {wall_s:.0f} s in all", title_justify="left")
+    for stage in result.times:
+        times.add_row(stage.name, f"{stage.seconds:.1f}")
+    console.print(times)
 
 
 def _sample_traits(path: str) -> str:
@@ -67,7 +98,7 @@ COMMAND = Command(
     description="Load the G1 and write stick-figure previews of a few poses (with the robot asset's sha256), "
                 "generate the sample corpus in BEAT2 format, segment it into utterance clips, retarget them to the "
                 "G1, quality-filter them, render frames of a clip and run a threshold ablation; then train the FGD "
-                "encoder, score the reference rows and a small SGDiT trained for a few minutes (each with preview "
-                "videos), render two val clips SGDiT beside the reference with their speech, and build the "
-                "leaderboard site, all under OUT.",
+                "encoder, score the reference rows and the demo-size SGDiT trained for --sgdit-minutes of wall time "
+                "(each with preview videos), render two val clips SGDiT beside the reference with their speech, and "
+                "build the leaderboard site, all under OUT; a summary with every step's wall time at the end.",
     arguments=_arguments, run=_run)

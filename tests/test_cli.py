@@ -260,3 +260,19 @@ def test_valid_shared_inputs_pass(sample, tmp_path, capsys):
     assert main(["build", "--beat2", str(root), "--out", str(tmp_path / "out"), "--body-model", str(body),
                  "--dry-run"]) == 0
     assert "summary: segment run" in capsys.readouterr().out
+
+
+def test_the_demo_ends_with_what_happened(demo_run, capsys):
+    """The summary names what was built and kept, where everything is, and every step's wall time."""
+    from beat2g1.demo_cli import print_summary
+
+    out, result = demo_run
+    steps = [stage.name for stage in result.times]
+    assert steps[:4] == ["G1 poses", "sample corpus", "build the sample dataset", "verify the shards"]
+    assert "threshold ablation" in steps and all(stage.seconds > 0 for stage in result.times)
+    print_summary(result, str(out), 123.0)
+    printed = capsys.readouterr().out
+    build = result.build
+    assert f"{build.kept} of {build.clips} clips kept ({100 * build.kept / build.clips:.0f} %)" in printed
+    assert "wall time per step: 123 s in all" in printed
+    assert all(name in printed for name in steps) and f"{out}/dataset" in printed and f"{out}/export" in printed
