@@ -45,8 +45,10 @@ class SceneConfig:
             raise ConfigurationError(f"mesh_detail: expected a share of faces in (0, 1], got {self.mesh_detail}")
 
 
-def _decimate(spec: mujoco.MjSpec, detail: float) -> None:
-    """Replace every mesh of ``spec`` by its quadric decimation keeping ``detail`` of its faces.
+@functools.cache
+def _decimated_meshes(mjcf: Path, detail: float) -> tuple[tuple[tuple[float, ...], tuple[int, ...]], ...]:
+    """Every mesh of the MJCF at ``mjcf`` decimated to ``detail`` of its faces, as ``(uservert, userface)`` in the
+    file's own frame; computed once per process (every video size shares it).
 
     The meshes are read from the compiled model (MuJoCo merges the STL's repeated vertices, which edge collapse needs)
     and put back in the file's own frame, ``v_file = R(mesh_quat) v + mesh_pos`` (the compiler moves each mesh to
@@ -55,18 +57,29 @@ def _decimate(spec: mujoco.MjSpec, detail: float) -> None:
     import fast_simplification
     from scipy.spatial.transform import Rotation
 
+    spec = mujoco.MjSpec.from_file(str(mjcf))
     model = spec.compile()
-    for index, mesh in enumerate(spec.meshes):
+    meshes = []
+    for index in range(len(spec.meshes)):
         first, count = model.mesh_vertadr[index], model.mesh_vertnum[index]
         face, faces = model.mesh_faceadr[index], model.mesh_facenum[index]
         vertices, kept = fast_simplification.simplify(model.mesh_vert[first:first + count],
                                                       model.mesh_face[face:face + faces].astype(np.int32),
                                                       target_reduction=1.0 - detail)
         rotation = Rotation.from_quat(model.mesh_quat[index], scalar_first=True).as_matrix()
+        meshes.append((tuple((vertices.astype(np.float64) @ rotation.T + model.mesh_pos[index]).ravel().tolist()),
+                       tuple(kept.ravel().tolist())))
+    return tuple(meshes)
+
+
+def _decimate(spec: mujoco.MjSpec, mjcf: Path, detail: float) -> None:
+    """Replace every mesh of ``spec`` (read from ``mjcf``) by its quadric decimation keeping ``detail`` of its
+    faces (:func:`_decimated_meshes`)."""
+    for mesh, (vertices, faces) in zip(spec.meshes, _decimated_meshes(mjcf, detail), strict=True):
         mesh.file = ""
         mesh.scale = [1.0, 1.0, 1.0]  # the compiled vertices are scaled already
-        mesh.uservert = (vertices.astype(np.float64) @ rotation.T + model.mesh_pos[index]).ravel().tolist()
-        mesh.userface = kept.ravel().tolist()
+        mesh.uservert = list(vertices)
+        mesh.userface = list(faces)
 
 
 @functools.cache
@@ -75,7 +88,7 @@ def scene_model(mjcf: Path, config: SceneConfig, max_width: int, max_height: int
     ``max_width`` x ``max_height`` pixels; built once per process for each argument set."""
     spec = mujoco.MjSpec.from_file(str(mjcf))
     if config.mesh_detail < 1.0:
-        _decimate(spec, float(config.mesh_detail))
+        _decimate(spec, mjcf, float(config.mesh_detail))
     (first, second), (top, horizon) = config.floor_rgb, config.sky_rgb
     spec.add_texture(name="beat2g1_floor", type=mujoco.mjtTexture.mjTEXTURE_2D,
                      builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, rgb1=list(first), rgb2=list(second),
