@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,6 +27,7 @@ from beat2g1.dataset import manifest_sha256, open_dataset
 from beat2g1.errors import ConfigurationError, InputFileError
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
+from beat2g1.progress import Progress
 from beat2g1.robot import G1, load_g1
 from benchmark.config_io import dataclass_from_dict
 from benchmark.fgd.features import NODE_CHANNELS, node_features, windows
@@ -278,7 +278,6 @@ def train_encoder(dataset_dir: str | os.PathLike[str], out_path: str | os.PathLi
     dataset_dir, out_path = Path(dataset_dir), Path(out_path)
     trained_on_sha256 = manifest_sha256(dataset_dir)
     robot = load_g1()
-    started = time.perf_counter()
     data = training_windows(dataset_dir, split, config.window_frames, recipe.hop_frames, robot)
     stacked = data.reshape(-1, *data.shape[2:]).astype(np.float64)
     mean = stacked.mean(axis=0).astype(np.float32)
@@ -298,22 +297,21 @@ def train_encoder(dataset_dir: str | os.PathLike[str], out_path: str | os.PathLi
         rng = np.random.default_rng(recipe.seed)
         initial = _evaluate(model, normalised, recipe)
         epoch_losses = []
-        for epoch in range(recipe.epochs):
-            model.train()
-            order = torch.from_numpy(rng.permutation(normalised.shape[0]))
-            total, count = 0.0, 0
-            for start in range(0, order.numel(), recipe.batch_size):
-                batch = normalised[order[start:start + recipe.batch_size]]
-                loss = _loss(model, batch, recipe.difference_weight)[0]
-                optimiser.zero_grad(set_to_none=True)
-                loss.backward()
-                optimiser.step()
-                total += float(loss.detach()) * batch.shape[0]
-                count += batch.shape[0]
-            epoch_losses.append(total / count)
-            if progress:
-                print(f"fgd-train: epoch {epoch + 1}/{recipe.epochs} loss {epoch_losses[-1]:.4f} "
-                      f"({time.perf_counter() - started:.1f} s)", flush=True)
+        with Progress("fgd-train", recipe.epochs, unit="epochs", enabled=progress) as bar:
+            for _ in range(recipe.epochs):
+                model.train()
+                order = torch.from_numpy(rng.permutation(normalised.shape[0]))
+                total, count = 0.0, 0
+                for start in range(0, order.numel(), recipe.batch_size):
+                    batch = normalised[order[start:start + recipe.batch_size]]
+                    loss = _loss(model, batch, recipe.difference_weight)[0]
+                    optimiser.zero_grad(set_to_none=True)
+                    loss.backward()
+                    optimiser.step()
+                    total += float(loss.detach()) * batch.shape[0]
+                    count += batch.shape[0]
+                epoch_losses.append(total / count)
+                bar.advance(loss=f"{epoch_losses[-1]:.4f}")
         final = _evaluate(model, normalised, recipe)
         state = {f"model.{k}": v.detach().contiguous().clone() for k, v in model.state_dict().items()}
     finally:
