@@ -169,7 +169,7 @@ class BenchmarkDemoConfig:
     sgdit_steps: int | None = None
     sgdit_samples: int = 20
     sgdit_smooth_sigma: float = 1.0
-    previews: int = 2
+    previews: int = 1  # per row: 6 rows share one clip, so its reference panel is rendered once
     preview: PreviewConfig = field(default_factory=PreviewConfig)
     renders: DemoRenders = field(default_factory=DemoRenders)
 

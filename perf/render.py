@@ -6,7 +6,8 @@ the video's duration against the clip's, and what ``make demo``'s renders cost.
 
 DATASET_DIR is a built dataset (default: the sample corpus's, built in a temporary folder first, not timed).
 ``--demo`` also times the demo's renders on it (``g1_clip.png``, the export replay, two val clips beside the
-reference, and the preview videos of 6 scored rows x 2 clips), each in its own process as the demo runs them.
+reference, and the preview videos of 6 scored rows x the demo's previews per row) in one process, as the demo runs
+them.
 Mesa's CPU rasteriser uses every core; ``LP_NUM_THREADS=1 python perf/render.py`` gives the per-core figure.
 """
 
@@ -120,63 +121,61 @@ def _duration(path: Path) -> float:
 
 
 DEMO = """
-import sys, time
+import json, sys, time
+start = time.perf_counter()
 from pathlib import Path
-start = time.perf_counter()
 from beat2g1 import demo
-from beat2g1.dataset import open_dataset
-from beat2g1.robot import load_g1
-dataset, out, step = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
-robot, renders = load_g1(), demo.DemoRenders()
-if step == "g1_clip":
-    first = next(iter(open_dataset(dataset)))
-    demo.draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot, renders)
-elif step == "replay":
-    demo.export_demo(out / "export", dataset, robot, renders=renders)
-elif step == "val_clips":
-    from benchmark.baselines.simple import write_ground_truth
-    write_ground_truth(open_dataset(dataset), out / "gt", "val")
-    demo.render_val_clips(out / "gt", dataset, out / "renders", renders, progress=False)
-print(f"{time.perf_counter() - start:.1f}")
-"""
-
-PREVIEWS = """
-import sys, time
-start = time.perf_counter()
 from beat2g1.dataset import open_dataset
 from beat2g1.motion import RobotMotion
 from beat2g1.robot import load_g1
-from benchmark.scoring.previews import PreviewConfig, pick_preview_clips, render_preview
-data, robot = open_dataset(sys.argv[1]), load_g1()
+from benchmark.baselines.simple import write_ground_truth
+from benchmark.scoring.previews import pick_preview_clips, render_preview
+dataset, out = Path(sys.argv[1]), Path(sys.argv[2])
+robot, config = load_g1(), demo.BenchmarkDemoConfig()
+renders, times = config.renders, {"imports": time.perf_counter() - start}
+data = open_dataset(dataset)
+write_ground_truth(data, out / "gt", "val")
+start = time.perf_counter()
+first = next(iter(data))
+demo.draw_clip(first.qpos, first.clip_id, out / "g1_clip.png", robot, renders)
+times["g1_clip"] = time.perf_counter() - start
+start = time.perf_counter()
+demo.export_demo(out / "export", dataset, robot, renders=renders)
+times["replay"] = time.perf_counter() - start
+start = time.perf_counter()
+demo.render_val_clips(out / "gt", dataset, out / "renders", renders, progress=False)
+times["val_clips"] = time.perf_counter() - start
+start = time.perf_counter()
 val = data.split("val")
-for clip_id in pick_preview_clips(list(val.clip_ids), 2):
+for clip_id in pick_preview_clips(list(val.clip_ids), config.previews):
     clip = val[clip_id]
     reference = RobotMotion.from_qpos(clip.qpos, clip.fps)
     for row in range(6):  # the demo's 4 reference rows and 2 SGDiT rows: one prediction panel each
-        render_preview(reference, reference, f"{sys.argv[2]}/{row}-{clip_id}.mp4", robot, PreviewConfig(),
+        render_preview(reference, reference, out / f"{row}-{clip_id}.mp4", robot, config.preview,
                        audio=clip.audio.samples, words=[(w.text, w.start, w.end) for w in clip.words])
-print(f"{time.perf_counter() - start:.1f}")
+times["previews"] = time.perf_counter() - start
+print(json.dumps(times))
 """
 
 
 def demo_renders(dataset: str) -> None:
-    """Each of the demo's render steps in its own process (imports, decimation and GL set-up included)."""
-    total = 0.0
-    with tempfile.TemporaryDirectory() as out:
-        for step in ("g1_clip", "replay", "val_clips"):
-            line = subprocess.run([sys.executable, "-c", DEMO, dataset, out, step], check=True, capture_output=True,
-                                  text=True).stdout.split()[-1]
-            total += float(line)
-            print(f"demo {step}: {float(line):.1f} s (process wall time, imports included)")
-        line = subprocess.run([sys.executable, "-c", PREVIEWS, dataset, out], check=True, capture_output=True,
-                              text=True).stdout.split()[-1]
-        total += float(line)
-        from benchmark.scoring.previews import PreviewConfig
+    """The demo's render steps in one process, in the demo's order, as it runs them (decimation and GL set-up once
+    per process, in the first step; the imports apart)."""
+    import json
 
-        preview = PreviewConfig()
-        print(f"demo previews (6 rows x 2 clips, {preview.seconds:g} s at {preview.width}x{preview.height}, "
-              f"{preview.fps:g} fps): {float(line):.1f} s")
-    print(f"demo renders in all: {total:.1f} s (the replay step includes the exports it renders from)")
+    from beat2g1.demo import BenchmarkDemoConfig
+
+    with tempfile.TemporaryDirectory() as out:
+        times = json.loads(subprocess.run([sys.executable, "-c", DEMO, dataset, out], check=True,
+                                          capture_output=True, text=True).stdout.splitlines()[-1])
+    config = BenchmarkDemoConfig()
+    for step, seconds in times.items():
+        print(f"demo {step}: {seconds:.1f} s")
+    preview = config.preview
+    print(f"(previews: 6 rows x {config.previews} clip, {preview.seconds:g} s at {preview.width}x{preview.height}, "
+          f"{preview.fps:g} fps; the replay step includes the exports it renders from)")
+    print(f"demo renders in all: {sum(v for k, v in times.items() if k != 'imports'):.1f} s after the imports; "
+          f"load average {os.getloadavg()[0]:.1f}")
 
 
 def sample_dataset(root: Path) -> str:
