@@ -4,7 +4,8 @@
 2. Generate the sample corpus in BEAT2's formats (``sample/``) with the stand-in body model.
 3. Build the dataset from it (``dataset/``: segment -> retarget -> 39-D -> filter statistics, cached per
    stage in ``dataset/cache``; decisions, speaker-held-out split, Parquet shards, ``manifest.json``,
-   ``statistics.parquet`` of every clip, ``run_report.json``), then verify the shards.
+   ``statistics.parquet`` of every clip, ``run_report.json``; the build's tables in ``build_summary.txt``), then
+   verify the shards.
    Beside it, the real BEAT2 take of the project's test data (:data:`REAL_TAKE`, one speaker, its own word
    alignment, BEAT2's csv split) is built with the same body model (``real_take/dataset/``), and both retarget
    presets are compared on its utterance clips under the default filters (``real_take/presets.txt``,
@@ -51,6 +52,8 @@ from benchmark.scoring.previews import PreviewConfig
 from filters import AblationResult, StatisticsTable, apply_grid, load_grid, write_reports
 
 EXAMPLE_GRID = Path(filters.__file__).parent / "example_grid.toml"
+#: The build's tables (stages, speakers, contact preservation, drops, quarantines), beside the demo's outputs.
+BUILD_SUMMARY = "build_summary.txt"
 #: One real BEAT2 take (2_scott_0_1_1, Apache-2.0, its README there), in a source checkout.
 REAL_TAKE = Path(__file__).resolve().parents[1] / "tests" / "data" / "real" / "beat2"
 
@@ -320,6 +323,7 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
         root = write_sample_corpus(out / "sample")
     with stages.stage("build the sample dataset"):
         report = build(Beat2Source(root), dataset, str(body_model), workers=workers, progress=progress)
+        written.append(write_build_summary(report, out / BUILD_SUMMARY))
     with stages.stage("verify the shards"):
         problems = verify(dataset)
     real = None
@@ -339,6 +343,18 @@ def run_demo(out_dir: str | os.PathLike[str], progress: bool = True, workers: in
                                       str(dataset / "statistics.parquet")).values())
     scored = None if benchmark is None else run_benchmark_demo(out, dataset, benchmark, progress, stages)
     return DemoResult(written, report, problems, ablation, scored, exports, real, tuple(stages.times))
+
+
+def write_build_summary(report: BuildReport, path: Path) -> Path:
+    """The build's tables (:func:`beat2g1.pipeline.cli.print_build_summary`) as text at ``path``."""
+    from rich.console import Console
+
+    from beat2g1.pipeline.cli import print_build_summary
+
+    with path.open("w") as file:
+        print_build_summary(report, Console(file=file, width=120))
+        file.write("(the quarantined takes are the sample corpus's deliberately broken files)\n")
+    return path
 
 
 def export_demo(out: Path, dataset: Path, robot: G1, clips: int = 3,

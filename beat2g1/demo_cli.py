@@ -19,32 +19,39 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from beat2g1.demo import BenchmarkDemoConfig, run_demo
-    from beat2g1.pipeline.cli import print_build_summary
     from beat2g1.stages import StageLog
 
     stages = StageLog("demo")
     result = run_demo(args.out, benchmark=BenchmarkDemoConfig(sgdit_minutes=args.sgdit_minutes), stages=stages)
+    print_report(result, args.out, stages.elapsed)
+    return 0 if not result.problems else 1
+
+
+def print_report(result, out: str, wall_s: float) -> None:
+    """What the demo wrote, one line per part (the long tables are in files: the build's in
+    ``OUT/build_summary.txt``, the presets' in ``OUT/real_take/presets.txt``), then :func:`print_summary`."""
+    from beat2g1.demo import BUILD_SUMMARY
+
     for path in result.written:
         print(f"wrote {path}")
-    print(f"sample corpus in {args.out}/sample: {_sample_traits(f'{args.out}/sample/beat2g1_sample.json')}")
-    print_build_summary(result.build)
-    print("(the quarantined takes are the sample corpus's deliberately broken files)")
+    print(f"sample corpus in {out}/sample: {_sample_traits(f'{out}/sample/beat2g1_sample.json')}")
+    build = result.build
+    print(f"build: {build.kept} of {build.clips} clips kept from {build.takes} takes, {len(build.quarantined)} takes "
+          f"quarantined (the sample corpus's deliberately broken files); its tables in {out}/{BUILD_SUMMARY}")
     print(f"verify: {'every shard matches the manifest' if not result.problems else result.problems}")
     if result.real_take is not None:
         real = result.real_take
         print(f"real BEAT2 take: {real.build.kept} of {real.build.clips} utterance clips kept in "
-              f"{real.build.out} (dropped: {real.build.dropped or 'none'}); the presets side by side:")
-        print(real.table.read_text(), end="")
+              f"{real.build.out} (dropped: {real.build.dropped or 'none'}); the presets side by side in {real.table}")
     for line in result.exports:
         print(line)
     print(f"ablation: {len(result.ablation.settings)} threshold settings in {result.ablation.seconds * 1e3:.1f} ms, "
-          f"reports in {args.out}/dataset/ablation")
+          f"reports in {out}/dataset/ablation")
     if result.benchmark is not None:
-        print(f"results in {args.out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
+        print(f"results in {out}/results; FGD encoder sha256 {result.benchmark.encoder_sha256}")
         for line in result.benchmark.renders:
             print(line)
-    print_summary(result, args.out, stages.elapsed)
-    return 0 if not result.problems else 1
+    print_summary(result, out, wall_s)
 
 
 def print_summary(result, out: str, wall_s: float) -> None:
@@ -56,7 +63,7 @@ def print_summary(result, out: str, wall_s: float) -> None:
     def share(report) -> str:
         return f"{report.kept} of {report.clips} clips kept ({100 * report.kept / max(report.clips, 1):.0f} %)"
 
-    console = Console(width=max(160, Console().width))
+    console = Console(width=max(200, Console().width))  # the table's method column holds the training budget
     console.rule("beat2g1 demo: what happened")
     console.print(f"built: the sample corpus, {result.build.takes} takes -> {share(result.build)}"
                   + ("" if result.real_take is None else f"; the real BEAT2 take: {share(result.real_take.build)}"),

@@ -135,6 +135,18 @@ class Progress(_Display):
         else:
             self._line()
 
+    def set_total(self, total: int | None) -> None:
+        """The loop's total changed (e.g. a time box's step count fitted again)."""
+        self.total = total
+        if self._bar is not None:
+            self._bar.update(self._task, total=total)
+
+    def note(self, message: str) -> None:
+        """A passing message (e.g. a validation loss): above the bar on a terminal; off a terminal nothing, so a
+        log keeps to the lines of the module docstring (the next line's fields carry the numbers)."""
+        if self._bar is not None:
+            self.write(message)
+
     def write(self, message: str) -> None:
         """One line of text (above the bar on a terminal)."""
         if not self.enabled:

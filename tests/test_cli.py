@@ -263,15 +263,18 @@ def test_valid_shared_inputs_pass(sample, tmp_path, capsys):
 
 
 def test_the_demo_ends_with_what_happened(demo_run, capsys):
-    """The summary names what was built and kept, where everything is, and every step's wall time."""
-    from beat2g1.demo_cli import print_summary
+    """The report is a line per part (the build's tables in a file) and ends with a summary: what was built and
+    kept, where everything is, and every step's wall time."""
+    from beat2g1.demo_cli import print_report
 
     out, result = demo_run
     steps = [stage.name for stage in result.times]
     assert steps[:4] == ["G1 poses", "sample corpus", "build the sample dataset", "verify the shards"]
     assert "threshold ablation" in steps and all(stage.seconds > 0 for stage in result.times)
-    print_summary(result, str(out), 123.0)
+    print_report(result, str(out), 123.0)
     printed = capsys.readouterr().out
+    assert "dataset" in (out / "build_summary.txt").read_text() and f"{out}/build_summary.txt" in printed
+    assert len(printed.splitlines()) < 60
     build = result.build
     assert f"{build.kept} of {build.clips} clips kept ({100 * build.kept / build.clips:.0f} %)" in printed
     assert "wall time per step: 123 s in all" in printed

@@ -52,6 +52,15 @@ def test_off_a_terminal_a_long_loop_reports_every_30_seconds_at_most(monkeypatch
     assert 1 + 300 // 30 <= len(lines) <= 2 + 300 // 30
 
 
+def test_a_note_shows_above_a_bar_and_never_in_a_log():
+    terminal, log = Terminal(), io.StringIO()
+    for stream in (terminal, log):
+        with Progress("SGDiT train", 10, stream=stream) as bar:
+            bar.advance()
+            bar.note("step 1: EMA val 0.5")
+    assert "step 1: EMA val 0.5" in terminal.getvalue() and "EMA val" not in log.getvalue()
+
+
 def test_on_a_terminal_it_is_a_bar_and_disabled_it_is_nothing():
     terminal = Terminal()
     with StageProgress(("segment", "retarget"), {"segment": 2}, stream=terminal) as bar:

@@ -122,9 +122,9 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_build_summary(report) -> None:
+def print_build_summary(report, console=None) -> None:
     """The build's tables: stages run and cached, the dataset per speaker, contact preservation, drops and
-    quarantines."""
+    quarantines (to ``console``, a :class:`rich.console.Console`; default: standard output)."""
     import json
     from collections import Counter
 
@@ -142,7 +142,7 @@ def print_build_summary(report) -> None:
     for speaker, row in sorted(totals["per_speaker"].items()):
         speakers.add_row(speaker, split_of.get(speaker, "train"), str(row["clips"]), f"{row['hours']:.3f}")
     speakers.add_row("all", "", str(totals["clips"]), f"{totals['hours']:.3f}", style="bold")
-    console = Console()
+    console = console or Console()
     console.print(stages)
     console.print(speakers)
     if report.contacts:

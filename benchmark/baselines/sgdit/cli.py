@@ -32,6 +32,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     train.add_argument("--batch-size", type=int, default=None, help="clips per step (default: the recipe's)")
     train.add_argument("--minutes", type=float, default=None,
                        help="stop after this many minutes of training (checkpointed; --resume continues)")
+    train.add_argument("--time-box", type=float, default=None, metavar="MINUTES",
+                       help="fit the step count to this many minutes of training, so the schedule ends in them "
+                            "(timed on a few steps first; the fitted count is recorded in the checkpoint)")
     modality = train.add_mutually_exclusive_group()
     modality.add_argument("--audio-only", action="store_true", help="no transcript tokens (ablation)")
     modality.add_argument("--text-only", action="store_true", help="acoustic features zeroed (ablation)")
@@ -89,7 +92,7 @@ def _train(args: argparse.Namespace) -> int:
     result = train(args.dataset, args.out, config, recipe, encoders=encoders,
                    cache_dir=args.cache or args.out / "feature_cache", resume=args.resume, progress=not args.quiet,
                    device=args.device, time_limit_s=None if args.minutes is None else 60.0 * args.minutes,
-                   log=print)
+                   time_box_s=None if args.time_box is None else 60.0 * args.time_box, log=print)
     best = f"{result.best} (EMA val loss {result.best_val_loss:.4f})" if result.best else "none (no validation)"
     print(f"trained to step {result.step} in {result.seconds:.0f} s; last {result.last}; best {best}")
     return 0

@@ -16,8 +16,9 @@ cost (:class:`~.checkpoint.TrainingBudget`: wall time, device, and the time box 
 
 Time-boxed training (``time_box_s``, the demo's ``--sgdit-minutes``): :func:`fit_steps` times a few steps of a
 throwaway model and sets the recipe's step count so that training, validations included, ends within the box, with
-the cosine schedule reaching 0 at its last step; the fitted count is the recipe's ``steps`` in the checkpoint, so
-the same count trains the same model again without a box.
+the cosine schedule reaching 0 at its last step; at every validation the count is fitted again to the speed since
+the last one (a shared machine's speed changes), the schedule continuing to the new count.  The checkpoint records
+the count (the recipe's ``steps``), the steps reached and the box.
 """
 
 from __future__ import annotations
@@ -286,6 +287,12 @@ class TrainingState:
     budget: TrainingBudget = field(default_factory=lambda: TrainingBudget(seconds=0.0, device="cpu"))
 
 
+def cosine_schedule(optimizer: torch.optim.Optimizer, steps: int, done: int) -> Any:
+    """The learning-rate schedule :func:`cosine_factor` to ``steps`` steps, ``done`` steps into it (0: a new one;
+    more: a time box's re-fitted step count, on the optimiser of the first schedule)."""
+    return torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: cosine_factor(s, steps), last_epoch=done - 1)
+
+
 def new_state(data: TrainingData, device: torch.device) -> TrainingState:
     """Step 2 of :func:`train`: the seeded model (``torch.manual_seed(seed)`` first), its EMA copy, AdamW with the
     cosine schedule, and the numpy and torch generators of the recipe's seed."""
@@ -295,7 +302,7 @@ def new_state(data: TrainingData, device: torch.device) -> TrainingState:
     ema = copy.deepcopy(model).requires_grad_(False)
     optimizer = torch.optim.AdamW(model.parameters(), lr=recipe.lr, betas=recipe.betas,
                                   weight_decay=recipe.weight_decay)
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: cosine_factor(s, recipe.steps))
+    scheduler = cosine_schedule(optimizer, recipe.steps, 0)
     return TrainingState(model, ema, optimizer, scheduler, np.random.default_rng(recipe.seed),
                          torch.Generator().manual_seed(recipe.seed))
 
@@ -436,6 +443,7 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
     sums, count = dict.fromkeys(("loss", "flow", "temp"), 0.0), 0
     state.model.train()
     spent = state.budget.seconds
+    window = (time.perf_counter(), state.step)  # a time box re-fits its step count to the speed since then
     with Progress("SGDiT train", recipe.steps, initial=state.step, unit="steps", enabled=progress) as bar:
         while state.step < recipe.steps:
             values, grad_norm = train_step(state, data, device_)
@@ -460,10 +468,19 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
                 message = (f"step {state.step}: loss {row['loss']:.4f} (flow {row['flow']:.4f}, temp "
                            f"{row['temp']:.4f}){val_text}")
                 if progress:
-                    bar.write(message)
+                    bar.note(message)
                 else:
                     say(message)
                 sums, count = dict.fromkeys(sums, 0.0), 0
+                if time_box_s is not None and not stopping and state.step < recipe.steps:
+                    now = time.perf_counter()
+                    per_step = (now - window[0]) / (state.step - window[1])
+                    steps = state.step + max(1, int((time_box_s - (now - loop_start)) / per_step))
+                    window = (now, state.step)
+                    if steps != recipe.steps:
+                        data = replace(data, recipe=replace(recipe, steps=steps))
+                        recipe, state.scheduler = data.recipe, cosine_schedule(state.optimizer, steps, state.step)
+                        bar.set_total(steps)
             if stopping:
                 break
     if not (out / LAST).is_file():  # resumed at (or past) the final step: still leave a checkpoint
@@ -474,6 +491,6 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
 
 
 __all__ = ["BEST", "HISTORY", "LAST", "Encoders", "TrainResult", "TrainingData", "TrainingState", "clip_example",
-           "condition_source", "cosine_factor", "custom_encoders", "ema_update", "fit_steps", "holdout_split",
-           "make_encoders", "new_state", "prepare_training", "resume_state", "save_state_files", "train", "train_step",
-           "validation_loss"]
+           "condition_source", "cosine_factor", "cosine_schedule", "custom_encoders", "ema_update", "fit_steps",
+           "holdout_split", "make_encoders", "new_state", "prepare_training", "resume_state", "save_state_files",
+           "train", "train_step", "validation_loss"]
