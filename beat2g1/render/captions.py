@@ -7,6 +7,7 @@ word ``w`` with ``start_w <= t_k < end_w``, found for every frame at once by a b
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 import cv2
@@ -74,6 +75,14 @@ def _wrap(words: list[str], width: int, scale: float) -> list[str]:
     return lines
 
 
+def _wrap_phrases(text: str, width: int, scale: float) -> list[str]:
+    """``text`` onto lines no wider than ``width`` px at ``scale``, broken after a comma or colon where the phrase
+    up to the next one fits on a line, else between words (:func:`_wrap`)."""
+    phrases = re.split(r"(?<=[,:])\s+", text.strip())
+    return _wrap([unit for phrase in phrases
+                  for unit in ([phrase] if _text_width(phrase, scale) <= width else phrase.split())], width, scale)
+
+
 def _ellipsize(text: str, width: int, scale: float) -> str:
     """``text`` cut from the end, with "...", to fit ``width`` px at ``scale``."""
     while text and _text_width(text + "...", scale) > width:
@@ -84,13 +93,13 @@ def _ellipsize(text: str, width: int, scale: float) -> str:
 def fit_label(text: str, width: int, height: int) -> tuple[list[str], float]:
     """The lines and text scale that fit ``text`` into a ``width`` x ``height`` px panel: each ``\n``-separated
     part (e.g. method, clip id) on its own lines, at the panel's natural scale (``height / 900``, at least 0.35) or
-    smaller down to :data:`LABEL_MIN_SCALE`, word-wrapped to at most :data:`LABEL_MAX_LINES` lines, the last cut with
-    "..." when even that does not fit."""
+    smaller down to :data:`LABEL_MIN_SCALE`, wrapped (:func:`_wrap_phrases`) to at most :data:`LABEL_MAX_LINES`
+    lines, the last cut with "..." when even that does not fit."""
     room = width - 2 * LABEL_MARGIN - 2 * LABEL_MARGIN
     scale = max(0.35, height / 900.0)
-    parts = [part.split() for part in text.split("\n") if part.strip()]
+    parts = [part for part in text.split("\n") if part.strip()]
     while True:
-        lines = [line for words in parts for line in _wrap(words, room, scale)]
+        lines = [line for part in parts for line in _wrap_phrases(part, room, scale)]
         if (len(lines) <= LABEL_MAX_LINES and all(_text_width(line, scale) <= room for line in lines)) \
                 or scale <= LABEL_MIN_SCALE:
             break

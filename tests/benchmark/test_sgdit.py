@@ -351,7 +351,7 @@ def test_a_time_box_fits_the_step_count_and_is_recorded(trained, tmp_path):
     assert boxed.step == meta.step <= meta.recipe.steps and 0.0 < meta.budget.seconds < 1.5 + 0.5
     assert dataclasses.replace(meta.recipe, steps=TEST_RECIPE.steps) == TEST_RECIPE  # only the step count fitted
     assert training_budget(meta) == (f"{size_name(TINY)}-size: {meta.step} steps, {meta.budget.seconds / 60:.1f} "
-                                     f"min CPU time-boxed, recipe test")
+                                     f"min CPU (time box 0.025 min), recipe test")
     assert read_meta(fixed.last).budget.time_box_s is None
     assert size_name(model_preset("demo", audio_dim=7)) == "demo" and size_name(TINY) == f"{TINY.num_blocks}x{TINY.dim}"
     with pytest.raises(ValueError, match="time box"):

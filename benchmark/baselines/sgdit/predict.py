@@ -136,10 +136,11 @@ def sample_clip(model: SGDiT, clip: DatasetClip, conditions: Any, seeds: Sequenc
 
 def training_budget(meta: CheckpointMeta) -> str:
     """What a checkpoint is and cost, for its method name: size, steps, wall minutes, device and recipe, e.g.
-    ``demo-size: 712 steps, 3.0 min CPU, recipe demo`` (``time-boxed`` when the step count was fitted to a box)."""
+    ``demo-size: 900 steps, 2.8 min CPU (time box 3 min), recipe demo`` (the box when the step count was fitted to
+    one; the checkpoint's own step and minutes: ``best`` may come before the box's end)."""
     budget = meta.budget
-    cost = "" if budget is None else (f", {budget.seconds / 60:.1f} min {budget.device.split(':')[0].upper()}"
-                                      + (" time-boxed" if budget.time_box_s is not None else ""))
+    box = "" if budget is None or budget.time_box_s is None else f" (time box {budget.time_box_s / 60:g} min)"
+    cost = "" if budget is None else f", {budget.seconds / 60:.1f} min {budget.device.split(':')[0].upper()}{box}"
     return f"{size_name(meta.config)}-size: {meta.step} steps{cost}, recipe {meta.recipe.name}"
 
 
