@@ -165,7 +165,8 @@ MODEL_PRESETS: Mapping[str, SGDiTConfig] = {
     "demo": SGDiTConfig(num_blocks=4, dim=128, num_heads=4, ffn_dim=256, time_embed_dim=128),
 }
 
-#: Named recipes.  ``"paper"``: the paper's values.  ``"demo"``: about five CPU minutes on the sample dataset.
+#: Named recipes.  ``"paper"``: the paper's values (a GPU's work: README, "SGDiT").  ``"demo"``: for the demo-size
+#: model on a CPU; ``beat2g1 demo`` fits its step count to ``--sgdit-minutes`` (``train(time_box_s=...)``).
 #: It differs from the paper in what the short CPU budget needs: steps (1,500), batch size (8), crop length (256 frames,
 #: so a step is cheap), learning rate (1e-3: with the short schedule 3e-4 left the held-out loss at 1.12 against
 #: 0.74 after 500 steps), EMA decay (0.99, so the average follows within the short run) and validation cadence;
