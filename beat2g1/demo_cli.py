@@ -9,12 +9,10 @@ from beat2g1.command import Command
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    from beat2g1.demo import BenchmarkDemoConfig
-
     parser.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
-    parser.add_argument("--sgdit-minutes", type=float, default=BenchmarkDemoConfig.sgdit_minutes, metavar="M",
-                        help="wall minutes of SGDiT training, its step count fitted to them (default "
-                             f"{BenchmarkDemoConfig.sgdit_minutes:g}; 0: no SGDiT rows)")
+    parser.add_argument("--sgdit-minutes", type=float, default=None, metavar="M",
+                        help="wall minutes of SGDiT training, its step count fitted to them (default: "
+                             "beat2g1.demo.BenchmarkDemoConfig.sgdit_minutes; 0: no SGDiT rows)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -22,7 +20,9 @@ def _run(args: argparse.Namespace) -> int:
     from beat2g1.stages import StageLog
 
     stages = StageLog("demo")
-    result = run_demo(args.out, benchmark=BenchmarkDemoConfig(sgdit_minutes=args.sgdit_minutes), stages=stages)
+    config = BenchmarkDemoConfig() if args.sgdit_minutes is None else BenchmarkDemoConfig(
+        sgdit_minutes=args.sgdit_minutes)
+    result = run_demo(args.out, benchmark=config, stages=stages)
     print_report(result, args.out, stages.elapsed)
     return 0 if not result.problems else 1
 

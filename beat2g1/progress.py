@@ -6,7 +6,7 @@ error.  On a terminal that is a rich progress bar, redrawn in place.  Written to
 ``nohup``) a redrawn bar would repeat thousands of times, so there it is one plain line at the start, one at the
 end, and between them a line only once both :data:`LINE_FRACTION` more of the work is done and :data:`LINE_SECONDS`
 have passed since the last line (whichever is rarer; a loop of unknown total: every :data:`LINE_SECONDS`): at most
-11 lines per loop, one per 30 s.
+12 lines per loop, one per 30 s.
 """
 
 from __future__ import annotations

@@ -284,7 +284,7 @@ class TrainingState:
     step: int = 0
     best_val: float | None = None
     history: list[dict] = field(default_factory=list)
-    budget: TrainingBudget = field(default_factory=lambda: TrainingBudget(seconds=0.0, device="cpu"))
+    budget: TrainingBudget | None = None  # set by new_state: what the training has cost so far
 
 
 def cosine_schedule(optimizer: torch.optim.Optimizer, steps: int, done: int) -> Any:
@@ -295,7 +295,7 @@ def cosine_schedule(optimizer: torch.optim.Optimizer, steps: int, done: int) -> 
 
 def new_state(data: TrainingData, device: torch.device) -> TrainingState:
     """Step 2 of :func:`train`: the seeded model (``torch.manual_seed(seed)`` first), its EMA copy, AdamW with the
-    cosine schedule, and the numpy and torch generators of the recipe's seed."""
+    cosine schedule, the numpy and torch generators of the recipe's seed, and a budget of nothing spent yet."""
     recipe = data.recipe
     torch.manual_seed(recipe.seed)
     model = SGDiT(data.config).to(device)
@@ -304,7 +304,8 @@ def new_state(data: TrainingData, device: torch.device) -> TrainingState:
                                   weight_decay=recipe.weight_decay)
     scheduler = cosine_schedule(optimizer, recipe.steps, 0)
     return TrainingState(model, ema, optimizer, scheduler, np.random.default_rng(recipe.seed),
-                         torch.Generator().manual_seed(recipe.seed))
+                         torch.Generator().manual_seed(recipe.seed), budget=TrainingBudget(seconds=0.0,
+                                                                                         device=str(device)))
 
 
 def resume_state(state: TrainingState, data: TrainingData, last_path: Path) -> None:
@@ -433,7 +434,7 @@ def train(dataset_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         time_limit_s = time_box_s if time_limit_s is None else min(time_limit_s, time_box_s)
     config, recipe = data.config, data.recipe
     state = new_state(data, device_)
-    state.budget = TrainingBudget(seconds=0.0, device=str(device_), time_box_s=time_box_s)
+    state.budget = replace(state.budget, time_box_s=time_box_s)
     if resume:
         resume_state(state, data, out / LAST)
         say(f"SGDiT: resumed at step {state.step} from {out / LAST}")
