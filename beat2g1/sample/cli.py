@@ -18,6 +18,9 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--takes-per-speaker", type=int, default=CorpusSize.takes_per_speaker, metavar="M",
                         help=f"clean or defect takes per speaker (default {CorpusSize.takes_per_speaker}; up to 60); "
                              "a larger corpus holds the smaller one's takes byte for byte")
+    parser.add_argument("--hours", type=float, default=None, metavar="H",
+                        help="about H hours of takes instead of --speakers and --takes-per-speaker "
+                             "(CorpusSize.for_hours: more takes, then more speakers, as needed)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -35,7 +38,13 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigurationError("give --out DIR (corpus and stand-in body model) and/or --body-model PATH")
         console.print(f"wrote stand-in body model (NOT SMPL-X) {write_standin_body_model(args.body_model)}")
         return 0
-    size = CorpusSize(speakers=args.speakers, takes_per_speaker=args.takes_per_speaker)
+    if args.hours is not None:
+        if (args.speakers, args.takes_per_speaker) != (CorpusSize.speakers, CorpusSize.takes_per_speaker):
+            raise ConfigurationError("--hours sets the speakers and takes itself: give it without --speakers and "
+                                     "--takes-per-speaker")
+        size = CorpusSize.for_hours(args.hours)
+    else:
+        size = CorpusSize(speakers=args.speakers, takes_per_speaker=args.takes_per_speaker)
     root = write_sample_corpus(args.out, body_model=args.body_model, size=size)
     meta = json.loads((root.parent / "beat2g1_sample.json").read_text())
     table = Table("take", "audio (s)", "frames", "words", "deliberately bad")

@@ -193,6 +193,30 @@ class CorpusSize:
             raise ConfigurationError(f"--takes-per-speaker: expected 1..60 (neutral speech takes), got "
                                      f"{self.takes_per_speaker}")
 
+    @classmethod
+    def for_hours(cls, hours: float, config: SampleConfig = SampleConfig()) -> CorpusSize:
+        """The smallest size on a fixed path of growing sizes whose takes last at least ``hours`` (their drawn
+        lengths, :class:`SampleConfig`'s 30-60 s; the motion is a few frames shorter): the six speakers of
+        :data:`SPEAKERS` with 1 to 10 takes each, then 10 takes each of up to 30 speakers, then up to 60 takes each.
+        Both counts only grow along the path, so a corpus for more hours holds one for fewer byte for byte."""
+        if not 0 < hours <= 30 * 60 * config.min_take_seconds / 3600:
+            raise ConfigurationError(f"--hours: expected more than 0 and at most "
+                                     f"{30 * 60 * config.min_take_seconds / 3600:g} (30 speakers x 60 takes), got "
+                                     f"{hours:g}")
+        most = len(SPEAKERS) + len(EXTRA_NAMES)
+        path = ([(len(SPEAKERS), m) for m in range(1, 11)] + [(n, 10) for n in range(len(SPEAKERS) + 1, most + 1)]
+                + [(most, m) for m in range(11, 61)])
+        for speakers, takes in path:
+            size = cls(speakers, takes)
+            if size.seconds(config) >= 3600 * hours:
+                return size
+        return size
+
+    def seconds(self, config: SampleConfig = SampleConfig()) -> float:
+        """The drawn length (s) of every take of this size, summed (the broken ones left out)."""
+        return sum(float(_take_rng(config, row[0], take).uniform(config.min_take_seconds, config.max_take_seconds))
+                   for row in self.speaker_rows(config.seed) for take in row[4])
+
     def speaker_rows(self, seed: int) -> list[tuple]:
         """``(speaker id, name, female, f0 Hz, take numbers, val take number)`` of every speaker, in order."""
         rows = list(SPEAKERS[:self.speakers])

@@ -2,6 +2,7 @@
 (measured through the stand-in's FK, the figures of the shared notes' contacts.md §1), the planned defects."""
 
 import hashlib
+import itertools
 import json
 import subprocess
 import sys
@@ -472,3 +473,16 @@ def test_corpus_size_lists_invented_speakers_and_extra_takes_and_refuses_impossi
     for bad, flag in (({"speakers": 31}, "--speakers"), ({"takes_per_speaker": 0}, "--takes-per-speaker")):
         with pytest.raises(ConfigurationError, match=flag):
             CorpusSize(**bad)
+
+
+def test_a_corpus_for_more_hours_holds_the_one_for_fewer():
+    """``sample --hours``: at least the hours asked for, within one step of the path, and every take of a smaller
+    size's corpus is in a larger one's (the same speakers' same take numbers, so the same bytes)."""
+    sizes = [CorpusSize.for_hours(h) for h in (0.05, 0.1, 0.3, 1.0, 3.0)]
+    for hours, size in zip((0.05, 0.1, 0.3, 1.0, 3.0), sizes, strict=True):
+        assert 3600 * hours <= size.seconds() <= 3600 * hours + 10 * 60.0 * size.speakers / 6
+    for small, large in itertools.pairwise(sizes):
+        takes = {(row[0], t) for row in large.speaker_rows(SampleConfig().seed) for t in row[4]}
+        assert {(row[0], t) for row in small.speaker_rows(SampleConfig().seed) for t in row[4]} < takes
+    with pytest.raises(ConfigurationError, match="--hours"):
+        CorpusSize.for_hours(0.0)

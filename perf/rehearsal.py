@@ -1,0 +1,219 @@
+"""Rehearse the full rebuild: the whole main job on about H hours of sample motion, each step as a user runs it.
+
+Usage: python perf/rehearsal.py --hours H [--workers N] [--executor local|ray] --out DIR
+                                [--sgdit-minutes M] [--fgd-epochs N] [--samples S] [--render-clips K]
+       python perf/rehearsal.py --fit DIR [DIR ...]
+
+Every step is the ``beat2g1`` command in its own process, in ``DIR``: ``sample --hours H``, ``build`` (the sample's
+broken files are quarantined there, counted), ``verify``, ``ablate`` (the example grid), ``fgd-train``,
+``baselines`` (the reference rows, scored), ``sgdit train`` (time-boxed by ``--sgdit-minutes``), ``sgdit predict``
+of the val split (``--samples`` per input), ``score`` of it (with MM), ``leaderboard build``, ``export`` (mjlab, the
+val split) and ``render`` (the first ``--render-clips`` val clips beside nothing, 3 s each).  Per step it measures
+wall time, CPU seconds of the step's whole process tree (``RUSAGE_CHILDREN``), the peak RSS of the command's
+process and of each of its worker processes (sampled every 0.25 s, ``perf/scale.py``'s sampler), the bytes it wrote
+and all of it per hour of motion, and writes ``DIR/rehearsal.json`` with the machine, load average, versions and a
+``projection`` of each step to BEAT2's 60 hours on 8 and 64 cores, every assumption stated beside it.  A step that
+exits non-zero stops the rehearsal (its output tail is in ``DIR/logs/``).
+
+``--fit`` reads several runs' ``rehearsal.json`` (different ``--hours``) and fits each step's growth, time =
+a hours^k, printing k and the cost per hour at each size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scale import MB, _du, _RssSampler
+
+ROOT = Path(__file__).resolve().parents[1]
+BEAT2_HOURS = 60.0
+PROJECTED_CORES = (8, 64)
+#: Parallel efficiency assumed for the build on many cores: 2 local workers gave 1.51x one on this 2-core machine
+#: (0.755 per worker, measured on the sample corpus; README "Scale").
+BUILD_EFFICIENCY = 0.755
+
+
+@dataclass(frozen=True)
+class Step:
+    """One command of the main job: its name, ``beat2g1`` arguments, the folder it writes, and whether it runs on
+    the build's workers (projected over cores) or in one process (projected as it ran)."""
+
+    name: str
+    argv: tuple[str, ...]
+    writes: str
+    parallel: bool = False
+
+
+def steps(args: argparse.Namespace, val_clips: list[str] | None = None) -> list[Step]:
+    """The main job's commands in order (``val_clips``: the clips to render, known once the dataset is built)."""
+    encoder = "dataset/fgd_encoder.safetensors"
+    out = [
+        Step("sample", ("sample", "--out", "corpus", "--hours", str(args.hours)), "corpus"),
+        Step("build", ("build", "--beat2", "corpus", "--body-model", "corpus/standin_body_model.npz", "--out",
+                       "dataset", "--workers", str(args.workers), "--executor", args.executor, "--quiet"),
+             "dataset", parallel=True),
+        Step("verify", ("verify", "dataset"), "dataset"),
+        Step("ablate", ("ablate", "--stats", "dataset/statistics.parquet", "--grid",
+                        str(ROOT / "filters" / "example_grid.toml"), "--out", "ablation"), "ablation"),
+        Step("fgd-train", ("fgd-train", "--dataset", "dataset", "--quiet",
+                           *(("--epochs", str(args.fgd_epochs)) if args.fgd_epochs else ())), encoder),
+        Step("baselines", ("baselines", "--dataset", "dataset", "--out", "submissions", "--results", "results",
+                           "--previews", "0"), "results"),
+        Step("sgdit-train", ("sgdit", "train", "--dataset", "dataset", "--out", "sgdit", "--time-box",
+                             str(args.sgdit_minutes), "--quiet"), "sgdit"),
+        Step("sgdit-predict", ("sgdit", "predict", "--checkpoint", "sgdit", "--dataset", "dataset", "--split", "val",
+                               "--samples", str(args.samples), "--out", "submissions/sgdit", "--quiet"),
+             "submissions/sgdit"),
+        Step("score", ("score", "submissions/sgdit", "--dataset", "dataset", "--encoder", encoder, "--out",
+                       "results/sgdit.json", "--previews", "0"), "results/sgdit.json"),
+        Step("leaderboard", ("leaderboard", "build", "results", "--out", "site"), "site"),
+        Step("export", ("export", "dataset", "--format", "mjlab", "--split", "val", "--out", "export"), "export"),
+    ]
+    if val_clips:
+        out.append(Step("render", ("render", "dataset", "--clips", ",".join(val_clips), "--seconds", "3",
+                                   "--out", "renders", "--quiet"), "renders"))
+    return out
+
+
+def run_step(step: Step, work: Path) -> dict:
+    """Run ``step`` in ``work``; its figures (module docstring).  Raises SystemExit when the command fails."""
+    (work / "logs").mkdir(exist_ok=True)
+    log = work / "logs" / f"{step.name}.log"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    with _RssSampler() as sampler, log.open("w") as handle:
+        code = subprocess.call([sys.executable, "-m", "beat2g1", *step.argv], cwd=work, stdout=handle,
+                               stderr=subprocess.STDOUT, env={**os.environ, "MUJOCO_GL": os.environ.get(
+                                   "MUJOCO_GL", "egl")})
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if code != 0:
+        tail = log.read_text(errors="replace").splitlines()[-20:]
+        raise SystemExit(f"rehearsal: step {step.name} exited {code} (beat2g1 {' '.join(step.argv)}); "
+                         f"the end of {log}:\n" + "\n".join(tail))
+    driver = [rss for pid, rss in sampler.peaks.items() if sampler.kinds[pid] == "local"]
+    workers = sorted((rss for pid, rss in sampler.peaks.items() if sampler.kinds[pid] != "local"), reverse=True)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    written = _du(work / step.writes) if (work / step.writes).is_dir() else (
+        (work / step.writes).stat().st_size if (work / step.writes).exists() else 0)
+    return {"command": "beat2g1 " + " ".join(step.argv), "parallel": step.parallel, "wall_s": wall, "cpu_s": cpu,
+            "driver_peak_rss_mb": max(driver, default=0) / MB,
+            "worker_peak_rss_mb": [w / MB for w in workers[:16]], "workers_seen": len(workers),
+            "bytes_written": written, "load_average": os.getloadavg()}
+
+
+def projection(figures: dict[str, dict], workers: int) -> dict:
+    """Each step's cost scaled linearly to BEAT2's 60 hours, on each of :data:`PROJECTED_CORES` (module
+    docstring), with the assumptions."""
+    out: dict[str, dict] = {}
+    for cores in PROJECTED_CORES:
+        rows = {}
+        for name, step in figures.items():
+            per_hour = step["per_hour"]
+            if step["parallel"]:   # CPU spread over the cores at the measured two-worker efficiency
+                rows[name] = BEAT2_HOURS * per_hour["cpu_s"] / (cores * BUILD_EFFICIENCY)
+            else:                  # one process, as it ran here
+                rows[name] = BEAT2_HOURS * per_hour["wall_s"]
+        out[f"{cores}_cores"] = {"steps_s": rows, "total_s": sum(rows.values())}
+    out["assumptions"] = [
+        f"every step grows linearly with hours of motion from this run ({BEAT2_HOURS:g} h / this run's hours); "
+        "--fit over several sizes measures the exponent instead",
+        f"the build's CPU seconds spread over the cores at {BUILD_EFFICIENCY} of ideal (2 local workers gave 1.51x "
+        "one here), the same on a pool or on Ray, with a core as fast as this machine's",
+        "every other step runs in one process as here (its wall time scaled): fgd-train, SGDiT and scoring do not "
+        "use more cores; SGDiT's time box is fixed, so its projection overstates a boxed run",
+        f"this run used {workers} build worker(s)",
+    ]
+    return out
+
+
+def _val_clips(work: Path, count: int) -> list[str]:
+    from beat2g1.dataset import open_dataset
+
+    return [clip.clip_id for clip in list(open_dataset(work / "dataset").split("val"))[:count]]
+
+
+def rehearse(args: argparse.Namespace) -> dict:
+    work = Path(args.out)
+    work.mkdir(parents=True, exist_ok=True)
+    figures: dict[str, dict] = {}
+    for step in steps(args):
+        figures[step.name] = run_step(step, work)
+        print(f"{step.name:14s} {figures[step.name]['wall_s']:8.1f} s wall {figures[step.name]['cpu_s']:8.1f} s CPU",
+              flush=True)
+    if args.render_clips:
+        render = steps(args, _val_clips(work, args.render_clips))[-1]
+        figures[render.name] = run_step(render, work)
+        print(f"{render.name:14s} {figures[render.name]['wall_s']:8.1f} s wall", flush=True)
+    meta = json.loads((work / "corpus" / "beat2g1_sample.json").read_text())
+    hours = sum(t["frames"] for t in meta["takes"] if "broken" not in t) / 30.0 / 3600   # of sound motion written
+    for step in figures.values():
+        step["per_hour"] = {key: step[key] / hours for key in ("wall_s", "cpu_s", "bytes_written")}
+    report = json.loads((work / "dataset" / "run_report.json").read_text())
+    import beat2g1
+
+    record = {
+        "hours_asked": args.hours, "hours_of_motion": hours, "workers": args.workers, "executor": args.executor,
+        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
+                    "load_average_end": os.getloadavg()},
+        "versions": {"beat2g1": beat2g1.__version__, "numpy": np.__version__},
+        "steps": figures,
+        "wall_s": sum(s["wall_s"] for s in figures.values()),
+        "quarantined": {q["item"]: f"{q['stage']}: {q['error_type']}" for q in report["quarantined"]},
+        "projection": projection(figures, args.workers),
+    }
+    (work / "rehearsal.json").write_text(json.dumps(record, indent=1))
+    return record
+
+
+def fit(folders: list[Path]) -> None:
+    """Each step's growth over several rehearsals: time = a hours^k, least squares in log-log."""
+    runs = [json.loads((Path(f) / "rehearsal.json").read_text()) for f in folders]
+    hours = np.array([r["hours_of_motion"] for r in runs])
+    print(f"hours of motion: {', '.join(f'{h:.3f}' for h in hours)}")
+    for name in runs[0]["steps"]:
+        wall = np.array([r["steps"][name]["wall_s"] for r in runs])
+        k = float(np.polyfit(np.log(hours), np.log(np.maximum(wall, 1e-3)), 1)[0]) if len(runs) > 1 else float("nan")
+        print(f"  {name:14s} k = {k:5.2f}   wall s per hour: " + ", ".join(f"{w / h:.0f}" for w, h in zip(
+            wall, hours, strict=True)))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hours", type=float, default=0.1)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--executor", default="local")
+    parser.add_argument("--out", type=Path)
+    parser.add_argument("--sgdit-minutes", type=float, default=3.0, help="SGDiT's training time box (minutes)")
+    parser.add_argument("--fgd-epochs", type=int, default=None, help="FGD encoder epochs (default: its recipe)")
+    parser.add_argument("--samples", type=int, default=20, help="SGDiT samples per val input (MM needs 2 or more)")
+    parser.add_argument("--render-clips", type=int, default=2)
+    parser.add_argument("--fit", nargs="+", type=Path, metavar="DIR")
+    args = parser.parse_args()
+    if args.fit:
+        fit(args.fit)
+        return
+    if args.out is None:
+        parser.error("--out DIR is needed (or --fit DIR ...)")
+    record = rehearse(args)
+    print(f"\n{record['hours_of_motion']:.3f} h of motion, {record['wall_s']:.0f} s in all; quarantined "
+          f"{len(record['quarantined'])}: {', '.join(f'{k} ({v})' for k, v in record['quarantined'].items())}")
+    for cores in PROJECTED_CORES:
+        total = record["projection"][f"{cores}_cores"]["total_s"]
+        print(f"projected for {BEAT2_HOURS:g} h on {cores} cores: {total / 3600:.2f} h "
+              f"(build {record['projection'][f'{cores}_cores']['steps_s']['build'] / 3600:.2f} h)")
+    print(f"wrote {args.out / 'rehearsal.json'}")
+
+
+if __name__ == "__main__":
+    main()
