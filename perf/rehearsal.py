@@ -8,7 +8,7 @@ Every step is the ``beat2g1`` command in its own process, in ``DIR``: ``sample -
 broken files are quarantined there, counted), ``verify``, ``ablate`` (the example grid), ``fgd-train``,
 ``baselines`` (the reference rows, scored), ``sgdit train`` (time-boxed by ``--sgdit-minutes``), ``sgdit predict``
 of the val split (``--samples`` per input), ``score`` of it (with MM), ``leaderboard build``, ``export`` (mjlab, the
-val split) and ``render`` (the first ``--render-clips`` val clips beside nothing, 3 s each).  Per step it measures
+val split) and ``render`` (the first ``--render-clips`` val clips, 3 s each).  Per step it measures
 wall time, CPU seconds of the step's whole process tree (``RUSAGE_CHILDREN``), the peak RSS of the command's
 process and of each of its worker processes (sampled every 0.25 s, ``perf/scale.py``'s sampler), the bytes it wrote
 and all of it per hour of motion, and writes ``DIR/rehearsal.json`` with the machine, load average, versions and a
@@ -160,8 +160,6 @@ def rehearse(args: argparse.Namespace) -> dict:
     for step in figures.values():
         step["per_hour"] = {key: step[key] / hours for key in ("wall_s", "cpu_s", "bytes_written")}
     report = json.loads((work / "dataset" / "run_report.json").read_text())
-    import beat2g1
-
     record = {
         "hours_asked": args.hours, "hours_of_motion": hours, "workers": args.workers, "executor": args.executor,
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
