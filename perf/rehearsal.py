@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 from scale import MB, _du, _RssSampler
 
+import beat2g1
+
 ROOT = Path(__file__).resolve().parents[1]
 BEAT2_HOURS = 60.0
 PROJECTED_CORES = (8, 64)
