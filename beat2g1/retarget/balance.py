@@ -148,9 +148,7 @@ def plan_robot_balance(robot: G1, qpos: np.ndarray, stance: np.ndarray, fps: flo
     com = centre_of_mass(robot, poses)
     motion = RobotMotion(qpos[:, :3], qpos[:, 3:7], qpos[:, 7:], fps)
     series = physical_series(motion, spec.dynamics, robot, torques=False, poses=poses)
-    D = savgol_operator(len(com), fps, spec.dynamics.window_frames, spec.dynamics.polynomial_order)
-    offset = series.zmp_xy - cart_table_zmp(com, D)[0]
-    plan = plan_balance(com, support_corners(robot, poses), stance, 0.0, fps, spec, subject_margin, offset)
+    plan = plan_balance(com, support_corners(robot, poses), stance, 0.0, fps, spec, subject_margin, series.zmp_xy)
     if previous is not None:   # a later round corrects the path the earlier one planned
         plan = replace(plan, shift=plan.shift + previous.shift)
     return com[:, :2] + plan.shift - (previous.shift if previous is not None else 0.0), plan
@@ -158,11 +156,13 @@ def plan_robot_balance(robot: G1, qpos: np.ndarray, stance: np.ndarray, fps: flo
 
 def plan_balance(com: np.ndarray, corners: np.ndarray, stance: np.ndarray, floor: float, fps: float,
                  spec: BalanceSpec, subject_margin: np.ndarray | None = None,
-                 zmp_offset: np.ndarray | None = None) -> BalancePlan:
+                 measured_zmp: np.ndarray | None = None) -> BalancePlan:
     """The CoM correction (module docstring) for the robot's CoM ``com (T, 3)`` (m, world), the sole corners
     ``corners (T, 8, 2)`` (left 0-3, right 4-7) with the feet in ``stance (T, 2)``, the floor height (m), the
     subject's own CoM margin ``subject_margin (T,)`` (m) for the lean fallback (None: no fallback), and
-    ``zmp_offset (T, 2)``: what the ZMP adds to the cart-table model (m; NaN or None: nothing).
+    ``measured_zmp (T, 2)``: the multibody ZMP at the current path (m; NaN or None: the cart-table model's there).
+    The rows linearise the cart-table model around it: the shift moves the ZMP by ``u - k (D u)``, the rest of the
+    multibody ZMP (its difference from the cart-table one) held fixed.
 
     A first solve over every supported frame finds the stretches whose shift would exceed ``max_shift_m`` (the
     pelvis carries it, and the held feet must stay within the legs' reach); those stretches, widened by
@@ -181,8 +181,8 @@ def plan_balance(com: np.ndarray, corners: np.ndarray, stance: np.ndarray, floor
                          f"{spec.lean_seconds:g} s (it leans on something): their path is kept")
     D = savgol_operator(frames, fps, spec.dynamics.window_frames, spec.dynamics.polynomial_order)
     zmp, k = cart_table_zmp(com, D, floor)
-    if zmp_offset is not None:
-        zmp = zmp + np.nan_to_num(zmp_offset)
+    if measured_zmp is not None:
+        zmp = np.where(np.isfinite(measured_zmp), measured_zmp, zmp)
     normals, offsets = support_halfplanes(corners, np.repeat(stance, 4, axis=1), SOLE_PAIRS)   # (T, R, 2), (T, R)
     shift, zmp_miss, frame = _solve(com, zmp, k, D, normals, offsets, supported, spec)
     far = np.abs(shift).max(axis=1) > spec.max_shift_m
