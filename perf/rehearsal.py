@@ -36,24 +36,34 @@ import numpy as np
 from scale import MB, _du, _RssSampler
 
 import beat2g1
+from benchmark.baselines.simple import REFERENCE_ROWS
 
 ROOT = Path(__file__).resolve().parents[1]
 BEAT2_HOURS = 60.0
+#: ECHO-G's validation share: 3,242 of its 22,192 clips (paper, "Dataset": three held-out English speakers).
+BEAT2_VAL_SHARE = 3242 / 22192
 PROJECTED_CORES = (8, 64)
 #: Parallel efficiency assumed for the build on many cores: 2 local workers gave 1.51x one on this 2-core machine
 #: (0.755 per worker, measured on the sample corpus; README "Scale").
 BUILD_EFFICIENCY = 0.755
+#: What a step's cost grows with: every hour of motion, the val split's hours, or nothing (a bounded or boxed step).
+SCALES = ("hours", "val", "fixed")
+#: The steps the projection's total covers: the main job, build through leaderboard (``sample`` stands in for the
+#: user's BEAT2 download; export and render come after and are listed apart).
+JOB = ("build", "verify", "ablate", "fgd-train", "baselines", "sgdit-train", "sgdit-predict", "score", "leaderboard")
 
 
 @dataclass(frozen=True)
 class Step:
-    """One command of the main job: its name, ``beat2g1`` arguments, the folder it writes, and whether it runs on
-    the build's workers (projected over cores) or in one process (projected as it ran)."""
+    """One command of the main job: its name, ``beat2g1`` arguments, the folder it writes, what its cost grows
+    with (:data:`SCALES`), and the most processes it runs on (None: as many as there are cores, e.g. one per take or
+    clip; 1: one process, its wall time projected as it ran; more: its CPU projected over that many cores)."""
 
     name: str
     argv: tuple[str, ...]
     writes: str
-    parallel: bool = False
+    scales: str = "hours"
+    processes: int | None = 1
 
 
 def steps(args: argparse.Namespace, val_clips: list[str] | None = None) -> list[Step]:
@@ -63,27 +73,30 @@ def steps(args: argparse.Namespace, val_clips: list[str] | None = None) -> list[
         Step("sample", ("sample", "--out", "corpus", "--hours", str(args.hours)), "corpus"),
         Step("build", ("build", "--beat2", "corpus", "--body-model", "corpus/standin_body_model.npz", "--out",
                        "dataset", "--workers", str(args.workers), "--executor", args.executor, "--quiet"),
-             "dataset", parallel=True),
+             "dataset", processes=None),
         Step("verify", ("verify", "dataset"), "dataset"),
         Step("ablate", ("ablate", "--stats", "dataset/statistics.parquet", "--grid",
                         str(ROOT / "filters" / "example_grid.toml"), "--out", "ablation"), "ablation"),
         Step("fgd-train", ("fgd-train", "--dataset", "dataset", "--quiet",
-                           *(("--epochs", str(args.fgd_epochs)) if args.fgd_epochs else ())), encoder),
+                           *(("--epochs", str(args.fgd_epochs)) if args.fgd_epochs else ())), encoder,
+             scales="fixed"),
         Step("baselines", ("baselines", "--dataset", "dataset", "--out", "submissions", "--results", "results",
-                           "--previews", "0"), "results"),
+                           "--previews", "0", "--workers", str(args.workers)), "results", scales="val",
+             processes=len(REFERENCE_ROWS)),
         Step("sgdit-train", ("sgdit", "train", "--dataset", "dataset", "--out", "sgdit", "--time-box",
-                             str(args.sgdit_minutes), "--quiet"), "sgdit"),
+                             str(args.sgdit_minutes), "--quiet"), "sgdit", scales="fixed"),
         Step("sgdit-predict", ("sgdit", "predict", "--checkpoint", "sgdit", "--dataset", "dataset", "--split", "val",
-                               "--samples", str(args.samples), "--out", "submissions/sgdit", "--quiet"),
-             "submissions/sgdit"),
+                               "--samples", str(args.samples), "--out", "submissions/sgdit", "--workers",
+                               str(args.workers), "--quiet"), "submissions/sgdit", scales="val", processes=None),
         Step("score", ("score", "submissions/sgdit", "--dataset", "dataset", "--encoder", encoder, "--out",
-                       "results/sgdit.json", "--previews", "0"), "results/sgdit.json"),
-        Step("leaderboard", ("leaderboard", "build", "results", "--out", "site"), "site"),
-        Step("export", ("export", "dataset", "--format", "mjlab", "--split", "val", "--out", "export"), "export"),
+                       "results/sgdit.json", "--previews", "0"), "results/sgdit.json", scales="val"),
+        Step("leaderboard", ("leaderboard", "build", "results", "--out", "site"), "site", scales="fixed"),
+        Step("export", ("export", "dataset", "--format", "mjlab", "--split", "val", "--out", "export"), "export",
+             scales="val"),
     ]
     if val_clips:
         out.append(Step("render", ("render", "dataset", "--clips", ",".join(val_clips), "--seconds", "3",
-                                   "--out", "renders", "--quiet"), "renders"))
+                                   "--out", "renders", "--quiet"), "renders", scales="fixed"))
     return out
 
 
@@ -108,34 +121,59 @@ def run_step(step: Step, work: Path) -> dict:
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     written = _du(work / step.writes) if (work / step.writes).is_dir() else (
         (work / step.writes).stat().st_size if (work / step.writes).exists() else 0)
-    return {"command": "beat2g1 " + " ".join(step.argv), "parallel": step.parallel, "wall_s": wall, "cpu_s": cpu,
+    return {"command": "beat2g1 " + " ".join(step.argv), "scales": step.scales, "processes": step.processes,
+            "wall_s": wall, "cpu_s": cpu,
             "driver_peak_rss_mb": max(driver, default=0) / MB,
             "worker_peak_rss_mb": [w / MB for w in workers[:16]], "workers_seen": len(workers),
             "bytes_written": written, "load_average": os.getloadavg()}
 
 
-def projection(figures: dict[str, dict], workers: int) -> dict:
-    """Each step's cost scaled linearly to BEAT2's 60 hours, on each of :data:`PROJECTED_CORES` (module
-    docstring), with the assumptions."""
-    out: dict[str, dict] = {}
-    for cores in PROJECTED_CORES:
-        rows = {}
-        for name, step in figures.items():
-            per_hour = step["per_hour"]
-            if step["parallel"]:   # CPU spread over the cores at the measured two-worker efficiency
-                rows[name] = BEAT2_HOURS * per_hour["cpu_s"] / (cores * BUILD_EFFICIENCY)
-            else:                  # one process, as it ran here
-                rows[name] = BEAT2_HOURS * per_hour["wall_s"]
-        out[f"{cores}_cores"] = {"steps_s": rows, "total_s": sum(rows.values())}
-    out["assumptions"] = [
-        f"every step grows linearly with hours of motion from this run ({BEAT2_HOURS:g} h / this run's hours); "
-        "--fit over several sizes measures the exponent instead",
-        f"the build's CPU seconds spread over the cores at {BUILD_EFFICIENCY} of ideal (2 local workers gave 1.51x "
-        "one here), the same on a pool or on Ray, with a core as fast as this machine's",
-        "every other step runs in one process as here (its wall time scaled): fgd-train, SGDiT and scoring do not "
-        "use more cores; SGDiT's time box is fixed, so its projection overstates a boxed run",
+def beat2_sizes(kept_share: float) -> dict[str, float]:
+    """What each of :data:`SCALES` is for BEAT2: its hours of motion, the hours of its val split (the motion kept
+    as clips, ``kept_share`` of it as in the run projected from, times ECHO-G's val share), and 1."""
+    return {"hours": BEAT2_HOURS, "val": BEAT2_HOURS * kept_share * BEAT2_VAL_SHARE, "fixed": 1.0}
+
+
+def project(cost: dict[str, float], processes: int | None, cores: int) -> float:
+    """Seconds of one step on ``cores`` from its projected ``{"wall_s", "cpu_s"}``: the CPU of a step on several
+    processes spread over as many cores as it can use at :data:`BUILD_EFFICIENCY`, a one-process step's wall time."""
+    used = cores if processes is None else min(cores, processes)
+    return cost["cpu_s"] / (used * BUILD_EFFICIENCY) if used > 1 else cost["wall_s"]
+
+
+def assumptions(workers: int, kept_share: float, how: str) -> list[str]:
+    sizes = beat2_sizes(kept_share)
+    return [
+        how,
+        f"BEAT2: {BEAT2_HOURS:g} h of motion; its val split {sizes['val']:.2f} h (the run's kept share "
+        f"{kept_share:.3f} of the motion as clips, times ECHO-G's val share {BEAT2_VAL_SHARE:.4f} = 3,242 of 22,192 "
+        "clips); steps on the val split (reference rows, SGDiT prediction, scoring, export) grow with it",
+        "fgd-train trains a bounded number of windows (TrainingRecipe.max_windows), SGDiT training is time-boxed, "
+        "the leaderboard and render do a fixed amount of work: projected as measured",
+        f"a step on several processes (the build and SGDiT prediction: one take or clip each, as many as there are "
+        f"cores; the reference rows: one row each, {len(REFERENCE_ROWS)}) has its CPU seconds spread over the cores "
+        f"it can use at {BUILD_EFFICIENCY} of ideal (2 local workers gave 1.51x one here), the same on a pool or "
+        "on Ray, with a core as fast as this machine's",
+        "every other step runs in one process as here (its wall time): it does not use more cores",
+        f"the total covers the main job, {JOB[0]} through {JOB[-1]}; export and render are listed apart",
         f"this run used {workers} build worker(s)",
     ]
+
+
+def projection(figures: dict[str, dict], workers: int, sizes: dict[str, float], kept_share: float) -> dict:
+    """Each step scaled linearly from this run's size (``sizes``: the run's value of each of :data:`SCALES`) to
+    BEAT2's, on each of :data:`PROJECTED_CORES`; an upper bound, a step's start-up being scaled with it (``--fit``
+    separates the two)."""
+    target = beat2_sizes(kept_share)
+    out: dict[str, dict] = {}
+    for cores in PROJECTED_CORES:
+        rows = {name: project({key: step[key] * target[step["scales"]] / sizes[step["scales"]]
+                               for key in ("wall_s", "cpu_s")}, step["processes"], cores)
+                for name, step in figures.items()}
+        out[f"{cores}_cores"] = {"steps_s": rows, "total_s": sum(rows[name] for name in JOB if name in rows)}
+    out["assumptions"] = assumptions(workers, kept_share, "every step grows linearly from this run's size (hours "
+                                     "of motion or of the val split); --fit over several sizes separates start-up "
+                                     "from the cost per hour")
     return out
 
 
@@ -157,38 +195,83 @@ def rehearse(args: argparse.Namespace) -> dict:
         render = steps(args, _val_clips(work, args.render_clips))[-1]
         figures[render.name] = run_step(render, work)
         print(f"{render.name:14s} {figures[render.name]['wall_s']:8.1f} s wall", flush=True)
-    meta = json.loads((work / "corpus" / "beat2g1_sample.json").read_text())
-    hours = sum(t["frames"] for t in meta["takes"] if "broken" not in t) / 30.0 / 3600   # of sound motion written
+    kept_share, sizes = run_sizes(work)
+    hours = sizes["hours"]
     for step in figures.values():
         step["per_hour"] = {key: step[key] / hours for key in ("wall_s", "cpu_s", "bytes_written")}
     report = json.loads((work / "dataset" / "run_report.json").read_text())
     record = {
-        "hours_asked": args.hours, "hours_of_motion": hours, "workers": args.workers, "executor": args.executor,
+        "hours_asked": args.hours, "hours_of_motion": hours, "kept_hours": kept_share * hours,
+        "val_hours": sizes["val"], "workers": args.workers, "executor": args.executor,
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
                     "load_average_end": os.getloadavg()},
         "versions": {"beat2g1": beat2g1.__version__, "numpy": np.__version__},
         "steps": figures,
         "wall_s": sum(s["wall_s"] for s in figures.values()),
         "quarantined": {q["item"]: f"{q['stage']}: {q['error_type']}" for q in report["quarantined"]},
-        "projection": projection(figures, args.workers),
+        "projection": projection(figures, args.workers, sizes, kept_share),
     }
     (work / "rehearsal.json").write_text(json.dumps(record, indent=1))
     return record
 
 
-def fit(folders: list[Path]) -> None:
-    """Each step's growth over several rehearsals: time = a hours^k, least squares in log-log."""
-    runs = [json.loads((Path(f) / "rehearsal.json").read_text()) for f in folders]
-    hours = np.array([r["hours_of_motion"] for r in runs])
-    print(f"hours of motion: {', '.join(f'{h:.3f}' for h in hours)}")
-    for name in runs[0]["steps"]:
-        wall = np.array([r["steps"][name]["wall_s"] for r in runs])
-        k = float(np.polyfit(np.log(hours), np.log(np.maximum(wall, 1e-3)), 1)[0]) if len(runs) > 1 else float("nan")
-        print(f"  {name:14s} k = {k:5.2f}   wall s per hour: " + ", ".join(f"{w / h:.0f}" for w, h in zip(
-            wall, hours, strict=True)))
+def run_sizes(work: Path) -> tuple[float, dict[str, float]]:
+    """``(kept share, sizes)`` of a rehearsal folder: the hours of sound motion the sample wrote (its broken takes
+    left out), the val split's hours as built, and 1 (the value of each of :data:`SCALES`)."""
+    meta = json.loads((work / "corpus" / "beat2g1_sample.json").read_text())
+    hours = sum(t["frames"] for t in meta["takes"] if "broken" not in t) / 30.0 / 3600
+    totals = json.loads((work / "dataset" / "manifest.json").read_text())["totals"]
+    return totals["hours"] / hours, {"hours": hours, "val": totals["per_split"]["val"]["hours"], "fixed": 1.0}
 
 
-def main() -> None:
+def fit(folders: list[Path]) -> dict:
+    """Each step's growth over several rehearsals (different ``--hours``) and the projection from it: per step, the
+    exponent ``k`` of ``wall = a x^k`` (log-log least squares) and the straight line ``cost = start-up + x *
+    per unit`` (least squares, wall and CPU) over its size ``x`` (:data:`SCALES`: hours of motion or of the val
+    split; a fixed step's largest run is taken as it is), projected to BEAT2 on each of :data:`PROJECTED_CORES`.
+    Written to ``fit.json`` in the largest run's folder."""
+    runs = sorted(((json.loads((Path(f) / "rehearsal.json").read_text()), *run_sizes(Path(f))) for f in folders),
+                  key=lambda run: run[2]["hours"])
+    kept_share = runs[-1][1]
+    target = beat2_sizes(kept_share)
+    print("hours of motion: " + ", ".join(f"{r[2]['hours']:.3f}" for r in runs) + "; val split hours: "
+          + ", ".join(f"{r[2]['val']:.3f}" for r in runs) + f"; BEAT2 val hours {target['val']:.2f}")
+    declared = {step.name: step for step in steps(_parser().parse_args([]), ["clip"])}
+    out: dict = {"runs": [str(f) for f in folders], "steps": {}, "projection": {}}
+    for name, step in declared.items():
+        x = np.array([r[2][step.scales] for r in runs])
+        cost = {key: np.array([r[0]["steps"][name][key] for r in runs]) for key in ("wall_s", "cpu_s")}
+        k = float(np.polyfit(np.log(x), np.log(np.maximum(cost["wall_s"], 1e-3)), 1)[0]) if step.scales != "fixed" \
+            else 0.0
+        if step.scales == "fixed":
+            line = {key: (float(values[-1]), 0.0) for key, values in cost.items()}
+        else:
+            line = {key: tuple(float(v) for v in np.polyfit(x, values, 1)[::-1]) for key, values in cost.items()}
+        projected = {key: start + per_unit * target[step.scales] for key, (start, per_unit) in line.items()}
+        out["steps"][name] = {"scales": step.scales, "processes": step.processes, "k": k,
+                              "start_up_s": {key: v[0] for key, v in line.items()},
+                              "per_unit_s": {key: v[1] for key, v in line.items()},
+                              "per_hour_of_motion_wall_s": [float(w / r[2]["hours"])
+                                                            for w, r in zip(cost["wall_s"], runs, strict=True)],
+                              "projected": projected}
+        print(f"  {name:14s} {step.scales:5s} k = {k:5.2f}  start-up {line['wall_s'][0]:7.1f} s  per "
+              f"{'hour' if step.scales == 'hours' else 'val hour' if step.scales == 'val' else 'run'} "
+              f"{line['wall_s'][1]:8.1f} s wall {line['cpu_s'][1]:8.1f} s CPU   wall s per hour of motion: "
+              + ", ".join(f"{v:.0f}" for v in out["steps"][name]["per_hour_of_motion_wall_s"]))
+    for cores in PROJECTED_CORES:
+        rows = {name: project(step["projected"], step["processes"], cores) for name, step in out["steps"].items()}
+        total = sum(rows[n] for n in JOB)
+        out["projection"][f"{cores}_cores"] = {"steps_s": rows, "total_s": total}
+        print(f"projected for {BEAT2_HOURS:g} h on {cores} cores: {total / 3600:.2f} h ("
+              + ", ".join(f"{n} {rows[n] / 60:.0f} min" for n in JOB) + ")")
+    out["projection"]["assumptions"] = assumptions(runs[-1][0]["workers"], kept_share, "each step's cost is its "
+                                                   "start-up plus a cost per hour (of motion or of the val split), "
+                                                   "fitted over the runs")
+    (Path(folders[-1]) / "fit.json").write_text(json.dumps(out, indent=1))
+    return out
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hours", type=float, default=0.1)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -199,6 +282,11 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=20, help="SGDiT samples per val input (MM needs 2 or more)")
     parser.add_argument("--render-clips", type=int, default=2)
     parser.add_argument("--fit", nargs="+", type=Path, metavar="DIR")
+    return parser
+
+
+def main() -> None:
+    parser = _parser()
     args = parser.parse_args()
     if args.fit:
         fit(args.fit)

@@ -28,6 +28,7 @@ class _Location:
     group: int
     row: int
     split: str
+    num_frames: int
 
 
 def _build_index(root: Path, manifest: Manifest) -> dict[str, _Location]:
@@ -36,19 +37,20 @@ def _build_index(root: Path, manifest: Manifest) -> dict[str, _Location]:
         path = root / info.name
         try:
             parquet = pq.ParquetFile(path)
-            groups = [parquet.read_row_group(g, columns=["clip_id", "split"]) for g in range(parquet.num_row_groups)]
+            groups = [parquet.read_row_group(g, columns=["clip_id", "split", "num_frames"])
+                      for g in range(parquet.num_row_groups)]
         except (OSError, pa.ArrowException) as error:
             raise DatasetError(f"{path}: cannot read shard ({error}); run beat2g1.dataset.verify on {root}") from error
         rows = sum(g.num_rows for g in groups)
         if rows != info.rows:
             raise DatasetError(f"{path}: {rows} rows, the manifest lists {info.rows}; run beat2g1.dataset.verify")
         for group, table in enumerate(groups):
-            ids, splits = table.column("clip_id").to_pylist(), table.column("split").to_pylist()
-            for row, (clip_id, split) in enumerate(zip(ids, splits, strict=True)):
+            columns = (table.column(name).to_pylist() for name in ("clip_id", "split", "num_frames"))
+            for row, (clip_id, split, frames) in enumerate(zip(*columns, strict=True)):
                 if clip_id in index:
                     raise DatasetError(f"{path}: clip id {clip_id!r} also in "
                                        f"{manifest.shards[index[clip_id].shard].name}; rebuild the dataset")
-                index[clip_id] = _Location(shard_index, group, row, split)
+                index[clip_id] = _Location(shard_index, group, row, split, frames)
     return index
 
 
@@ -91,6 +93,12 @@ class Dataset:
     def clip_ids(self) -> tuple[str, ...]:
         """The selected clip ids, sorted."""
         return self._ids
+
+    @property
+    def num_frames(self) -> tuple[int, ...]:
+        """Frames of each selected clip, aligned with :attr:`clip_ids` (from the shards' ``num_frames`` column,
+        read when the dataset was opened: no motion is decoded)."""
+        return tuple(self._index[i].num_frames for i in self._ids)
 
     @property
     def splits(self) -> tuple[str, ...]:

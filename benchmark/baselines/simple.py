@@ -104,7 +104,7 @@ def speech_energy(clip: DatasetClip, config: BaselineConfig = BaselineConfig()) 
 
 def _write(out: str | os.PathLike[str], info: SubmissionInfo, split: Dataset,
            make: Callable[[DatasetClip], list[np.ndarray]]) -> Path:
-    return write_submission(out, info, {clip.clip_id: make(clip) for clip in split})
+    return write_submission(out, info, ((clip.clip_id, make(clip)) for clip in split))   # one clip in memory
 
 
 def write_ground_truth(dataset: Dataset | str | os.PathLike[str], out: str | os.PathLike[str], split: str = "val",

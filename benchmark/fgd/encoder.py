@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Collection, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -30,7 +30,7 @@ from beat2g1.motion import RobotMotion
 from beat2g1.progress import Progress
 from beat2g1.robot import G1, load_g1
 from benchmark.config_io import dataclass_from_dict
-from benchmark.fgd.features import NODE_CHANNELS, node_features, windows
+from benchmark.fgd.features import NODE_CHANNELS, node_features, num_windows, windows
 from benchmark.fgd.model import SkeletonAutoencoder
 
 FORMAT_NAME = "beat2g1-fgd-encoder"
@@ -80,6 +80,11 @@ class TrainingRecipe:
     Attributes:
         epochs: passes over the training windows.
         batch_size: windows per step.
+        max_windows: the most training windows (None: all).  A split with more windows on the ``hop_frames``
+            grid trains on this many drawn uniformly without replacement (seeded by ``seed``), so memory
+            (``max_windows`` x 23 KB) and time (``epochs * ceil(max_windows / batch_size)`` optimizer steps: 1,536
+            at the defaults) stay the same whatever the dataset's size; a split with fewer trains on all of them,
+            as before the bound.  8,192 windows cover 262,144 frames (2.4 hours of motion).
         lr, weight_decay, betas: AdamW settings.
         hop_frames: window spacing of the training windows (overlapping, for more data).
         seed: seeds torch (initialisation) and the numpy generator that shuffles.
@@ -90,6 +95,7 @@ class TrainingRecipe:
 
     epochs: int = 12
     batch_size: int = 64
+    max_windows: int | None = 8192
     lr: float = 2e-3
     weight_decay: float = 1e-4
     betas: tuple[float, float] = (0.9, 0.999)
@@ -187,32 +193,75 @@ class FGDEncoder:
         Raises:
             ValueError: a motion's fps is not ``config.fps``, or ``robot`` is not the skeleton of the file.
         """
+        stream = self.stream(robot, batch_size)
+        for number, motion in enumerate(motions):
+            stream.add(motion, None if positions is None else positions[number], name=f"motions[{number}]")
+        return stream.finish()
+
+    def features_from_nodes(self, node_features_list: Sequence[np.ndarray], batch_size: int = 256) -> np.ndarray:
+        """Like :meth:`features`, from precomputed ``(T, 30, 6)`` node features (at ``config.fps``)."""
+        stream = FeatureStream(self, None, batch_size)
+        for number, nodes in enumerate(node_features_list):
+            stream.add_nodes(nodes, name=f"node_features_list[{number}]")
+        return stream.finish()
+
+    def stream(self, robot: G1 | None = None, batch_size: int = 256) -> FeatureStream:
+        """A :class:`FeatureStream`: the latents of :meth:`features` from motions given one at a time."""
         robot = robot or load_g1()
         if not np.array_equal(np.asarray(robot.body_parents), self.parents):
             raise EncoderFileError(f"{self.path}: the encoder was trained for another body tree than this robot's; "
                                    f"{RETRAIN_HINT}")
-        nodes = []
-        for number, motion in enumerate(motions):
-            if motion.fps != self.config.fps:
-                raise ValueError(f"motions[{number}]: {motion.fps} fps, the encoder windows are defined at "
-                                 f"{self.config.fps} fps; resample the motion first")
-            nodes.append(node_features(motion, robot, None if positions is None else positions[number]))
-        return self.features_from_nodes(nodes, batch_size)
+        return FeatureStream(self, robot, batch_size)
 
-    def features_from_nodes(self, node_features_list: Sequence[np.ndarray], batch_size: int = 256) -> np.ndarray:
-        """Like :meth:`features`, from precomputed ``(T, 30, 6)`` node features (at ``config.fps``)."""
-        config = self.config
-        parts = [windows(np.asarray(f, dtype=np.float32), config.window_frames, config.hop_frames)
-                 for f in node_features_list]
-        shape = (config.window_frames, *self.mean.shape)
-        for number, part in enumerate(parts):
-            if part.shape[1:] != shape:
-                raise ValueError(f"node_features_list[{number}]: expected (T, {shape[1]}, {shape[2]}) node "
-                                 f"features, got windows of shape {part.shape[1:]}")
-        if not parts or sum(len(p) for p in parts) == 0:
-            return np.empty((0, config.latent_dim), dtype=np.float64)
-        data = (np.concatenate(parts) - self.mean) / self.std
-        return _encode(self.model, data.astype(np.float32), batch_size).astype(np.float64)
+
+class FeatureStream:
+    """The latents of :meth:`FGDEncoder.features` over motions handed over one at a time (:meth:`add`), bit for bit:
+    their normalised windows queue up and go through the model in passes of exactly ``batch_size`` windows at the
+    same places as in one call over all of them (``_encode``), so a scorer holds one pass of windows and the
+    latents, not every motion.  :attr:`windows` counts each motion's windows."""
+
+    def __init__(self, encoder: FGDEncoder, robot: G1 | None, batch_size: int = 256) -> None:
+        if batch_size < 1:
+            raise ValueError(f"batch_size: expected >= 1 windows per pass, got {batch_size}")
+        self.encoder, self.robot, self.batch_size = encoder, robot, batch_size
+        self.windows: list[int] = []
+        self._pending: list[np.ndarray] = []
+        self._latents: list[np.ndarray] = []
+
+    def add(self, motion: RobotMotion, positions: np.ndarray | None = None, name: str = "motion") -> None:
+        """Queue ``motion``'s windows (``positions``: its fixed-base body positions, if known)."""
+        if motion.fps != self.encoder.config.fps:
+            raise ValueError(f"{name}: {motion.fps} fps, the encoder windows are defined at "
+                             f"{self.encoder.config.fps} fps; resample the motion first")
+        self.add_nodes(node_features(motion, self.robot, positions), name)
+
+    def add_nodes(self, nodes: np.ndarray, name: str = "node features") -> None:
+        """Queue the windows of ``(T, 30, 6)`` node features (at the encoder's fps)."""
+        encoder, config = self.encoder, self.encoder.config
+        part = windows(np.asarray(nodes, dtype=np.float32), config.window_frames, config.hop_frames)
+        shape = (config.window_frames, *encoder.mean.shape)
+        if part.shape[1:] != shape:
+            raise ValueError(f"{name}: expected (T, {shape[1]}, {shape[2]}) node features, got windows of shape "
+                             f"{part.shape[1:]}")
+        self.windows.append(part.shape[0])
+        self._pending.append(((part - encoder.mean) / encoder.std).astype(np.float32))
+        self._encode(final=False)
+
+    def _encode(self, final: bool) -> None:
+        queued = sum(p.shape[0] for p in self._pending)
+        ready = queued if final else queued - queued % self.batch_size
+        if ready == 0:
+            return
+        data = np.concatenate(self._pending)
+        self._latents.append(_encode(self.encoder.model, data[:ready], self.batch_size))
+        self._pending = [data[ready:]] if ready < queued else []
+
+    def finish(self) -> np.ndarray:
+        """``(N, latent_dim)`` float64 latents of every window queued, in order."""
+        self._encode(final=True)
+        if not self._latents:
+            return np.empty((0, self.encoder.config.latent_dim), dtype=np.float64)
+        return np.concatenate(self._latents).astype(np.float64)
 
 
 def _encode(model: SkeletonAutoencoder, data: np.ndarray, batch_size: int) -> np.ndarray:
@@ -253,36 +302,88 @@ def _evaluate(model: SkeletonAutoencoder, data: torch.Tensor, recipe: TrainingRe
     return {"loss": total, "reconstruction_l1": reconstruction, "difference_l1": difference}
 
 
-def training_windows(dataset_dir: str | os.PathLike[str], split: str, window: int, hop: int,
-                     robot: G1) -> np.ndarray:
-    """``(N, window, 30, 6)`` float32 node-feature windows of every clip of ``split``, in clip-id order."""
+def training_windows(dataset_dir: str | os.PathLike[str], split: str, window: int, hop: int, robot: G1, *,
+                     max_windows: int | None = None, seed: int = 0,
+                     clip_ids: Collection[str] | None = None) -> tuple[np.ndarray, int]:
+    """``(windows, available)``: ``(N, window, 30, 6)`` float32 node-feature windows of the clips of ``split``
+    (only those of ``clip_ids`` when given), every ``hop`` frames, in clip-id and time order, and how many the
+    clips have.
+
+    With more than ``max_windows`` available, ``N = max_windows`` of them are drawn uniformly without replacement
+    (``numpy.random.default_rng([seed, 1])``), chosen from the clips' lengths before any motion is read, and only
+    the clips holding a drawn window are read: memory is ``N`` windows whatever the split's size.
+    """
     dataset = open_dataset(dataset_dir).split(split)
-    parts = [windows(node_features(RobotMotion.from_qpos(clip.qpos, clip.fps), robot), window, hop)
-             for clip in dataset]
-    if not parts or sum(len(p) for p in parts) == 0:
+    ids, frames = dataset.clip_ids, dataset.num_frames
+    if clip_ids is not None:
+        wanted = set(clip_ids)
+        unknown = sorted(wanted - set(ids))
+        if unknown:
+            raise ConfigurationError(f"{dataset_dir}: {len(unknown)} clip id(s) not in split {split!r}, e.g. "
+                                     f"{unknown[0]!r}; list clips of that split")
+        keep = [number for number, clip_id in enumerate(ids) if clip_id in wanted]
+        ids, frames = tuple(ids[n] for n in keep), tuple(frames[n] for n in keep)
+    counts = np.array([num_windows(f, window, hop) for f in frames], dtype=np.int64)
+    available = int(counts.sum())
+    if available == 0:
         raise ConfigurationError(f"{dataset_dir}: split {split!r} has no clip of at least {window} frames to train "
                                  "on; choose another --split")
-    return np.concatenate(parts)
+    if max_windows is not None and max_windows < 1:
+        raise ConfigurationError(f"max_windows: expected >= 1 or None, got {max_windows}")
+    if max_windows is None or available <= max_windows:
+        chosen = np.arange(available)
+    else:
+        chosen = np.sort(np.random.default_rng([seed, 1]).choice(available, max_windows, replace=False))
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    owner = np.searchsorted(offsets, chosen, side="right") - 1   # clip of each chosen window
+    out = np.empty((chosen.size, window, robot.num_bodies, NODE_CHANNELS), dtype=np.float32)
+    bounds = np.searchsorted(owner, np.arange(len(ids) + 1))     # chosen[bounds[c]:bounds[c+1]] are clip c's
+    for number in np.flatnonzero(np.diff(bounds)):
+        first, last = bounds[number], bounds[number + 1]
+        clip = dataset[ids[number]]
+        nodes = node_features(RobotMotion.from_qpos(clip.qpos, clip.fps), robot)
+        out[first:last] = windows(nodes, window, hop)[chosen[first:last] - offsets[number]]
+    return out, available
+
+
+def _window_statistics(data: np.ndarray, std_floor: float, chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """Per node and channel ``mean`` and ``std`` (floored at ``std_floor``) of ``data (N, W, J, C)`` over its
+    ``N * W`` frames, float32 results of float64 sums taken ``chunk`` windows at a time (two passes: the mean,
+    then the squared deviations), so no float64 copy of ``data`` is made."""
+    frames = data.shape[0] * data.shape[1]
+    total = sum(part.sum(axis=(0, 1), dtype=np.float64) for part in _chunks(data, chunk))
+    mean = total / frames
+    squares = sum(((part - mean) ** 2).sum(axis=(0, 1)) for part in _chunks(data, chunk))
+    return mean.astype(np.float32), np.maximum(np.sqrt(squares / frames), std_floor).astype(np.float32)
+
+
+def _chunks(data: np.ndarray, size: int) -> Iterator[np.ndarray]:
+    for start in range(0, data.shape[0], size):
+        yield data[start:start + size]
 
 
 def train_encoder(dataset_dir: str | os.PathLike[str], out_path: str | os.PathLike[str],
                   config: EncoderConfig = EncoderConfig(), recipe: TrainingRecipe = TrainingRecipe(),  # noqa: B008
-                  split: str = "train", progress: bool = True) -> FGDEncoder:
-    """Train the autoencoder on the windows of ``split`` and write ``out_path`` (+ ``.json`` sidecar).
+                  split: str = "train", progress: bool = True,
+                  clip_ids: Collection[str] | None = None) -> FGDEncoder:
+    """Train the autoencoder on the windows of ``split`` (:func:`training_windows`: at most
+    ``recipe.max_windows`` of them; only the clips of ``clip_ids`` when given, recorded in ``trained_on`` as their
+    count and the sha256 of their sorted, newline-joined ids) and write ``out_path`` (+ ``.json`` sidecar).
 
     Normalisation: per node and channel, ``mean`` and ``std`` (floored at ``config.std_floor``) over all frames
-    of all training windows (hop ``recipe.hop_frames``).  Training is deterministic for a given dataset, config
+    of the training windows (hop ``recipe.hop_frames``).  Training is deterministic for a given dataset, config
     and recipe (seeded torch and numpy, deterministic algorithms, fixed thread count; the global torch settings
     are restored afterwards), so the file is byte-identical across runs.  Returns :func:`load_encoder` of it.
     """
     dataset_dir, out_path = Path(dataset_dir), Path(out_path)
     trained_on_sha256 = manifest_sha256(dataset_dir)
     robot = load_g1()
-    data = training_windows(dataset_dir, split, config.window_frames, recipe.hop_frames, robot)
-    stacked = data.reshape(-1, *data.shape[2:]).astype(np.float64)
-    mean = stacked.mean(axis=0).astype(np.float32)
-    std = np.maximum(stacked.std(axis=0), config.std_floor).astype(np.float32)
-    normalised = torch.from_numpy(((data - mean) / std).astype(np.float32))
+    data, available = training_windows(dataset_dir, split, config.window_frames, recipe.hop_frames, robot,
+                                       max_windows=recipe.max_windows, seed=recipe.seed, clip_ids=clip_ids)
+    mean, std = _window_statistics(data, config.std_floor)
+    data -= mean
+    data /= std   # in place: the windows are the largest array here
+    normalised = torch.from_numpy(data)
     parents = np.asarray(robot.body_parents, dtype=np.int64)
     groups = pooling_groups(robot)
 
@@ -318,8 +419,13 @@ def train_encoder(dataset_dir: str | os.PathLike[str], out_path: str | os.PathLi
         torch.set_num_threads(threads)
         torch.use_deterministic_algorithms(deterministic)
 
-    losses = {"initial": initial, "final": final, "epochs": epoch_losses, "windows": int(normalised.shape[0])}
+    losses = {"initial": initial, "final": final, "epochs": epoch_losses, "windows": int(normalised.shape[0]),
+              "windows_available": available}
     trained_on = {"manifest_sha256": trained_on_sha256, "split": split}
+    if clip_ids is not None:
+        listed = sorted(set(clip_ids))
+        trained_on["clips"] = {"count": len(listed),
+                               "sha256": hashlib.sha256("\n".join(listed).encode()).hexdigest()}
     info = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "config": asdict(config),
             "recipe": asdict(recipe), "trained_on": trained_on, "losses": losses}
     tensors = {**state, "norm.mean": torch.from_numpy(mean), "norm.std": torch.from_numpy(std),

@@ -90,15 +90,30 @@ class Measured:
 
 
 @dataclass(frozen=True)
+class FGDLatents:
+    """The FGD encoder's latents of every window of the scored clips, taken clip by clip as they were scored.
+
+    Attributes:
+        prediction, reference: ``(N, latent_dim)`` float64, the windows of clip 0 first.
+        windows: ``(clips,)`` windows of each clip (the same for both: each clip's two motions are cut to one length).
+    """
+
+    prediction: np.ndarray
+    reference: np.ndarray
+    windows: np.ndarray
+
+
+@dataclass(frozen=True)
 class ScoringRun:
     """Everything a dataset-level aggregation may read about one scored submission.
 
     Attributes:
         config: the scoring protocol; ``reference`` the split's reference data.
-        clips: the scored clips in order (released: motions and fixed-base positions only).
+        clips: the scored clips in order (released: their ids, lengths and frame rates only).
         takes: ``(N,)`` take id per clip (the bootstrap's clusters).
         columns: per-clip columns ``name -> (N,)`` float64: ``frames`` and every per-clip metric's columns.
         encoder: the FGD encoder; ``robot`` the robot model; ``submission`` the opened submission.
+        latents: the FGD encoder's latents of the clips' windows.
         efficiency: a ``beat2g1 timed-run --json`` record of the method's run, or None.
     """
 
@@ -110,6 +125,7 @@ class ScoringRun:
     encoder: Any
     robot: G1
     submission: Submission
+    latents: FGDLatents
     efficiency: Mapping[str, Any] | None = None
 
     @property

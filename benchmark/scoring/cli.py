@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from beat2g1.command import Command
-from beat2g1.errors import InputFileError
+from beat2g1.errors import ConfigurationError, InputFileError
 from benchmark.fgd import ENCODER_FILE
 from benchmark.scoring.metric_set import METRIC_SET
 from benchmark.scoring.result import read_result, results_table
@@ -128,12 +128,17 @@ def configure_baselines_parser(parser: argparse.ArgumentParser) -> None:
                         help="also score every row into DIR/<id>.json (needs the FGD encoder)")
     parser.add_argument("--encoder", default=None, help=f"FGD encoder (default: DATASET/{ENCODER_FILE})")
     parser.add_argument("--previews", type=int, default=2, help="preview animations per scored row (default 2)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="rows scored at once, each in its own process (default 1: this process)")
 
 
 def run_baselines(args: argparse.Namespace) -> int:
     """``beat2g1 baselines``: write (and optionally score) ground truth and the simple baselines."""
+    if args.workers < 1:
+        raise ConfigurationError(f"--workers must be >= 1, got {args.workers}")
     records = write_and_score_reference_rows(args.dataset, args.out, args.results, args.split,
-                                             _encoder(args) if args.results else None, args.previews)
+                                             _encoder(args) if args.results else None, args.previews,
+                                             workers=args.workers)
     if records:
         _print(records)
     return 0

@@ -7,7 +7,7 @@ and returns its per-clip columns (a value and its weight); the body positions se
 
 from __future__ import annotations
 
-from collections.abc import Callable, MutableMapping
+from collections.abc import Callable, Iterable, MutableMapping
 from functools import cached_property
 
 import numpy as np
@@ -27,8 +27,9 @@ def prefix(motion: RobotMotion, frames: int) -> RobotMotion:
     return RobotMotion(motion.root_pos[:frames], motion.root_quat_wxyz[:frames], motion.q[:frames], motion.fps)
 
 
-def mean_body_speeds(motions: list[RobotMotion], bodies: np.ndarray, robot: G1) -> np.ndarray:
-    """``(J,)`` mean speed (m/s) of fixed-base ``bodies`` over every frame of ``motions`` (BA's normaliser)."""
+def mean_body_speeds(motions: Iterable[RobotMotion], bodies: np.ndarray, robot: G1) -> np.ndarray:
+    """``(J,)`` mean speed (m/s) of fixed-base ``bodies`` over every frame of ``motions`` (BA's normaliser), read
+    once, one motion at a time."""
     total, frames = np.zeros(len(bodies)), 0
     for motion in motions:
         speeds = body_speeds(fixed_base_positions(motion, robot)[:, bodies], motion.fps)
@@ -58,8 +59,8 @@ class ClipInput:
 
     Shared quantities are cached properties (fixed-base positions ``(T, 30, 3)`` in metres, world poses,
     physical series; the reference's physical series is also kept in ``physical_cache`` across entries);
-    :meth:`release` drops everything but what dataset-level metrics read (the motions and fixed-base
-    positions), so a scoring run does not keep every clip's world poses.
+    :meth:`release` drops everything but the clip's id, length and frame rate, so a scoring run does not keep
+    every clip's motion.
     """
 
     def __init__(self, clip_id: str, prediction: RobotMotion, reference: RobotMotion, onsets: np.ndarray,
@@ -69,6 +70,7 @@ class ClipInput:
         self.clip_id = clip_id
         self.frames = min(prediction.num_frames, reference.num_frames)
         self.prediction, self.reference = prefix(prediction, self.frames), prefix(reference, self.frames)
+        self._fps = prediction.fps
         self.onsets, self.mean_speed, self.upper_body = onsets, mean_speed, upper_body
         self.robot, self.beat, self.contact = robot, beat, contact
         self.dynamics = dynamics if dynamics is not None else DynamicsConfig()
@@ -78,7 +80,7 @@ class ClipInput:
     @property
     def fps(self) -> float:
         """Frame rate of the prediction (Hz)."""
-        return self.prediction.fps
+        return self._fps
 
     @cached_property
     def fixed_prediction(self) -> np.ndarray:
@@ -119,8 +121,11 @@ class ClipInput:
         return self._samples()
 
     def release(self) -> None:
-        """Drop the cached world poses, physical series and the sample loader (kept: motions and fixed-base
-        positions)."""
-        for name in ("world_prediction", "world_reference", "physical_prediction"):
+        """Drop the motions and everything computed from them (kept: :attr:`clip_id`, :attr:`frames`,
+        :attr:`fps`), once the per-clip metrics and the FGD latents are taken: a scoring run holds no clip's
+        motion after its turn."""
+        for name in ("fixed_prediction", "fixed_reference", "world_prediction", "world_reference",
+                     "physical_prediction"):
             self.__dict__.pop(name, None)
+        self.prediction = self.reference = None
         self._samples = lambda: None

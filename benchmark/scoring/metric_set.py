@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from beat2g1.dynamics import PhysicalSeries
-from benchmark.fgd.features import num_windows
 from benchmark.metrics import (
     EPSILON,
     TRIM_POLICY,
@@ -54,19 +53,16 @@ _FIXED_BASE = {"bodies": "all 30 G1 bodies", "positions": "fixed base (root at t
 # --- FGD ----------------------------------------------------------------------------------------------------
 
 def _fgd(run: ScoringRun) -> Measured:
-    config, record = run.config, run.encoder.record()
+    config, record, latents = run.config, run.encoder.record(), run.latents
     window, hop = record["window_frames"], record["hop_frames"]
-    predictions = [clip.prediction for clip in run.clips]
-    counts = np.array([num_windows(m.num_frames, window, hop) for m in predictions])
+    counts = latents.windows
     parameters = {"encoder_sha256": record["sha256"], "window_frames": window, "hop_frames": hop,
                   "latent_dim": record["latent_dim"], "epsilon": EPSILON, "pooling": "all windows of all clips",
                   "subset_fraction": config.fgd_subset_fraction, "subset_repeats": config.fgd_subset_repeats}
     if counts.sum() < 2:
         return Measured(None, n=int(counts.sum()), parameters=parameters,
                         note=f"fewer than 2 windows of {window} frames")
-    pred_features = run.encoder.features(predictions, run.robot, positions=[c.fixed_prediction for c in run.clips])
-    ref_features = run.encoder.features([c.reference for c in run.clips], run.robot,
-                                        positions=[c.fixed_reference for c in run.clips])
+    pred_features, ref_features = latents.prediction, latents.reference
     bounds = np.concatenate([[0], np.cumsum(counts)])
     value = frechet_distance(*gaussian(ref_features), *gaussian(pred_features), epsilon=EPSILON)
     with_windows = np.flatnonzero(counts > 0)

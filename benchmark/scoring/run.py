@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from beat2g1.dataset import Dataset, open_dataset
+from beat2g1.pool import Unfinished, WorkerPool
 from beat2g1.render import RenderedVideo
 from beat2g1.robot import G1, load_g1
 from benchmark.baselines.simple import REFERENCE_ROWS
@@ -64,10 +67,11 @@ def preview_entry(clip_id: str, video: RenderedVideo, folder: Path) -> dict[str,
 def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], out: str | os.PathLike[str],
                                    results: str | os.PathLike[str] | None, split: str = "val", encoder: Any = None,
                                    previews: int = 2, reference: ReferenceData | None = None,
-                                   preview_config: PreviewConfig = PreviewConfig()) -> list[dict]:
+                                   preview_config: PreviewConfig = PreviewConfig(), workers: int = 1) -> list[dict]:
     """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
     ``results``, score each into ``results/<id>.json`` (against ``reference``, prepared here if not given) and
-    return the records."""
+    return the records.  ``workers > 1`` scores that many rows at once, each in its own process (which prepares
+    its own reference and reads the encoder from its file): the same result files, in less time."""
     dataset = dataset if isinstance(dataset, Dataset) else open_dataset(dataset)  # read the shard index once
     for name, (writer, _) in REFERENCE_ROWS.items():
         writer(dataset, Path(out) / name, split)
@@ -75,12 +79,42 @@ def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], ou
     if results is None:
         return []
     config = ScoreConfig(split=split)
-    if reference is None:
-        reference = prepare_reference(dataset, config)
-    records = []
-    for name, (_, kind) in REFERENCE_ROWS.items():
-        path = Path(results) / f"{name}.json"
-        score_to_file(Path(out) / name, reference, encoder, path, config, previews=previews,
-                      preview_config=preview_config, entry_id=name, kind=kind)
-        records.append(read_result(path))
-    return records
+    rows = [_Row(str(Path(out) / name), str(Path(results) / f"{name}.json"), name, kind)
+            for name, (_, kind) in REFERENCE_ROWS.items()]
+    if workers > 1:
+        job = _RowJob(str(dataset.root), str(encoder.path), config, previews, preview_config)
+        for done in WorkerPool(min(workers, len(rows))).map(functools.partial(_score_row, job), rows):
+            if isinstance(done, Unfinished):   # a worker died scoring our own rows: stop loudly
+                raise RuntimeError(f"baselines: row {done.item.entry_id}: {done.error_type}: {done.message}")
+    else:
+        reference = reference if reference is not None else prepare_reference(dataset, config)
+        for row in rows:
+            score_to_file(row.submission, reference, encoder, row.result, config, previews=previews,
+                          preview_config=preview_config, entry_id=row.entry_id, kind=row.kind)
+    return [read_result(row.result) for row in rows]
+
+
+@dataclass(frozen=True)
+class _Row:
+    submission: str
+    result: str
+    entry_id: str
+    kind: str
+
+
+@dataclass(frozen=True)
+class _RowJob:
+    dataset: str
+    encoder_path: str
+    config: ScoreConfig
+    previews: int
+    preview_config: PreviewConfig
+
+
+def _score_row(job: _RowJob, row: _Row) -> None:
+    """Score one reference row in a worker process (:func:`write_and_score_reference_rows`)."""
+    from benchmark.fgd import load_encoder
+
+    reference = prepare_reference(job.dataset, job.config)
+    score_to_file(row.submission, reference, load_encoder(job.encoder_path), row.result, job.config,
+                  previews=job.previews, preview_config=job.preview_config, entry_id=row.entry_id, kind=row.kind)

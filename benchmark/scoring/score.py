@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from beat2g1.beat2 import Audio
 from beat2g1.dataset import Dataset, open_dataset
 from beat2g1.dynamics import DynamicsConfig
 from beat2g1.errors import ScoringError
@@ -45,7 +44,7 @@ from beat2g1.motion import RobotMotion
 from beat2g1.motion.contact import ContactDetector
 from beat2g1.robot import G1, load_g1
 from benchmark.metrics import BeatAlignmentConfig, clip_onsets
-from benchmark.scoring.aggregation import FRAMES, ScoringRun, recorded_statistic
+from benchmark.scoring.aggregation import FRAMES, FGDLatents, ScoringRun, recorded_statistic
 from benchmark.scoring.clip_scores import ClipInput, mean_body_speeds
 from benchmark.scoring.declaration import Metric
 from benchmark.scoring.metric_set import BENCHMARK_VERSION, METRIC_SET
@@ -87,7 +86,6 @@ class ReferenceData:
         motions, onsets, takes: per clip id of the split: reference motion, speech onsets (s) over the whole
             reference length (:func:`benchmark.metrics.clip_onsets`), take id.
         mean_speed: ``(J,)`` training-split mean speed (m/s) of :attr:`upper_body` bodies (BA normaliser).
-        audio: per clip id, its speech audio (onsets of a shorter common prefix are detected from it).
         beat: the BA parameters the onsets were detected with.
         physical: reference physical series per ``(clip id, frames)``, filled on first use
             (:attr:`ClipInput.physical_reference`) and shared by every entry scored on this reference.
@@ -101,17 +99,17 @@ class ReferenceData:
     speakers: Mapping[str, str]
     mean_speed: np.ndarray
     upper_body: np.ndarray
-    audio: Mapping[str, Audio] = field(default_factory=dict)
     beat: BeatAlignmentConfig = field(default_factory=BeatAlignmentConfig)
     physical: dict = field(default_factory=dict)
 
     def onsets_for(self, clip_id: str, frames: int) -> np.ndarray:
         """Onsets (s) of ``clip_id`` scored over its first ``frames`` frames: detected on that prefix's BA
-        window of the audio (the stored ones when ``frames`` is the reference's length)."""
+        window of the audio, read again from the dataset (the stored ones when ``frames`` is the reference's length;
+        the audio is not kept: 230 MB per hour of the split)."""
         motion = self.motions[clip_id]
-        if frames == motion.num_frames or clip_id not in self.audio:
+        if frames == motion.num_frames:
             return self.onsets[clip_id]
-        audio = self.audio[clip_id]
+        audio = self.split[clip_id].audio
         return clip_onsets(audio.samples, audio.sample_rate, frames, motion.fps, self.beat)
 
 
@@ -133,16 +131,15 @@ def prepare_reference(dataset: Dataset | str | os.PathLike[str], config: ScoreCo
                              f"{config.split} takes (`beat2g1 build` over a corpus whose split CSV has both)")
     chosen = whole.split(config.split)
     upper = np.array([robot.body_index(name) for name in config.beat.bodies])
-    motions, onsets, takes, speakers, audio = {}, {}, {}, {}, {}
+    motions, onsets, takes, speakers = {}, {}, {}, {}
     for clip in chosen:
         motions[clip.clip_id] = RobotMotion.from_qpos(clip.qpos, clip.fps)
-        audio[clip.clip_id] = clip.audio
         onsets[clip.clip_id] = clip_onsets(clip.audio.samples, clip.audio.sample_rate, clip.num_frames, clip.fps,
                                            config.beat)
         takes[clip.clip_id], speakers[clip.clip_id] = clip.take, clip.speaker
-    training = [RobotMotion.from_qpos(clip.qpos, clip.fps) for clip in whole.split(TRAIN_SPLIT)]
+    training = (RobotMotion.from_qpos(clip.qpos, clip.fps) for clip in whole.split(TRAIN_SPLIT))  # one at a time
     return ReferenceData(whole, chosen, motions, onsets, takes, speakers,
-                         mean_body_speeds(training, upper, robot), upper, audio, config.beat)
+                         mean_body_speeds(training, upper, robot), upper, config.beat)
 
 
 def submission_sha256(submission: Submission) -> str:
@@ -224,6 +221,7 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
     per_clip = [m for m in declared if m.per_clip is not None and not m.multi_sample]
     per_clip += [m for m in declared if m.per_clip is not None and m.multi_sample]
     clips, rows = [], []
+    streams = (encoder.stream(robot), encoder.stream(robot))   # FGD latents of prediction and reference, clip by clip
     for clip_id in clip_ids:
         pred = load(clip_id, primary)
         frames = min(pred.num_frames, reference.motions[clip_id].num_frames)
@@ -233,13 +231,16 @@ def score_submission(submission: Submission | str | os.PathLike[str], reference:
         row = {FRAMES: clip.frames}
         for metric in per_clip:
             row.update(metric.clip_values(clip))
+        streams[0].add(clip.prediction, clip.fixed_prediction, name=f"clip {clip_id}")
+        streams[1].add(clip.reference, clip.fixed_reference, name=f"clip {clip_id}")
         clip.release()
         clips.append(clip)
         rows.append(row)
     table = _per_clip_table(clip_ids, reference, rows, per_clip)
     columns = {name: np.array([row[name] for row in rows], dtype=np.float64) for name in rows[0]}
+    latents = FGDLatents(streams[0].finish(), streams[1].finish(), np.array(streams[0].windows, dtype=np.int64))
     run = ScoringRun(config, reference, clips, np.array([reference.takes[c] for c in clip_ids]), columns, encoder,
-                     robot, submission, efficiency)
+                     robot, submission, latents, efficiency)
     metrics = {m.key: m.entry(m.aggregate.score(run), config.version) for m in declared}
     sided = [m.aggregate for m in declared if recorded_statistic(m.aggregate) is not None]
     means = [aggregate.statistics(run.columns) for aggregate in sided]

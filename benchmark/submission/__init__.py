@@ -28,6 +28,7 @@ from benchmark.submission.format import (
     open_submission,
     read_npy,
     retarget_record,
+    write_samples,
     write_submission,
 )
 from benchmark.submission.validate import (
@@ -43,5 +44,5 @@ __all__ = [
     "REPRESENTATIONS", "SCHEMA_PATH", "SUBMISSION_FILE", "Issue", "Runtime", "SampleError", "Submission",
     "SubmissionFormatError", "SubmissionInfo", "ValidationReport", "check_entry_name", "check_info_fields",
     "info_from_dict", "load_sample_file", "load_submission_info", "motion_from_array", "open_submission", "read_npy",
-    "retarget_record", "validate", "write_submission",
+    "retarget_record", "validate", "write_samples", "write_submission",
 ]

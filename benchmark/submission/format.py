@@ -27,7 +27,7 @@ import hashlib
 import json
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -468,15 +468,41 @@ def open_submission(folder: str | os.PathLike[str]) -> Submission:
     return Submission(folder, info, scan_samples(folder, info.suffix))
 
 
-def write_submission(folder: str | os.PathLike[str], info: SubmissionInfo,
-                     samples: Mapping[str, Sequence[np.ndarray]]) -> Path:
-    """Write a submission folder: ``submission.json`` and ``motions/<clip_id>/<k>.npy``.
+def write_samples(folder: str | os.PathLike[str], representation: str, clip_id: str,
+                  arrays: Sequence[np.ndarray], count: int) -> None:
+    """Write the ``count`` samples of one clip, ``motions/<clip_id>/<k>.npy`` under ``folder``, atomically (for a
+    writer that streams clips, e.g. several processes each writing its own; :func:`write_submission` writes
+    ``submission.json``).  float32 and float64 arrays are stored as they are, anything else as float32.
 
-    float32 and float64 arrays are stored as they are, anything else as float32.
+    Raises:
+        ValueError: a bad clip id, a wrong sample count, array width or a non-finite value.
+    """
+    width = WIDTHS[representation]
+    if not CLIP_DIR_PATTERN.fullmatch(clip_id):
+        raise ValueError(f"write_submission: clip id {clip_id!r} is not a valid folder name")
+    if len(arrays) != count:
+        raise ValueError(f"write_submission: clip {clip_id}: {len(arrays)} samples, info says {count}")
+    directory = Path(folder) / MOTIONS_DIR / clip_id
+    directory.mkdir(parents=True, exist_ok=True)
+    for k, array in enumerate(arrays):
+        array = np.asarray(array)
+        array = array if array.dtype in (np.float32, np.float64) else array.astype(np.float32)
+        if array.ndim != 2 or array.shape[1] != width or not np.all(np.isfinite(array)):
+            raise ValueError(f"write_submission: clip {clip_id} sample {k}: expected finite (T, {width}), "
+                             f"got {array.shape}")
+        with atomic_path(directory / f"{k}.npy") as tmp, open(tmp, "wb") as handle:
+            np.save(handle, array, allow_pickle=False)
+
+
+def write_submission(folder: str | os.PathLike[str], info: SubmissionInfo,
+                     samples: Mapping[str, Sequence[np.ndarray]] | Iterable[tuple[str, Sequence[np.ndarray]]]
+                     ) -> Path:
+    """Write a submission folder: ``submission.json`` and ``motions/<clip_id>/<k>.npy`` (:func:`write_samples`).
 
     ``samples`` maps each clip id to its ``info.samples_per_input`` arrays in ``info.representation``
-    (``frames39`` ``(T, 39)`` or ``qpos`` ``(T, 36)``).  Files are written atomically; an existing
-    ``submission.json`` is replaced, existing sample files of other clips are left alone.
+    (``frames39`` ``(T, 39)`` or ``qpos`` ``(T, 36)``), or yields ``(clip id, arrays)`` pairs (then one clip is in
+    memory at a time).  Files are written atomically; an existing ``submission.json`` is replaced, existing sample
+    files of other clips are left alone.
 
     Raises:
         ValueError: smplx representation (write BEAT2 npz files instead), a bad clip id, a wrong sample count
@@ -488,23 +514,8 @@ def write_submission(folder: str | os.PathLike[str], info: SubmissionInfo,
     if check:
         raise SubmissionFormatError(check)
     folder = Path(folder)
-    width = WIDTHS[info.representation]
-    for clip_id, arrays in samples.items():
-        if not CLIP_DIR_PATTERN.fullmatch(clip_id):
-            raise ValueError(f"write_submission: clip id {clip_id!r} is not a valid folder name")
-        if len(arrays) != info.samples_per_input:
-            raise ValueError(f"write_submission: clip {clip_id}: {len(arrays)} samples, info says "
-                             f"{info.samples_per_input}")
-        directory = folder / MOTIONS_DIR / clip_id
-        directory.mkdir(parents=True, exist_ok=True)
-        for k, array in enumerate(arrays):
-            array = np.asarray(array)
-            array = array if array.dtype in (np.float32, np.float64) else array.astype(np.float32)
-            if array.ndim != 2 or array.shape[1] != width or not np.all(np.isfinite(array)):
-                raise ValueError(f"write_submission: clip {clip_id} sample {k}: expected finite (T, {width}), "
-                                 f"got {array.shape}")
-            with atomic_path(directory / f"{k}.npy") as tmp, open(tmp, "wb") as handle:
-                np.save(handle, array, allow_pickle=False)
+    for clip_id, arrays in samples.items() if isinstance(samples, Mapping) else samples:
+        write_samples(folder, info.representation, clip_id, arrays, info.samples_per_input)
     with atomic_path(folder / SUBMISSION_FILE) as tmp:
         Path(tmp).write_text(json.dumps(info.to_dict(), indent=1) + "\n", encoding="utf-8")
     return folder

@@ -15,6 +15,7 @@ from scipy.sparse.csgraph import shortest_path
 
 from beat2g1.command import build_parser, run_command_line
 from beat2g1.dataset import MANIFEST_NAME, open_dataset
+from beat2g1.errors import ConfigurationError
 from beat2g1.hashing import file_sha256
 from beat2g1.motion import RobotMotion
 from benchmark.fgd import (
@@ -29,9 +30,11 @@ from benchmark.fgd import (
     num_windows,
     official_encoder_sha256,
     train_encoder,
+    training_windows,
     tree_distances,
     windows,
 )
+from benchmark.fgd.encoder import _encode, _window_statistics
 from benchmark.metrics import fixed_base_positions, frechet_distance, gaussian
 from tests.conftest import random_motion
 
@@ -155,6 +158,21 @@ def test_features_are_deterministic_and_independent_of_batch_size(trained, datas
     assert encoder.features([motions[2]], robot).shape == (0, encoder.config.latent_dim)
 
 
+def test_a_feature_stream_gives_the_bits_of_one_call_over_every_motion(trained, dataset_dir, robot):
+    _, encoder = trained
+    motions = motions_of(dataset_dir, "val")[:6]
+    for batch_size in (7, 256):   # pass boundaries inside clips, and every window in one pass
+        stream = encoder.stream(robot, batch_size)
+        for motion in motions:
+            stream.add(motion)
+        latents = stream.finish()
+        every = np.concatenate([windows(node_features(m, robot), 32, 16) for m in motions])   # one array, one call
+        expected = _encode(encoder.model, ((every - encoder.mean) / encoder.std).astype(np.float32), batch_size)
+        np.testing.assert_array_equal(latents, expected.astype(np.float64))
+        assert stream.windows == [num_windows(m.num_frames, 32, 16) for m in motions]
+    assert encoder.stream(robot).finish().shape == (0, encoder.config.latent_dim)
+
+
 def test_file_roundtrip_sha256_record_and_sidecar(trained, dataset_dir, robot):
     path, encoder = trained
     assert encoder.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
@@ -179,6 +197,55 @@ def test_training_is_byte_reproducible_and_reduces_the_loss(trained, dataset_dir
     assert again.sha256 == encoder.sha256
     assert len(encoder.losses["epochs"]) == TINY.epochs
     assert encoder.losses["final"]["loss"] < 0.9 * encoder.losses["initial"]["loss"]
+
+
+def _all_windows(dataset_dir, robot, hop, clip_ids=None):
+    clips = [c for c in open_dataset(dataset_dir).split("train") if clip_ids is None or c.clip_id in clip_ids]
+    return np.concatenate([windows(node_features(RobotMotion.from_qpos(c.qpos, c.fps), robot), 32, hop)
+                           for c in clips])
+
+
+def test_training_windows_draw_a_uniform_subset_without_replacement_and_all_when_few(dataset_dir, robot):
+    everything = _all_windows(dataset_dir, robot, hop=16)
+    same, available = training_windows(dataset_dir, "train", 32, 16, robot, max_windows=everything.shape[0])
+    assert available == everything.shape[0]
+    np.testing.assert_array_equal(same, everything)   # fewer than the bound: all of them, in order
+    drawn, _ = training_windows(dataset_dir, "train", 32, 16, robot, max_windows=50, seed=3)
+    again, _ = training_windows(dataset_dir, "train", 32, 16, robot, max_windows=50, seed=3)
+    np.testing.assert_array_equal(drawn, again)
+    flat = everything.reshape(everything.shape[0], -1)
+    rows = [int(np.flatnonzero((flat == window.ravel()).all(axis=1))[0]) for window in drawn]
+    assert len(set(rows)) == 50 and rows == sorted(rows)   # distinct windows of the split, in clip and time order
+    other, _ = training_windows(dataset_dir, "train", 32, 16, robot, max_windows=50, seed=4)
+    assert not np.array_equal(other, drawn)
+
+
+def test_training_on_a_clip_subset_reads_only_those_clips_and_records_them(dataset_dir, robot, tmp_path):
+    ids = open_dataset(dataset_dir).split("train").clip_ids[::2]
+    subset, available = training_windows(dataset_dir, "train", 32, 16, robot, clip_ids=ids)
+    np.testing.assert_array_equal(subset, _all_windows(dataset_dir, robot, 16, set(ids)))
+    assert available == subset.shape[0]
+    encoder = train_encoder(dataset_dir, tmp_path / "half.safetensors", SMALL, dataclasses.replace(TINY, epochs=1),
+                            progress=False, clip_ids=ids)
+    assert encoder.trained_on["clips"] == {"count": len(ids), "sha256": hashlib.sha256(
+        "\n".join(sorted(ids)).encode()).hexdigest()}
+    with pytest.raises(ConfigurationError, match="not in split 'train'"):
+        training_windows(dataset_dir, "train", 32, 16, robot, clip_ids=["no-such-clip"])
+
+
+def test_a_bounded_recipe_trains_epochs_over_the_drawn_windows(dataset_dir, tmp_path):
+    recipe = dataclasses.replace(TINY, max_windows=40)
+    encoder = train_encoder(dataset_dir, tmp_path / "bounded.safetensors", SMALL, recipe, progress=False)
+    assert encoder.losses["windows"] == 40 < encoder.losses["windows_available"]
+    assert len(encoder.losses["epochs"]) == recipe.epochs and encoder.recipe.max_windows == 40
+
+
+def test_window_statistics_match_numpy_over_every_frame():
+    data = np.random.default_rng(0).normal(3.0, 2.0, (37, 32, 30, 6)).astype(np.float32)
+    mean, std = _window_statistics(data, 0.01, chunk=5)
+    stacked = data.reshape(-1, 30, 6).astype(np.float64)
+    np.testing.assert_allclose(mean, stacked.mean(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(std, stacked.std(axis=0), rtol=1e-6)
 
 
 def test_fgd_of_val_against_itself_is_zero_and_against_noisy_motion_is_large(trained, dataset_dir, robot):

@@ -57,6 +57,23 @@ class WindowStatistics:
                 rows.append(np.concatenate([part.mean(axis=0)[:6], part.std(axis=0)[:6]]))
         return np.asarray(rows).reshape(-1, 12)
 
+    def stream(self, robot=None):
+        return WindowStatisticsStream(self, robot)
+
+
+class WindowStatisticsStream:
+    """:meth:`benchmark.fgd.FGDEncoder.stream`'s interface for the stand-in: its features, one motion at a time."""
+
+    def __init__(self, encoder, robot):
+        self.encoder, self.robot, self.parts, self.windows = encoder, robot, [], []
+
+    def add(self, motion, positions=None, name="motion"):
+        self.parts.append(self.encoder.features([motion], self.robot, None if positions is None else [positions]))
+        self.windows.append(len(self.parts[-1]))
+
+    def finish(self):
+        return np.concatenate(self.parts) if self.parts else np.empty((0, 12))
+
 
 FAST = ScoreConfig(bootstrap_resamples=200, fgd_subset_repeats=20)
 

@@ -394,6 +394,24 @@ def test_predict_writes_a_valid_reproducible_submission(trained, tmp_path):
         assert np.abs(np.diff(smooth, 2, axis=0)).mean() < np.abs(np.diff(rough, 2, axis=0)).mean()
 
 
+def test_predict_on_worker_processes_writes_the_same_clips_streamed(trained, tmp_path):
+    from benchmark.baselines.sgdit.predict import predict
+    from benchmark.submission import open_submission, validate
+
+    dataset, _, result = trained
+    one = open_submission(predict(result.best, dataset, samples=2, out=tmp_path / "one", seed=3,
+                                  encoders=fake_encoders(), progress=False))
+    runs = [open_submission(predict(result.best, dataset, samples=2, out=tmp_path / name, seed=3, workers=2,
+                                    encoders=fake_encoders(), progress=False)) for name in ("two", "again")]
+    assert validate(runs[0].folder, dataset, "val").ok
+    assert runs[0].clip_ids == one.clip_ids and runs[0].info.seeds == one.info.seeds
+    for clip_id in one.clip_ids:
+        for k in (0, 1):   # one torch thread per worker: the same bytes every time, and the one-process values
+            assert Path(runs[0].sample_path(clip_id, k)).read_bytes() == Path(runs[1].sample_path(clip_id, k)
+                                                                              ).read_bytes()
+            np.testing.assert_allclose(runs[0].load_array(clip_id, k), one.load_array(clip_id, k), atol=1e-4)
+
+
 def test_smooth_frames_is_a_unit_gaussian_along_time():
     from benchmark.baselines.sgdit.predict import smooth_frames
 

@@ -35,6 +35,21 @@ def test_every_demo_row_verifies_identical(demo_benchmark, demo_reference):
         assert ("metrics.ms_per_frame" in verification.not_compared) == measured, entry  # SGDiT's timed runs
 
 
+def test_reference_rows_scored_on_two_processes_verify_identical(demo_benchmark, demo_reference, tmp_path):
+    from benchmark.baselines.simple import REFERENCE_ROWS
+    from benchmark.scoring.run import write_and_score_reference_rows
+
+    out, _ = demo_benchmark
+    reference, encoder = demo_reference
+    records = write_and_score_reference_rows(out / "dataset", tmp_path / "submissions", tmp_path / "results", "val",
+                                             encoder, previews=0, workers=2)
+    assert [r["entry"]["id"] for r in records] == list(REFERENCE_ROWS)
+    for entry in REFERENCE_ROWS:
+        verification = verify_result(tmp_path / "results" / f"{entry}.json", tmp_path / "submissions" / entry,
+                                     reference, encoder)
+        assert verification.identical, (entry, [str(d) for d in verification.differences])
+
+
 def test_an_edited_result_lists_the_fields_that_differ_and_another_encoder_is_said(demo_benchmark, demo_reference,
                                                                                    tmp_path, capsys):
     out, _ = demo_benchmark

@@ -68,6 +68,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     predict.add_argument("--text-encoder-path", default=None, help="override the stored text model folder")
     predict.add_argument("--cache", type=Path, default=None, help="feature cache folder (default: none)")
     predict.add_argument("--device", default="cpu", help="torch device (cpu, cuda)")
+    predict.add_argument("--workers", type=int, default=1,
+                         help="processes sampling clips at once, one torch thread each (default 1: this process)")
     predict.add_argument("--quiet", action="store_true", help="no progress bar")
     predict.set_defaults(command_name="sgdit predict")
     return parser
@@ -105,7 +107,7 @@ def _predict(args: argparse.Namespace) -> int:
                      steps=args.steps, cfg_scale=args.cfg_scale, seed=args.seed, smooth_sigma=args.smooth_sigma,
                      batch_size=args.batch_size,
                      audio_encoder_path=args.audio_encoder_path, text_encoder_path=args.text_encoder_path,
-                     cache_dir=args.cache, device=args.device, progress=not args.quiet)
+                     cache_dir=args.cache, device=args.device, workers=args.workers, progress=not args.quiet)
     print(f"wrote {folder} ({args.samples} samples per clip of split {args.split}); score it with "
           f"'beat2g1 score {folder}'")
     return 0

@@ -19,11 +19,13 @@ Reproducibility: sample ``k`` of a clip starts from noise drawn by a generator s
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import platform
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,7 @@ from beat2g1.dataset import DatasetClip, open_dataset
 from beat2g1.errors import ConfigurationError
 from beat2g1.motion import FPS, NormStats
 from beat2g1.motion.frame39 import JOINTS
+from beat2g1.pool import Unfinished, WorkerPool
 from beat2g1.progress import track
 from beat2g1.robot import G1, JOINT_NAMES, ROBOT_NAME, load_g1
 from benchmark.baselines.sgdit.checkpoint import CheckpointMeta, load_model
@@ -42,7 +45,7 @@ from benchmark.baselines.sgdit.data import Batch, collate
 from benchmark.baselines.sgdit.flow import euler_sample, guided
 from benchmark.baselines.sgdit.model import SGDiT
 from benchmark.baselines.sgdit.train import Encoders, clip_example, condition_source, make_encoders
-from benchmark.submission import Runtime, SubmissionInfo, write_submission
+from benchmark.submission import Runtime, SubmissionInfo, write_samples, write_submission
 
 
 def sample_seed(seed: int, clip_id: str) -> int:
@@ -168,18 +171,72 @@ def submission_info(meta: CheckpointMeta, manifest_sha: str, seeds: Sequence[int
     )
 
 
+@dataclass(frozen=True)
+class _Job:
+    """What every clip of one :func:`predict` call shares, sent once to each worker process."""
+
+    checkpoint: str
+    dataset_dir: str
+    split: str
+    out: str
+    seeds: tuple[int, ...]
+    steps: int
+    cfg_scale: float
+    smooth_sigma: float
+    batch_size: int
+    device: str
+    cache_dir: str | None
+    audio_encoder_path: str | None
+    text_encoder_path: str | None
+    encoders: Encoders | None
+    torch_threads: int | None
+
+
+#: ``(job, state)`` of this process: the model, its metadata, the split, the condition source and the robot, loaded
+#: for the first clip of a job and kept for the next (one worker handles many clips).
+_LOADED: list = [None, None]
+
+
+def _state(job: _Job) -> tuple:
+    if _LOADED[0] is not job:
+        if job.torch_threads is not None:
+            torch.set_num_threads(job.torch_threads)
+        model, meta = load_model(job.checkpoint, device=job.device)
+        encoders = job.encoders or encoders_from_meta(meta, job.audio_encoder_path, job.text_encoder_path)
+        _LOADED[:] = [job, (model, meta, open_dataset(job.dataset_dir).split(job.split),
+                            condition_source(encoders, job.cache_dir), load_g1())]
+    return _LOADED[1]
+
+
+def _predict_clip(job: _Job, clip_id: str) -> tuple[float, int]:
+    """Sample one clip and write its files; ``(generation seconds, frames generated)``."""
+    model, meta, split, source, robot = _state(job)
+    clip = split[clip_id]
+    conditions = source(clip)
+    started = time.perf_counter()
+    arrays = sample_clip(model, clip, conditions, job.seeds, job.steps, job.cfg_scale, meta.norm_stats,
+                         job.smooth_sigma, job.batch_size, job.device, robot)
+    seconds = time.perf_counter() - started
+    write_samples(job.out, "frames39", clip_id, arrays, len(job.seeds))
+    return seconds, min(clip.num_frames, model.config.max_frames) * len(job.seeds)
+
+
 def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[str], split: str = "val",
             samples: int = 20, out: str | os.PathLike[str] = "submission", steps: int = 8, cfg_scale: float = 1.0,
             seed: int = 0, *, smooth_sigma: float = 0.0, encoders: Encoders | None = None,
             audio_encoder_path: str | None = None, text_encoder_path: str | None = None,
             cache_dir: str | os.PathLike[str] | None = None,
             batch_size: int = 20, clip_ids: Sequence[str] | None = None, device: str = "cpu",
-            progress: bool = True, method: str = "SGDiT (beat2g1 reference)",
+            workers: int = 1, progress: bool = True, method: str = "SGDiT (beat2g1 reference)",
             authors: Sequence[str] = ("beat2g1 reference baseline",)) -> Path:
     """Generate ``samples`` motions per clip of ``split`` and write a ``frames39`` submission folder ``out``.
 
-    Steps: check the arguments, load the model, the split and the encoders; :func:`sample_clip` for every clip;
-    :func:`submission_info` and :func:`benchmark.submission.write_submission`.
+    Steps: check the arguments, load the model, the split and the encoders; :func:`sample_clip` for every clip,
+    its files written as soon as it is done (one clip in memory per process); :func:`submission_info` and
+    ``submission.json`` (:func:`benchmark.submission.write_submission`).  With ``workers > 1`` the clips are shared
+    among that many processes (:class:`beat2g1.pool.WorkerPool`), one torch thread each; a clip's samples depend
+    on its seeds only, so they are the same whichever process draws them, up to float32 round-off when the torch
+    thread count differs from a one-process run's.
 
     Args:
         checkpoint: a ``.safetensors`` checkpoint or a training output folder (its ``best`` or ``last``).
@@ -197,6 +254,7 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
         batch_size: samples of one clip generated together.
         clip_ids: only these clips (default: the whole split).
         device: torch device.
+        workers: processes sampling clips at once (1: this process).
         progress: show progress (a bar on a terminal, a line now and then in a log).
         method, authors: written to ``submission.json``.
 
@@ -207,9 +265,9 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
         ConfigurationError: bad arguments, an unknown clip, or encoders that differ from the training ones.
         DatasetError: an unknown split.
     """
-    if samples < 1 or steps < 1 or batch_size < 1:
-        raise ConfigurationError(f"predict: samples, steps and batch_size must be >= 1, got {samples}, {steps}, "
-                                 f"{batch_size}")
+    if samples < 1 or steps < 1 or batch_size < 1 or workers < 1:
+        raise ConfigurationError(f"predict: samples, steps, batch_size and workers must be >= 1, got {samples}, "
+                                 f"{steps}, {batch_size}, {workers}")
     if smooth_sigma < 0:
         raise ConfigurationError(f"predict: smooth_sigma must be >= 0 frames, got {smooth_sigma}")
     model, meta = load_model(checkpoint, device=device)
@@ -220,24 +278,27 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
     if unknown:
         raise ConfigurationError(f"predict: clips {unknown[:5]} are not in split {split!r} of {dataset_dir}")
     if encoders is None:
-        encoders = encoders_from_meta(meta, audio_encoder_path, text_encoder_path)
+        encoders_from_meta(meta, audio_encoder_path, text_encoder_path)   # fails here, before any work, if they differ
     else:
         check_encoders(meta, encoders)
-    source, robot = condition_source(encoders, cache_dir), load_g1()
     seeds = tuple(seed + k for k in range(samples))
-    results: dict[str, list[np.ndarray]] = {}
+    job = _Job(str(checkpoint), str(dataset_dir), split, str(out), seeds, steps, cfg_scale, smooth_sigma, batch_size,
+               device, None if cache_dir is None else str(cache_dir), audio_encoder_path, text_encoder_path,
+               encoders, None if workers == 1 else 1)
+    task = functools.partial(_predict_clip, job)
     generation_seconds, frames_out = 0.0, 0
-    for clip_id in track(ids, f"SGDiT predict {split}", enabled=progress):
-        clip = chosen[clip_id]
-        conditions = source(clip)
-        started = time.perf_counter()
-        results[clip_id] = sample_clip(model, clip, conditions, seeds, steps, cfg_scale, meta.norm_stats,
-                                       smooth_sigma, batch_size, device, robot)
-        generation_seconds += time.perf_counter() - started
-        frames_out += min(clip.num_frames, model.config.max_frames) * samples
+    try:
+        done = map(task, ids) if workers == 1 else WorkerPool(workers).map(task, ids)
+        for result in track(done, f"SGDiT predict {split}", total=len(ids), enabled=progress):
+            if isinstance(result, Unfinished):   # a worker died under one of our clips: not the input's fault
+                raise RuntimeError(f"predict: clip {result.item}: {result.error_type}: {result.message}")
+            generation_seconds += result[0]
+            frames_out += result[1]
+    finally:
+        _LOADED[:] = [None, None]   # this process's model and dataset are not kept after the call
     info = submission_info(meta, dataset.manifest_sha256, seeds, steps, cfg_scale, smooth_sigma, batch_size, device,
                            1000.0 * generation_seconds / max(frames_out, 1), method, authors)
-    return write_submission(out, info, results)
+    return write_submission(out, info, {})
 
 
 __all__ = ["check_encoders", "encoders_from_meta", "predict", "sample_batch", "sample_clip", "sample_noise",
