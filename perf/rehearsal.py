@@ -15,6 +15,12 @@ and all of it per hour of motion, and writes ``DIR/rehearsal.json`` with the mac
 ``projection`` of each step to BEAT2's 60 hours on 8 and 64 cores, every assumption stated beside it.  A step that
 exits non-zero stops the rehearsal (its output tail is in ``DIR/logs/``).
 
+The record also holds what the build did with the sample's bad input (:func:`account`): every quarantined item with
+its reason, per kind of broken take (``beat2g1_sample.json``'s ``broken`` records) how many were expected and how
+many were quarantined with their expected error, and any take that was lost.  A broken take not quarantined with
+its expected error, a take lost, or a quarantined item of a take that is not broken makes the rehearsal exit 1, after
+writing the record.
+
 ``--fit`` reads several runs' ``rehearsal.json`` (different ``--hours``) and fits each step's growth, time =
 a hours^k, printing k and the cost per hour at each size.
 """
@@ -36,6 +42,7 @@ import numpy as np
 from scale import MB, _du, _RssSampler
 
 import beat2g1
+import beat2g1.beat2
 
 ROOT = Path(__file__).resolve().parents[1]
 BEAT2_HOURS = 60.0
@@ -145,6 +152,76 @@ def _val_clips(work: Path, count: int) -> list[str]:
     return [clip.clip_id for clip in list(open_dataset(work / "dataset").split("val"))[:count]]
 
 
+def _take_of(entry: dict) -> str:
+    """The take a ``run_report.json`` quarantine entry is about: its item is a take id (stages segment, executor), a
+    clip id ``<take>-<start frame>`` (later stages, assemble), or at stage discover the file found, whose stem is the
+    take id (BEAT2 pairs a take's files by stem)."""
+    if entry["stage"] == "discover":
+        return Path(entry["item"]).stem
+    return entry["item"].split("-")[0]
+
+
+def _is_a(error_type: str, expected: str) -> bool:
+    """Whether the error class named ``error_type`` is ``expected`` or a subclass of it (:mod:`beat2g1.beat2`'s
+    typed errors, e.g. NonFiniteFramesError is a MotionFileError)."""
+    found, wanted = (getattr(beat2g1.beat2, name, None) for name in (error_type, expected))
+    return isinstance(found, type) and isinstance(wanted, type) and issubclass(found, wanted)
+
+
+def account(meta: dict, report: dict, built: set[str]) -> dict:
+    """What the build did with every take of the sample (``meta``: ``beat2g1_sample.json``; ``report``: the
+    build's ``run_report.json``; ``built``: the takes with clips in ``statistics.parquet``, kept or dropped):
+
+    * ``quarantined``: item -> its take, stage, error type and reason (the error's message);
+    * ``defects``: per kind of broken take (its ``what``), the file broken, the expected error, how many the
+      sample holds (``expected``) and how many were quarantined with that error or a subclass (``quarantined``),
+      and ``missed``: take -> what happened instead;
+    * ``lost``: takes neither built nor quarantined nor broken (nothing should be);
+    * ``unexpected``: quarantined items of takes that are not broken (clean takes or clips lost, with a reason).
+    """
+    quarantined = {q["item"]: {"take": _take_of(q), "stage": q["stage"], "error_type": q["error_type"],
+                               "reason": q["message"]} for q in report["quarantined"]}
+    by_take: dict[str, list[dict]] = {}
+    for entry in quarantined.values():
+        by_take.setdefault(entry["take"], []).append(entry)
+    defects: dict[str, dict] = {}
+    broken = {take["id"]: take["broken"] for take in meta["takes"] if "broken" in take}
+    for take, record in broken.items():
+        kind = defects.setdefault(record["what"], {"file": record["file"], "expected_error": record["expected_error"],
+                                                  "expected": 0, "quarantined": 0, "missed": {}})
+        kind["expected"] += 1
+        entries = by_take.get(take, [])
+        if any(_is_a(e["error_type"], record["expected_error"]) for e in entries):
+            kind["quarantined"] += 1
+        else:
+            kind["missed"][take] = "; ".join(f"{e['error_type']} at {e['stage']}" for e in entries) or (
+                "built" if take in built else "neither built nor quarantined")
+    accounted = built | set(by_take) | set(broken)
+    return {"quarantined": quarantined, "defects": defects,
+            "lost": [take["id"] for take in meta["takes"] if take["id"] not in accounted],
+            "unexpected": [item for item, entry in quarantined.items() if entry["take"] not in broken]}
+
+
+def failures(record: dict) -> list[str]:
+    """What went wrong with the bad input (:func:`account`), one line each; empty when nothing did."""
+    lines = [f"{take} ({what}): expected {kind['expected_error']}, got {got}"
+             for what, kind in record["defects"].items() for take, got in kind["missed"].items()]
+    lines += [f"{take}: lost (no clip built, not quarantined)" for take in record["lost"]]
+    lines += [f"{item}: quarantined but not a broken take ({record['quarantined'][item]['error_type']} at "
+              f"{record['quarantined'][item]['stage']})" for item in record["unexpected"]]
+    return lines
+
+
+def _built_takes(dataset: Path) -> set[str]:
+    """The takes with a clip (kept or dropped) in the dataset's ``statistics.parquet`` (clip id ``<take>-<frame>``)."""
+    import pyarrow.parquet as pq
+
+    path = dataset / "statistics.parquet"
+    if not path.exists():
+        return set()
+    return {clip.split("-")[0] for clip in pq.read_table(path, columns=["clip_id"]).column("clip_id").to_pylist()}
+
+
 def rehearse(args: argparse.Namespace) -> dict:
     work = Path(args.out)
     work.mkdir(parents=True, exist_ok=True)
@@ -169,7 +246,7 @@ def rehearse(args: argparse.Namespace) -> dict:
         "versions": {"beat2g1": beat2g1.__version__, "numpy": np.__version__},
         "steps": figures,
         "wall_s": sum(s["wall_s"] for s in figures.values()),
-        "quarantined": {q["item"]: f"{q['stage']}: {q['error_type']}" for q in report["quarantined"]},
+        **account(meta, report, _built_takes(work / "dataset")),
         "projection": projection(figures, args.workers),
     }
     (work / "rehearsal.json").write_text(json.dumps(record, indent=1))
@@ -207,12 +284,19 @@ def main() -> None:
         parser.error("--out DIR is needed (or --fit DIR ...)")
     record = rehearse(args)
     print(f"\n{record['hours_of_motion']:.3f} h of motion, {record['wall_s']:.0f} s in all; quarantined "
-          f"{len(record['quarantined'])}: {', '.join(f'{k} ({v})' for k, v in record['quarantined'].items())}")
+          f"{len(record['quarantined'])}: " + ", ".join(f"{q['take']} ({q['error_type']} at {q['stage']})"
+                                                        for q in record["quarantined"].values()))
+    for what, kind in record["defects"].items():
+        print(f"  {what}: {kind['quarantined']} of {kind['expected']} quarantined as {kind['expected_error']}")
+    print(f"  lost: {len(record['lost'])}")
     for cores in PROJECTED_CORES:
         total = record["projection"][f"{cores}_cores"]["total_s"]
         print(f"projected for {BEAT2_HOURS:g} h on {cores} cores: {total / 3600:.2f} h "
               f"(build {record['projection'][f'{cores}_cores']['steps_s']['build'] / 3600:.2f} h)")
     print(f"wrote {args.out / 'rehearsal.json'}")
+    wrong = failures(record)
+    if wrong:
+        raise SystemExit("rehearsal: the build mishandled bad input:\n  " + "\n  ".join(wrong))
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ Usage: python perf/scale.py [--unit-speakers 2] [--unit-takes 1] [--take-seconds
 
 The 1x corpus is ``beat2g1 sample --speakers S --takes-per-speaker M`` with S = ``--unit-speakers`` and M =
 ``--unit-takes``; the k x corpus has k S speakers (at most 30; the sample's six speakers with their defect and broken
-takes come first).  The default unit (2 speakers x 1 take) is a ninth of the default sample corpus' clean takes, so
-the 9x corpus is about the default corpus' size; it is sized from the CPU seconds per frame measured on this
+takes come first; beyond the default corpus's takes a broken take comes with every three clean ones).  The default
+unit (2 speakers x 1 take) is a ninth of the default sample corpus' clean takes, so the 9x corpus is about the
+default corpus' size; it is sized from the CPU seconds per frame measured on this
 2-core machine (see the README's "Scale") to fit 20 minutes on 2 idle cores.  ``--take-seconds MIN,MAX`` draws
 shorter takes (:class:`beat2g1.sample.SampleConfig`'s take length; the same generator) where that does not fit, e.g.
 on a loaded machine.  Every build runs in a fresh interpreter (its own peak RSS), with an empty cache unless said.

@@ -3,14 +3,18 @@
 Encodings differ between real files: some are IEEE float32 (WAV format tag 3, e.g. 2_scott_0_1_1), others PCM16
 (e.g. 2_scott_0_2_2).  The stdlib ``wave`` module cannot read format tag 3, so ``soundfile`` reads both.  A file
 that is not RIFF/WAVE is rejected before decoding: libsndfile would happily decode an MP3 that merely carries a
-``.wav`` name (one such file exists in the PantoMatrix repository).
+``.wav`` name (one such file exists in the PantoMatrix repository); nor a truncated one, whose ``data`` chunk
+declares more bytes than the file holds: libsndfile reads the samples that are there without a word, and the take
+would be short (a cut-off download).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 import soundfile
@@ -21,6 +25,9 @@ from beat2g1.beat2.errors import AudioFileError
 AUDIO_SAMPLE_RATE = 16000
 AUDIO_SUBTYPES = ("PCM_16", "FLOAT")  # the two encodings found in BEAT2
 _CONVERT = "convert it to a 16 kHz mono WAV, e.g. ffmpeg -i IN -ac 1 -ar 16000 -c:a pcm_s16le OUT.wav"
+#: What streaming writers (e.g. ffmpeg writing to a pipe) leave in a chunk's size field when they cannot go back and
+#: fill it in: no declared length to check the file against.
+_UNKNOWN_SIZES = (0, 0xFFFFFFFF)
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,16 +67,40 @@ class Audio:
         return Audio(samples=self.samples[first:last], sample_rate=self.sample_rate)
 
 
+def _riff_chunks(handle: BinaryIO) -> Iterator[tuple[bytes, int, int]]:
+    """``(id, offset of its data, declared size)`` of each chunk of an open RIFF file, in order, seeking from one
+    chunk header to the next (12-byte header, then ``id (4) | size (4, little-endian) | data`` padded to even size);
+    stops where the file holds no whole chunk header."""
+    offset = 12
+    while True:
+        handle.seek(offset)
+        header = handle.read(8)
+        if len(header) < 8:
+            return
+        size = int.from_bytes(header[4:], "little")
+        yield header[:4], offset + 8, size
+        offset += 8 + size + (size & 1)
+
+
 def _check_riff_wave(path: Path) -> None:
+    """A ``RIFF....WAVE`` header, and a ``data`` chunk that the file holds whole (module docstring)."""
     try:
         with open(path, "rb") as handle:
             head = handle.read(12)
+            if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+                kind = " (an ID3 tag: this is an MP3)" if head.startswith(b"ID3") else ""
+                raise AudioFileError(path, "file header", f"not a RIFF/WAVE file (starts with {head!r}){kind}",
+                                     _CONVERT)
+            length = os.fstat(handle.fileno()).st_size
+            data = next(((start, size) for chunk, start, size in _riff_chunks(handle) if chunk == b"data"), None)
     except OSError as error:
         raise AudioFileError(path, "file", f"cannot be opened ({error.strerror or error})",
                              "check the path (BEAT2 keeps audio in wave16k/)") from error
-    if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
-        kind = " (an ID3 tag: this is an MP3)" if head.startswith(b"ID3") else ""
-        raise AudioFileError(path, "file header", f"not a RIFF/WAVE file (starts with {head!r}){kind}", _CONVERT)
+    if data is not None and data[1] not in _UNKNOWN_SIZES and data[0] + data[1] > length:
+        raise AudioFileError(path, "data chunk", f"declares {data[1]} bytes of samples, the file holds "
+                             f"{max(length - data[0], 0)}: it is truncated",
+                             "re-download the file from the BEAT2 release (H-Liu1997/BEAT2), or re-export the "
+                             "take's audio")
 
 
 def load_audio(path: str | os.PathLike[str], expected_rate: int = AUDIO_SAMPLE_RATE) -> Audio:
@@ -77,8 +108,8 @@ def load_audio(path: str | os.PathLike[str], expected_rate: int = AUDIO_SAMPLE_R
 
     Raises:
         AudioFileError: missing or unreadable file, no ``RIFF....WAVE`` header (e.g. an MP3 with an ID3 header
-            named ``.wav``), more than one channel, a sample rate other than ``expected_rate``, no samples, or
-            NaN/inf samples.
+            named ``.wav``), a ``data`` chunk longer than the file (truncated), more than one channel, a sample rate
+            other than ``expected_rate``, no samples, or NaN/inf samples.
     """
     path = Path(path)
     _check_riff_wave(path)
@@ -135,15 +166,11 @@ def save_audio(path: str | os.PathLike[str], audio: Audio, subtype: str = "PCM_1
 def _clear_peak_timestamp(path: str | os.PathLike[str]) -> None:
     """Zero the write time libsndfile stores in a float WAV's ``PEAK`` chunk, so equal audio gives equal bytes.
 
-    RIFF layout: 12-byte header, then chunks of ``id (4) | size (4, little-endian) | data`` padded to even size;
-    ``PEAK`` data starts with ``version (4) | timestamp (4)``.
+    ``PEAK`` data starts with ``version (4) | timestamp (4)`` (chunks: :func:`_riff_chunks`).
     """
-    data = bytearray(Path(path).read_bytes())
-    offset = 12
-    while offset + 8 <= len(data):
-        size = int.from_bytes(data[offset + 4:offset + 8], "little")
-        if data[offset:offset + 4] == b"PEAK" and size >= 8:
-            data[offset + 12:offset + 16] = bytes(4)
-            Path(path).write_bytes(data)
-            return
-        offset += 8 + size + (size & 1)
+    with open(path, "r+b") as handle:
+        for chunk, start, size in _riff_chunks(handle):
+            if chunk == b"PEAK" and size >= 8:
+                handle.seek(start + 4)
+                handle.write(bytes(4))
+                return

@@ -2,7 +2,9 @@
 
 from beat2g1.sample.corpus import (
     BODY_MODEL_FILE,
+    BROKEN_EVERY,
     BROKEN_FILES,
+    BROKEN_KINDS,
     FLOOR_OFFSETS,
     LANGUAGE_DIR,
     MOTION_DEFECTS,
@@ -11,9 +13,10 @@ from beat2g1.sample.corpus import (
     TRAIT_EXPECTATIONS,
     CorpusSize,
     SampleConfig,
+    break_files,
     write_sample_corpus,
 )
 
-__all__ = ["BODY_MODEL_FILE", "BROKEN_FILES", "FLOOR_OFFSETS", "LANGUAGE_DIR", "MOTION_DEFECTS", "PHYSICAL_DEFECTS",
-           "SAMPLE_VERSION",
-           "TRAIT_EXPECTATIONS", "CorpusSize", "SampleConfig", "write_sample_corpus"]
+__all__ = ["BODY_MODEL_FILE", "BROKEN_EVERY", "BROKEN_FILES", "BROKEN_KINDS", "FLOOR_OFFSETS", "LANGUAGE_DIR",
+           "MOTION_DEFECTS", "PHYSICAL_DEFECTS", "SAMPLE_VERSION", "TRAIT_EXPECTATIONS", "CorpusSize", "SampleConfig",
+           "break_files", "write_sample_corpus"]

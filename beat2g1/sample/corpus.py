@@ -11,6 +11,14 @@ written beside the tree).  It is not BEAT2 and not SMPL-X.  A :class:`CorpusSize
 ``[seed, speaker id, take number]``, so a larger corpus contains the smaller one's takes byte for byte, and the
 default size writes exactly the default corpus.
 
+Broken files: the default corpus has three broken takes (:data:`BROKEN_FILES`: a truncated npz, an MP3 named
+``.wav``, a malformed TextGrid).  A larger corpus adds more at a stated rate, one for every :data:`BROKEN_EVERY`
+clean takes beyond the default corpus's, cycling through every kind of :data:`BROKEN_KINDS` (also a missing
+TextGrid, NaN frames in the poses, a truncated WAV), so a rehearsal at scale meets each kind many times.  The rate
+is an assumption: no share of broken files in BEAT2 has been measured (one MP3 named ``.wav`` is known, in the
+PantoMatrix repository).  Each is recorded in ``beat2g1_sample.json`` (``broken``: the file, what is wrong, the
+typed error the reader must raise) and listed in the split CSV like any take of its number.
+
 Motion (version 2) behaves like real BEAT2 motion measured through the stand-in (shared notes,
 contacts.md §1): near-straight knees, real steps with the other foot planted, about a metre
 of pelvis travel, one crouch-like dip of about 10 cm, 1-3 mm of smoothed mocap jitter, one glitch frame,
@@ -35,12 +43,14 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import asdict, dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from beat2g1.beat2 import Audio, Beat2Motion, save_audio, save_motion, save_textgrid
+from beat2g1.beat2.ids import MAX_SPEECH_TAKE
 from beat2g1.errors import ConfigurationError
 from beat2g1.sample.gestures import FPS, J, MotionStyle, gesture_motion
 from beat2g1.sample.mocap import Glitch, MocapNoise, add_glitch, add_jitter, glitch_frame
@@ -149,12 +159,26 @@ MOTION_RECORD = (
     "frame index and depth_m of the one-frame drop of the whole body. noise: MocapNoise settings and the "
     "measured joint-position jitter RMS over body joints 0-21 (joint_rms_m). pelvis_path_clean_m: horizontal "
     "pelvis path without jitter. knee_flexion_standing_deg: planned flexion of the straighter standing knee.")
-#: Extra takes whose files are broken, and the typed error the reader must raise.
-BROKEN_FILES = {
-    "1_ada_0_3_3": ("motion", "truncated npz", "MotionFileError"),
-    "3_cleo_0_3_3": ("audio", "an MP3 stream named .wav", "AudioFileError"),
-    "5_eun_0_3_3": ("textgrid", "malformed TextGrid", "TextGridError"),
+#: The kinds of broken take: (the file that is broken, what is wrong with it, the typed error the reader must raise:
+#: that class or a subclass; a take without its TextGrid is reported by discovery, which pairs a take's files by
+#: stem).  A larger corpus's extra broken takes take them in this order, the kinds the default corpus lacks first.
+BROKEN_KINDS = {
+    "missing_textgrid": ("textgrid", "no TextGrid (the file is not written)", "MissingPartnerError"),
+    "nan_poses": ("motion", "NaN frames in poses (half a second mid-take)", "NonFiniteFramesError"),
+    "truncated_wav": ("audio", "truncated WAV (its second half cut off)", "AudioFileError"),
+    "truncated_npz": ("motion", "truncated npz", "MotionFileError"),
+    "mp3_wav": ("audio", "an MP3 stream named .wav", "AudioFileError"),
+    "malformed_textgrid": ("textgrid", "malformed TextGrid", "TextGridError"),
 }
+#: The default corpus's broken takes, by kind: take 3 of speakers 1, 3 and 5, in every corpus that holds the speaker.
+BROKEN_FILES = {"1_ada_0_3_3": "truncated_npz", "3_cleo_0_3_3": "mp3_wav", "5_eun_0_3_3": "malformed_textgrid"}
+#: The rate of broken takes beyond the default corpus: one for every this many clean takes (of each speaker, at
+#: positions ``p`` with ``(speaker id + p) % BROKEN_EVERY == 0``).  An assumption (module docstring): a third, so that
+#: ``--hours 0.3`` (6 x 4 takes) already holds the two kinds the default corpus lacks and ``--hours 0.4`` (6 x 6)
+#: every kind; the largest corpus (30 x 60, 22 h) holds 594 more broken takes, a speaker at most 20.
+BROKEN_EVERY = 3
+#: Most clean takes per speaker (BEAT2's neutral speech takes are 1-64; take 3 of every speaker is left out).
+MOST_TAKES = 60
 
 
 @dataclass(frozen=True)
@@ -178,8 +202,14 @@ class CorpusSize:
     are), the rest invented (:data:`EXTRA_NAMES`, ids 7..30, odd ids female, pitch drawn from
     ``[seed, speaker id]``).  A speaker's takes are its first ``takes_per_speaker`` of: take 1 (the test split),
     take 2, its val take (the third of :data:`SPEAKERS`' numbers; for an extra speaker one per emotion,
-    :data:`_EXTRA_VAL_TAKES`), then takes 4, 5, ... (neutral, train).  A speaker of :data:`BROKEN_FILES` also gets
-    its broken take 3.
+    :data:`_EXTRA_VAL_TAKES`), then takes 4, 5, ... (neutral, train).
+
+    Broken takes come after a speaker's clean ones: its take 3 of :data:`BROKEN_FILES`, then one for each of its
+    clean takes beyond the default corpus's (positions past 3, or any of a speaker past the sixth) at a position
+    ``p`` with ``(speaker id + p) % BROKEN_EVERY == 0``.  Their kinds come in turn (:data:`BROKEN_KINDS`' order) in
+    the order :meth:`for_hours` adds their clean takes, and their numbers are ones no clean take has at any size
+    (3, then 61, 62, ..., the emotion takes but the speaker's val take), so a size's broken takes are the same
+    files in every larger size and the default size has exactly :data:`BROKEN_FILES`.
     """
 
     speakers: int = len(SPEAKERS)
@@ -189,8 +219,8 @@ class CorpusSize:
         most = len(SPEAKERS) + len(EXTRA_NAMES)
         if not 1 <= self.speakers <= most:
             raise ConfigurationError(f"--speakers: expected 1..{most} (BEAT2 English speaker ids), got {self.speakers}")
-        if not 1 <= self.takes_per_speaker <= 60:
-            raise ConfigurationError(f"--takes-per-speaker: expected 1..60 (neutral speech takes), got "
+        if not 1 <= self.takes_per_speaker <= MOST_TAKES:
+            raise ConfigurationError(f"--takes-per-speaker: expected 1..{MOST_TAKES} (neutral speech takes), got "
                                      f"{self.takes_per_speaker}")
 
     @classmethod
@@ -199,14 +229,11 @@ class CorpusSize:
         lengths, :class:`SampleConfig`'s 30-60 s; the motion is a few frames shorter): the six speakers of
         :data:`SPEAKERS` with 1 to 10 takes each, then 10 takes each of up to 30 speakers, then up to 60 takes each.
         Both counts only grow along the path, so a corpus for more hours holds one for fewer byte for byte."""
-        if not 0 < hours <= 30 * 60 * config.min_take_seconds / 3600:
-            raise ConfigurationError(f"--hours: expected more than 0 and at most "
-                                     f"{30 * 60 * config.min_take_seconds / 3600:g} (30 speakers x 60 takes), got "
-                                     f"{hours:g}")
-        most = len(SPEAKERS) + len(EXTRA_NAMES)
-        path = ([(len(SPEAKERS), m) for m in range(1, 11)] + [(n, 10) for n in range(len(SPEAKERS) + 1, most + 1)]
-                + [(most, m) for m in range(11, 61)])
-        for speakers, takes in path:
+        most = (len(SPEAKERS) + len(EXTRA_NAMES)) * MOST_TAKES * config.min_take_seconds / 3600
+        if not 0 < hours <= most:
+            raise ConfigurationError(f"--hours: expected more than 0 and at most {most:g} (30 speakers x "
+                                     f"{MOST_TAKES} takes), got {hours:g}")
+        for speakers, takes in _growth_path():
             size = cls(speakers, takes)
             if size.seconds(config) >= 3600 * hours:
                 return size
@@ -228,6 +255,44 @@ class CorpusSize:
                          (1, 2, _EXTRA_VAL_TAKES[speaker_id % 7])))
         extra = tuple(range(4, 4 + max(self.takes_per_speaker - 3, 0)))
         return [(*row[:4], (*row[4], *extra)[:self.takes_per_speaker], row[4][2]) for row in rows]
+
+    def broken_takes(self, seed: int) -> dict[str, str]:
+        """Take id -> kind (:data:`BROKEN_KINDS`) of every broken take of this size, in the order they are written."""
+        return {f"{row[0]}_{row[1]}_0_{take}_{take}": kind for row in self.speaker_rows(seed)
+                for take, kind in _broken_takes(row[0], row[1], len(row[4]), row[5])}
+
+
+def _growth_path() -> list[tuple[int, int]]:
+    """The sizes ``(speakers, takes per speaker)`` :meth:`CorpusSize.for_hours` walks, in order: the six speakers
+    of :data:`SPEAKERS` with 1 to 10 takes each, then 10 takes each of up to 30 speakers, then up to 60 takes each."""
+    most = len(SPEAKERS) + len(EXTRA_NAMES)
+    return ([(len(SPEAKERS), m) for m in range(1, 11)] + [(n, 10) for n in range(len(SPEAKERS) + 1, most + 1)]
+            + [(most, m) for m in range(11, MOST_TAKES + 1)])
+
+
+@cache
+def _extra_broken() -> dict[tuple[int, int], str]:
+    """``(speaker id, position of a clean take) -> kind`` of the broken take each such clean take beyond the default
+    corpus's brings (:class:`CorpusSize`), the kinds in turn in the order :func:`_growth_path` adds the clean takes
+    (within a step, by speaker id and position)."""
+    default, kinds = CorpusSize(), list(BROKEN_KINDS)
+    seen: set[tuple[int, int]] = set()
+    slots: list[tuple[int, int]] = []
+    for speakers, takes in _growth_path():
+        new = sorted({(s, p) for s in range(1, speakers + 1) for p in range(1, takes + 1)} - seen)
+        seen.update(new)
+        slots += [(s, p) for s, p in new if (s + p) % BROKEN_EVERY == 0
+                  and (s > default.speakers or p > default.takes_per_speaker)]
+    return {slot: kinds[k % len(kinds)] for k, slot in enumerate(slots)}
+
+
+def _broken_takes(speaker_id: int, name: str, takes: int, val_take: int) -> list[tuple[int, str]]:
+    """``(take number, kind)`` of the broken takes of a speaker with ``takes`` clean takes, in the order they are
+    written (:class:`CorpusSize`): a take of :data:`BROKEN_FILES`, then those of :func:`_extra_broken`."""
+    fixed = BROKEN_FILES.get(f"{speaker_id}_{name}_0_3_3")
+    extra = [_extra_broken()[speaker_id, p] for p in range(1, takes + 1) if (speaker_id, p) in _extra_broken()]
+    free = [n for n in (3, *range(MOST_TAKES + 1, MAX_SPEECH_TAKE + 1)) if n != val_take and not (n == 3 and fixed)]
+    return ([(3, fixed)] if fixed else []) + [(free[k], kind) for k, kind in enumerate(extra)]
 
 
 def _take_rng(config: SampleConfig, speaker: int, take: int) -> np.random.Generator:
@@ -321,14 +386,25 @@ def _write_take(root: Path, take_id: str, speaker: tuple, take: int, config: Sam
             "style": asdict(style), "motion": traits}
 
 
-def _break_files(root: Path, take_id: str, part: str) -> None:
+def break_files(root: Path, take_id: str, kind: str) -> None:
+    """Break the take ``take_id`` written under the language folder ``root`` as :data:`BROKEN_KINDS` ``[kind]`` says
+    (also for tests that break a copy of a clean take)."""
     paths = {"motion": root / "smplxflame_30" / f"{take_id}.npz", "audio": root / "wave16k" / f"{take_id}.wav",
              "textgrid": root / "textgrid" / f"{take_id}.TextGrid"}
-    path = paths[part]
-    if part == "motion":
+    path = paths[BROKEN_KINDS[kind][0]]
+    if kind == "missing_textgrid":
+        path.unlink()
+    elif kind in ("truncated_npz", "truncated_wav"):
         data = path.read_bytes()
         path.write_bytes(data[: len(data) // 2])
-    elif part == "audio":
+    elif kind == "nan_poses":  # the markers lost for half a second; save_motion refuses NaN, so np.savez as it does
+        with np.load(path) as archive:
+            arrays = {key: archive[key] for key in archive.files}
+        middle = arrays["poses"].shape[0] // 2
+        arrays["poses"][middle:middle + FPS // 2] = np.nan
+        with open(path, "wb") as handle:
+            np.savez(handle, **arrays)
+    elif kind == "mp3_wav":
         path.write_bytes(b"ID3\x04\x00\x00\x00\x00\x00\x00" + b"\xff\xfb\x90\x64" * 4000)
     else:
         text = path.read_text()
@@ -338,7 +414,8 @@ def _break_files(root: Path, take_id: str, part: str) -> None:
 def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = SampleConfig(),
                         body_model: str | os.PathLike[str] | None = None, size: CorpusSize = CorpusSize()) -> Path:
     """Generate the corpus of ``size`` under ``out`` (and the stand-in body model); returns the language folder.
-    A size other than the default is recorded in ``beat2g1_sample.json`` (``size``)."""
+    A size other than the default is recorded in ``beat2g1_sample.json`` (``size``); so is every broken take
+    (``broken``, :class:`CorpusSize`), listed in the split CSV as BEAT2 lists a take of its number."""
     out = Path(out)
     root = out / LANGUAGE_DIR
     for folder in ("smplxflame_30", "wave16k", "textgrid"):
@@ -350,16 +427,15 @@ def write_sample_corpus(out: str | os.PathLike[str], config: SampleConfig = Samp
     takes, split_rows = [], []
     for *speaker, val_take in size.speaker_rows(config.seed):
         speaker_id, name, _, _, numbers = speaker
-        for take in (*numbers, 3):
+        broken = dict(_broken_takes(speaker_id, name, len(numbers), val_take))
+        for take in (*numbers, *broken):
             take_id = f"{speaker_id}_{name}_0_{take}_{take}"
-            broken = BROKEN_FILES.get(take_id)
-            if take == 3 and broken is None:
-                continue
             defect = MOTION_DEFECTS.get(take_id, (None,))[0]
             record = _write_take(root, take_id, speaker, take, config, body, model, defect)
-            if broken:
-                _break_files(root, take_id, broken[0])
-                record["broken"] = {"file": broken[0], "what": broken[1], "expected_error": broken[2]}
+            if take in broken:
+                break_files(root, take_id, broken[take])
+                part, what, error = BROKEN_KINDS[broken[take]]
+                record["broken"] = {"file": part, "what": what, "expected_error": error}
             if defect:
                 _, expected, why = MOTION_DEFECTS[take_id]
                 record["defect"] = {"kind": defect, "expected_filter": expected, "what": why,

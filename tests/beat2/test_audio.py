@@ -79,6 +79,31 @@ def test_riff_header_with_garbage_body(tmp_path):
         load_audio(path)
 
 
+@pytest.mark.parametrize("subtype", ["PCM_16", "FLOAT"])
+def test_truncated_wav(tmp_path, subtype):
+    """A cut-off file: libsndfile alone would read the first half's samples without a word."""
+    path = tmp_path / "a.wav"
+    save_audio(path, Audio(tone(), AUDIO_SAMPLE_RATE), subtype=subtype)
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) // 2])
+    assert soundfile.info(path).frames < 8000  # read short, no error
+    with pytest.raises(AudioFileError, match=r"declares \d+ bytes of samples, the file holds \d+: it is truncated") \
+            as caught:
+        load_audio(path)
+    assert caught.value.field == "data chunk" and "re-download" in caught.value.fix
+
+
+def test_a_streamed_wav_without_its_sizes_is_read(tmp_path):
+    """ffmpeg writing to a pipe leaves 0xFFFFFFFF in the size fields: no declared length, nothing to check."""
+    path = tmp_path / "a.wav"
+    save_audio(path, Audio(tone(), AUDIO_SAMPLE_RATE))
+    data = bytearray(path.read_bytes())
+    at = data.index(b"data")
+    data[4:8] = data[at + 4:at + 8] = (0xFFFFFFFF).to_bytes(4, "little")
+    path.write_bytes(data)
+    assert load_audio(path).num_samples == 8000
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(AudioFileError, match="cannot be opened"):
         load_audio(tmp_path / "nope.wav")

@@ -29,7 +29,7 @@ from beat2g1.pipeline import (
     speaker_order,
     stages,
 )
-from beat2g1.sample import BODY_MODEL_FILE
+from beat2g1.sample import BODY_MODEL_FILE, break_files
 from filters import load_config
 from tests.pipeline.helpers import digests
 
@@ -75,6 +75,35 @@ def test_build_writes_a_verified_dataset_and_quarantines_the_broken_take(corpus,
     assert run["stages"]["segment"] | {"seconds": 0, "cpu_seconds": 0} == {"ran": 2, "cached": 0, "failed": 1,
                                                                            "seconds": 0, "cpu_seconds": 0}
     assert run["stages"]["retarget"]["ran"] == report.clips and run["stages"]["statistics"]["cpu_seconds"] > 0
+
+
+def test_a_take_without_its_textgrid_and_the_other_broken_kinds_are_quarantined_with_their_reasons(
+        corpus, reference, tmp_path):
+    """The kinds of broken take a larger sample corpus adds, each made from a copy of a clean take: the take missing
+    its TextGrid is quarantined at discovery (MissingPartnerError, on its npz, naming the missing file), the others
+    at segment with the reader's typed error; the clean takes' clips are the same (cached)."""
+    root, body = corpus
+    tree = tmp_path / "corpus" / root.name
+    shutil.copytree(root, tree)
+    kinds = {"missing_textgrid": "1_ada_0_61_61", "nan_poses": "1_ada_0_62_62", "truncated_wav": "1_ada_0_63_63"}
+    for kind, take in kinds.items():
+        for folder, suffix in (("smplxflame_30", ".npz"), ("wave16k", ".wav"), ("textgrid", ".TextGrid")):
+            shutil.copy(root / folder / f"1_ada_0_1_1{suffix}", tree / folder / f"{take}{suffix}")
+        break_files(tree, take, kind)
+    out = tmp_path / "out"
+    shutil.copytree(reference[0] / "cache", out / "cache")
+    report = build(Beat2Source(tree), out, str(body), CONFIG, workers=1, progress=False)
+    assert report.ran == {} and report.kept == reference[1].kept and report.takes == len(TAKES) + 2
+    got = {(q["stage"], q["item"], q["error_type"]) for q in report.quarantined}
+    assert got == {("segment", "3_cleo_0_3_3", "AudioFileError"),
+                   ("discover", str(tree / "smplxflame_30" / "1_ada_0_61_61.npz"), "MissingPartnerError"),
+                   ("segment", "1_ada_0_62_62", "NonFiniteFramesError"),
+                   ("segment", "1_ada_0_63_63", "AudioFileError")}
+    run = json.loads((out / "run_report.json").read_text())
+    reasons = {q["item"].split("/")[-1]: q["message"] for q in run["quarantined"]}
+    assert "take 1_ada_0_61_61 has no textgrid/1_ada_0_61_61.TextGrid" in reasons["1_ada_0_61_61.npz"]
+    assert "poses: NaN/inf values" in reasons["1_ada_0_62_62"] and "truncated" in reasons["1_ada_0_63_63"]
+    assert verify(out) == []
 
 
 def test_rebuild_is_cached_and_byte_identical(corpus, reference, tmp_path):

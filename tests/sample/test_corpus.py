@@ -1,9 +1,11 @@
 """The sample corpus: BEAT2 layout and formats, speech-like audio, motion that behaves like real BEAT2
 (measured through the stand-in's FK, the figures of the shared notes' contacts.md §1), the planned defects."""
 
+import csv
 import hashlib
 import itertools
 import json
+import shutil
 import subprocess
 import sys
 
@@ -11,16 +13,29 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from beat2g1.beat2 import AudioFileError, MotionFileError, TextGridError, discover, load_take
+from beat2g1 import beat2
+from beat2g1.beat2 import (
+    AudioFileError,
+    Beat2Error,
+    MissingPartnerError,
+    MotionFileError,
+    TakeId,
+    TextGridError,
+    discover,
+    load_take,
+)
 from beat2g1.errors import ConfigurationError
 from beat2g1.sample import (
+    BROKEN_EVERY,
     BROKEN_FILES,
+    BROKEN_KINDS,
     FLOOR_OFFSETS,
     MOTION_DEFECTS,
     PHYSICAL_DEFECTS,
     SAMPLE_VERSION,
     CorpusSize,
     SampleConfig,
+    break_files,
     write_sample_corpus,
 )
 from beat2g1.smplx import JOINT_NAMES, joint_fk, load_body_model, rest_joints
@@ -141,7 +156,7 @@ def test_broken_files_raise_their_typed_errors(sample):
     broken = [f for f in corpus.takes if str(f.take_id) in BROKEN_FILES]
     assert len(broken) == len(BROKEN_FILES)
     for files in broken:
-        with pytest.raises(expected[BROKEN_FILES[str(files.take_id)][2]]):
+        with pytest.raises(expected[BROKEN_KINDS[BROKEN_FILES[str(files.take_id)]][2]]):
             load_take(files)
 
 
@@ -486,3 +501,94 @@ def test_a_corpus_for_more_hours_holds_the_one_for_fewer():
         assert {(row[0], t) for row in small.speaker_rows(SampleConfig().seed) for t in row[4]} < takes
     with pytest.raises(ConfigurationError, match="--hours"):
         CorpusSize.for_hours(0.0)
+
+
+#: The field each kind's error names (a missing TextGrid: discovery's, on the take's npz).
+BROKEN_FIELDS = {"missing_textgrid": "partner files", "nan_poses": "poses", "truncated_wav": "data chunk",
+                 "truncated_npz": "file", "mp3_wav": "file header", "malformed_textgrid": "file"}
+FOLDERS = {"motion": ("smplxflame_30", ".npz"), "audio": ("wave16k", ".wav"), "textgrid": ("textgrid", ".TextGrid")}
+
+
+def test_each_kind_of_broken_take_raises_its_typed_error_naming_the_file_field_and_fix(sample, tmp_path):
+    """Every kind broken on a copy of one clean take: the reader (or discovery, which pairs the files) raises the
+    expected error or a subclass, naming the broken file, the field and a fix."""
+    _, root, _ = sample
+    tree = tmp_path / root.name
+    takes = {kind: f"1_ada_0_{61 + k}_{61 + k}" for k, kind in enumerate(BROKEN_KINDS)}
+    for kind, take in takes.items():
+        for folder, suffix in FOLDERS.values():
+            (tree / folder).mkdir(parents=True, exist_ok=True)
+            shutil.copy(root / folder / f"1_ada_0_1_1{suffix}", tree / folder / f"{take}{suffix}")
+        break_files(tree, take, kind)
+    corpus = discover(tree)
+    errors = {p.path.stem: p for p in corpus.problems}
+    for files in corpus.takes:
+        with pytest.raises(Beat2Error) as caught:
+            load_take(files)
+        errors[str(files.take_id)] = caught.value
+    assert set(errors) == set(takes.values())
+    for kind, take in takes.items():
+        part, _, expected = BROKEN_KINDS[kind]
+        error = errors[take]
+        assert isinstance(error, getattr(beat2, expected)), (kind, error)
+        assert error.field == BROKEN_FIELDS[kind] and error.fix, (kind, error)
+        folder, suffix = FOLDERS[part]
+        if kind == "missing_textgrid":
+            assert error.path == tree / "smplxflame_30" / f"{take}.npz" and f"{folder}/{take}{suffix}" in error.problem
+        else:
+            assert error.path == tree / folder / f"{take}{suffix}", kind
+
+
+def test_broken_takes_grow_with_the_corpus_at_the_stated_rate():
+    """One broken take per BROKEN_EVERY clean takes beyond the default corpus's, of every kind in turn; the default
+    corpus keeps exactly its three; a larger corpus holds a smaller one's broken takes (same ids, same kinds), whose
+    numbers no clean take has at any size."""
+    seed = SampleConfig().seed
+    assert CorpusSize().broken_takes(seed) == BROKEN_FILES
+    sizes = [CorpusSize.for_hours(h) for h in (0.1, 0.3, 0.4, 1.0, 3.0)] + [CorpusSize(30, takes_per_speaker=60)]
+    for small, large in itertools.pairwise(sizes):
+        assert small.broken_takes(seed).items() < large.broken_takes(seed).items()
+    clean = {row[0]: set(row[4]) for row in sizes[-1].speaker_rows(seed)}  # every clean take number, any size
+    for size in sizes:
+        broken = size.broken_takes(seed)
+        beyond = sum(len(row[4]) - (3 if row[0] <= 6 else 0) for row in size.speaker_rows(seed))
+        extra = len(broken) - len(BROKEN_FILES.keys() & broken.keys())
+        assert abs(extra - beyond / BROKEN_EVERY) <= size.speakers, size   # a third of each speaker's, rounded
+        for take in broken:
+            take_id = TakeId.parse(take)
+            assert take_id.take not in clean[take_id.speaker_id] and take_id.emotion, take
+    assert set(CorpusSize.for_hours(0.3).broken_takes(seed).values()) == set(BROKEN_KINDS) - {"truncated_wav"}
+    assert set(CorpusSize.for_hours(0.4).broken_takes(seed).values()) == set(BROKEN_KINDS)
+    counts = [list(sizes[-1].broken_takes(seed).values()).count(kind) for kind in BROKEN_KINDS]
+    assert max(counts) - min(counts) <= 1 and sum(counts) == 3 + 594
+
+
+def test_a_grown_corpus_records_lists_and_breaks_its_extra_broken_takes_and_only_adds_files(sample, tmp_path):
+    """2 speakers x 5 takes: two extra broken takes (a missing TextGrid, a truncated WAV) beside ada's truncated npz,
+    each recorded and listed in the split CSV as train; the default corpus's files of both speakers are in it byte for
+    byte."""
+    _, root, _ = sample
+    size = CorpusSize(speakers=2, takes_per_speaker=5)
+    grown = write_sample_corpus(tmp_path, size=size)
+    broken = size.broken_takes(SampleConfig().seed)
+    assert broken == {"1_ada_0_3_3": "truncated_npz", "1_ada_0_61_61": "truncated_wav",
+                      "2_bram_0_3_3": "missing_textgrid"}
+    meta = json.loads((tmp_path / "beat2g1_sample.json").read_text())
+    assert {t["id"]: t["broken"] for t in meta["takes"] if "broken" in t} == {
+        take: dict(zip(("file", "what", "expected_error"), BROKEN_KINDS[kind], strict=True))
+        for take, kind in broken.items()}
+    with open(grown / "train_test_split.csv", newline="") as handle:
+        splits = {row["id"]: row["type"] for row in csv.DictReader(handle)}
+    assert list(splits) == [t["id"] for t in meta["takes"]] and len(splits) == 2 * 5 + 3
+    assert {splits[take] for take in broken} == {"train"}
+    corpus = discover(grown)
+    assert [type(p) for p in corpus.problems] == [MissingPartnerError]
+    assert "textgrid/2_bram_0_3_3.TextGrid" in str(corpus.problems[0])
+    assert not (grown / "textgrid" / "2_bram_0_3_3.TextGrid").exists()
+    with pytest.raises(AudioFileError, match="truncated"):
+        load_take(next(f for f in corpus.takes if str(f.take_id) == "1_ada_0_61_61"))
+    default = [p.relative_to(root) for p in root.rglob("*") if p.parent != root and p.name[:2] in ("1_", "2_")]
+    assert len(default) == 3 * (4 + 3)  # ada's takes 1, 2, 65 and 3, bram's 1, 2 and 73
+    assert all((grown / p).read_bytes() == (root / p).read_bytes() for p in default)
+    written = {p.relative_to(grown) for p in grown.rglob("*") if p.is_file() and p.parent != grown}
+    assert len(written) == 3 * (2 * 5 + 3) - 1  # every take's three files, the missing TextGrid's take two
