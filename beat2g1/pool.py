@@ -44,6 +44,7 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+_NO_OUTCOME = object()  # a busy worker that has not answered yet
 
 
 @dataclass(frozen=True)
@@ -111,11 +112,15 @@ def _serve(connection: Connection, task: Callable, parent_pid: int, threads: int
 @dataclass(frozen=True)
 class WorkerPool:
     """``workers`` processes; ``time_limit_s`` seconds per item (None: no limit); ``threads_per_worker`` native
-    threads in each (None: the libraries' defaults)."""
+    threads in each (None: the libraries' defaults); ``start_method`` how they start (:mod:`multiprocessing`'s
+    name; None: the platform's default, ``fork`` on Linux).  ``spawn`` starts each worker from a fresh
+    interpreter: needed when the driver has already run torch or other OpenMP code, whose thread pools a forked
+    child inherits locked (measured: two forked scoring workers hung in ``futex_wait`` after 1-2 CPU s)."""
 
     workers: int
     time_limit_s: float | None = None
     threads_per_worker: int | None = 1
+    start_method: str | None = None
 
     def __post_init__(self) -> None:
         if self.workers < 1 or (self.time_limit_s is not None and not self.time_limit_s > 0):
@@ -124,7 +129,7 @@ class WorkerPool:
 
     def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R | Unfinished[T]]:
         """Yield ``task(item)`` (or :class:`Unfinished`) for every item, in completion order."""
-        context = multiprocessing.get_context()
+        context = multiprocessing.get_context(self.start_method)
         todo = deque(enumerate(items))
         workers: list[_Worker] = []
         try:
@@ -140,7 +145,7 @@ class WorkerPool:
                 for slot, worker in enumerate(workers):
                     if not worker.busy:
                         continue
-                    outcome = None
+                    outcome = _NO_OUTCOME   # not None: a task may return None
                     if worker.connection in ready:
                         try:
                             outcome = worker.receive()
@@ -151,7 +156,7 @@ class WorkerPool:
                     elif self.time_limit_s is not None and time.monotonic() - worker.started >= self.time_limit_s:
                         outcome = worker.stop(f"ran for more than the time limit of {self.time_limit_s:g} s; its "
                                               "worker was stopped (SIGKILL) and the run went on")
-                    if outcome is None:
+                    if outcome is _NO_OUTCOME:
                         continue
                     if isinstance(outcome, Unfinished) and todo:  # its worker is gone: a new one takes the rest
                         workers[slot] = worker = _Worker.start(context, task, self.threads_per_worker)

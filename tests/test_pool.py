@@ -36,6 +36,18 @@ def test_results_come_back_and_an_error_is_raised_in_the_driver_with_the_worker_
         WorkerPool(0)
 
 
+def _record_and_return_none(path):
+    with open(path, "w") as handle:
+        handle.write("done")
+
+
+@pytest.mark.parametrize("start_method", [None, "spawn"])
+def test_a_task_returning_none_counts_as_done_on_forked_and_spawned_workers(tmp_path, start_method):
+    paths = [tmp_path / f"{n}.txt" for n in range(5)]
+    assert list(WorkerPool(2, start_method=start_method).map(_record_and_return_none, paths)) == [None] * 5
+    assert all(path.read_text() == "done" for path in paths)
+
+
 def test_a_hanging_item_is_stopped_at_the_time_limit_and_a_dying_one_reported_while_the_rest_go_on():
     pool = WorkerPool(2, time_limit_s=1.0)
     results = list(pool.map(_square_or_misbehave, [2, "hang", 3, "die", 4, 5]))

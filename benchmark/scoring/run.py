@@ -83,7 +83,10 @@ def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], ou
             for name, (_, kind) in REFERENCE_ROWS.items()]
     if workers > 1:
         job = _RowJob(str(dataset.root), str(encoder.path), config, previews, preview_config)
-        for done in WorkerPool(min(workers, len(rows))).map(functools.partial(_score_row, job), rows):
+        # spawn: the driver has run torch (a forked child inherits its thread pools locked); the libraries' own
+        # thread counts: the FGD encoder's round-off depends on torch's, and a row must score as `beat2g1 score` does
+        pool = WorkerPool(min(workers, len(rows)), threads_per_worker=None, start_method="spawn")
+        for done in pool.map(functools.partial(_score_row, job), rows):
             if isinstance(done, Unfinished):   # a worker died scoring our own rows: stop loudly
                 raise RuntimeError(f"baselines: row {done.item.entry_id}: {done.error_type}: {done.message}")
     else:

@@ -288,7 +288,7 @@ def predict(checkpoint: str | os.PathLike[str], dataset_dir: str | os.PathLike[s
     task = functools.partial(_predict_clip, job)
     generation_seconds, frames_out = 0.0, 0
     try:
-        done = map(task, ids) if workers == 1 else WorkerPool(workers).map(task, ids)
+        done = map(task, ids) if workers == 1 else WorkerPool(workers, start_method="spawn").map(task, ids)
         for result in track(done, f"SGDiT predict {split}", total=len(ids), enabled=progress):
             if isinstance(result, Unfinished):   # a worker died under one of our clips: not the input's fault
                 raise RuntimeError(f"predict: clip {result.item}: {result.error_type}: {result.message}")
