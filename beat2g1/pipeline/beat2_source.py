@@ -57,7 +57,7 @@ class Beat2Source:
     covers = "the take's files, take id and split"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "root", Path(self.root))
+        object.__setattr__(self, "root", Path(self.root).absolute())  # workers may run elsewhere (Source)
 
     def discover(self) -> Discovery:
         corpus = discover(self.root)

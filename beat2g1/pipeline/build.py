@@ -122,7 +122,7 @@ class BuildReport:
 
 def _job(source: Source, config: BuildConfig, cache: Path, body_model: str) -> tuple[Job, FilterConfig]:
     filters = load_config(config.filters_config)
-    return make_job(cache_root=str(cache), source=source, segment=config.segment,
+    return make_job(cache_root=str(cache.absolute()), source=source, segment=config.segment,
                     retarget=preset(config.retarget_preset), filters=filters,
                     body_model=str(Path(body_model).resolve()), body_model_sha256=file_sha256(body_model),
                     robot_files=resolve_g1_asset().files()), filters

@@ -227,7 +227,7 @@ class MotionsSource:
     covers = "the file, its take id, speaker and path, the body model"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "root", Path(self.root))
+        object.__setattr__(self, "root", Path(self.root).absolute())  # workers may run elsewhere (Source)
 
     def discover(self) -> Discovery:
         corpus = discover_motions(self.root)

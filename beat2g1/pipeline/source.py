@@ -17,7 +17,8 @@ A source is a folder of recordings in some layout.  It
 Two sources ship: BEAT2 trees (:class:`beat2g1.pipeline.beat2_source.Beat2Source`) and folders of SMPL-X parameter
 files (:class:`beat2g1.pipeline.motions.MotionsSource`).  A third is one module with one class that has these
 members; ``tests/pipeline/toy_source.py`` is one.  A source is sent to worker processes inside the build's job, so
-it must be picklable (a frozen dataclass of paths and settings), and its module must not import the later stages
+it must be picklable (a frozen dataclass of paths and settings) and its paths absolute (a Ray worker runs in the
+folder its node was started from, not the driver's), and its module must not import the later stages
 (``beat2g1.retarget``, ``filters``): its ``code`` is fingerprinted with everything it imports, so editing the
 retargeter would re-run its segmentation.
 """

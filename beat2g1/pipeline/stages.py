@@ -60,7 +60,8 @@ from filters import FilterConfig, statistics_code
 
 @dataclass(frozen=True)
 class Job:
-    """What every take is processed with (picklable: sent to process-pool and Ray workers).
+    """What every take is processed with (picklable: sent to process-pool and Ray workers; its paths absolute, since
+    a Ray worker runs in the folder its node was started from).
 
     ``identities`` (stage name -> :meth:`Stage.identity`) are computed once by :func:`make_job` in the driver, so
     every worker keys its entries with the same code, dependency and asset identity.

@@ -1,15 +1,17 @@
 """One source interface: a third source (tests/pipeline/toy_source.py, one module) builds like BEAT2 and the SMPL-X
-parameter folders, through the same build, split, stages and manifest."""
+parameter folders, through the same build, split, stages and manifest; a job's paths are absolute."""
 
 import shutil
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from beat2g1.dataset import load_manifest, open_dataset, verify
 from beat2g1.errors import Beat2g1Error, NonFiniteError
-from beat2g1.pipeline import BuildConfig, SplitConfig, build, dry_run, make_job, walk
+from beat2g1.pipeline import Beat2Source, BuildConfig, MotionsSource, SplitConfig, build, dry_run, make_job, walk
+from beat2g1.pipeline.build import _job
 from beat2g1.pipeline.source import Source
 from beat2g1.quarantine import NUMERIC_FAILURES, QUARANTINED
 from beat2g1.retarget import RetargetConfig
@@ -113,3 +115,13 @@ def test_the_family_and_the_named_numeric_failures_are_quarantined(toy, tmp_path
                                                                               failure.__name__)]
     assert result.tallies["segment"].failed == 1 and result.clips == ()
     assert not list((tmp_path / "cache").glob("segment/*/*"))  # no entry (a hidden temporary one is removed)
+
+
+def test_a_jobs_paths_are_absolute_for_workers_that_run_in_another_folder(tmp_path, monkeypatch):
+    """A Ray worker runs in the folder its node was started from: a relative cache or source path would be read and
+    written there, not where the driver assembles the dataset."""
+    monkeypatch.chdir(tmp_path)
+    Path("body.npz").write_bytes(b"a stand-in")
+    job, _ = _job(Beat2Source("beat2"), BuildConfig(), Path("out") / "cache", "body.npz")
+    assert job.cache_root == str(tmp_path / "out" / "cache") and job.source.root == tmp_path / "beat2"
+    assert MotionsSource("motions").root == tmp_path / "motions"
