@@ -12,8 +12,10 @@ val split) and ``render`` (the first ``--render-clips`` val clips, 3 s each).  P
 wall time, CPU seconds of the step's whole process tree (``RUSAGE_CHILDREN``), the peak RSS of the command's
 process and of each of its worker processes (sampled every 0.25 s, ``perf/scale.py``'s sampler), the bytes it wrote
 and all of it per hour of motion, and writes ``DIR/rehearsal.json`` with the machine, load average, versions and a
-``projection`` of each step to BEAT2's 60 hours on 8 and 64 cores, every assumption stated beside it.  A step that
-exits non-zero stops the rehearsal (its output tail is in ``DIR/logs/``).
+``projection`` of each step to BEAT2's 60 hours on 8 and 64 cores, every assumption stated beside it: each step
+declares what its cost grows with (:data:`SCALES`: the hours of motion, the val split's hours, or nothing for a
+bounded or time-boxed step) and how many processes it can use (:class:`Step`).  A step that exits non-zero stops
+the rehearsal (its output tail is in ``DIR/logs/``).
 
 The record also holds what the build did with the sample's bad input (:func:`account`): every quarantined item with
 its reason, per kind of broken take (``beat2g1_sample.json``'s ``broken`` records) how many were expected and how
@@ -21,8 +23,9 @@ many were quarantined with their expected error, and any take that was lost.  A 
 its expected error, a take lost, or a quarantined item of a take that is not broken makes the rehearsal exit 1, after
 writing the record.
 
-``--fit`` reads several runs' ``rehearsal.json`` (different ``--hours``) and fits each step's growth, time =
-a hours^k, printing k and the cost per hour at each size.
+``--fit`` reads several runs' ``rehearsal.json`` (different ``--hours``) and fits each step's growth: the exponent k
+of time = a x^k, and the line start-up + x * cost per hour that the projection to BEAT2 uses (:func:`fit`, written
+to ``fit.json`` in the largest run's folder).
 """
 
 from __future__ import annotations
@@ -305,17 +308,18 @@ def run_sizes(work: Path) -> tuple[float, dict[str, float]]:
 def fit(folders: list[Path]) -> dict:
     """Each step's growth over several rehearsals (different ``--hours``) and the projection from it: per step, the
     exponent ``k`` of ``wall = a x^k`` (log-log least squares) and the straight line ``cost = start-up + x *
-    per unit`` (least squares, wall and CPU) over its size ``x`` (:data:`SCALES`: hours of motion or of the val
-    split; a fixed step's largest run is taken as it is), projected to BEAT2 on each of :data:`PROJECTED_CORES`.
-    Written to ``fit.json`` in the largest run's folder."""
-    runs = sorted(((json.loads((Path(f) / "rehearsal.json").read_text()), *run_sizes(Path(f))) for f in folders),
-                  key=lambda run: run[2]["hours"])
+    per unit`` (least squares, wall and CPU; a slope below 0, start-up noise, is taken as 0 and the start-up as the
+    mean) over its size ``x`` (:data:`SCALES`: hours of motion or of the val split; a fixed step's largest run is
+    taken as it is), projected to BEAT2 on each of :data:`PROJECTED_CORES`.  Written to ``fit.json`` in the largest
+    run's folder."""
+    runs = sorted(((json.loads((Path(f) / "rehearsal.json").read_text()), *run_sizes(Path(f)), Path(f))
+                   for f in folders), key=lambda run: run[2]["hours"])
     kept_share = runs[-1][1]
     target = beat2_sizes(kept_share)
     print("hours of motion: " + ", ".join(f"{r[2]['hours']:.3f}" for r in runs) + "; val split hours: "
           + ", ".join(f"{r[2]['val']:.3f}" for r in runs) + f"; BEAT2 val hours {target['val']:.2f}")
     declared = {step.name: step for step in steps(_parser().parse_args([]), ["clip"])}
-    out: dict = {"runs": [str(f) for f in folders], "steps": {}, "projection": {}}
+    out: dict = {"runs": [str(r[3]) for r in runs], "steps": {}, "projection": {}}
     for name, step in declared.items():
         x = np.array([r[2][step.scales] for r in runs])
         cost = {key: np.array([r[0]["steps"][name][key] for r in runs]) for key in ("wall_s", "cpu_s")}
@@ -324,7 +328,7 @@ def fit(folders: list[Path]) -> dict:
         if step.scales == "fixed":
             line = {key: (float(values[-1]), 0.0) for key, values in cost.items()}
         else:
-            line = {key: tuple(float(v) for v in np.polyfit(x, values, 1)[::-1]) for key, values in cost.items()}
+            line = {key: _line(x, values) for key, values in cost.items()}
         projected = {key: start + per_unit * target[step.scales] for key, (start, per_unit) in line.items()}
         out["steps"][name] = {"scales": step.scales, "processes": step.processes, "k": k,
                               "start_up_s": {key: v[0] for key, v in line.items()},
@@ -345,8 +349,14 @@ def fit(folders: list[Path]) -> dict:
     out["projection"]["assumptions"] = assumptions(runs[-1][0]["workers"], kept_share, "each step's cost is its "
                                                    "start-up plus a cost per hour (of motion or of the val split), "
                                                    "fitted over the runs")
-    (Path(folders[-1]) / "fit.json").write_text(json.dumps(out, indent=1))
+    (runs[-1][3] / "fit.json").write_text(json.dumps(out, indent=1))
     return out
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """``(start-up, slope)`` of the least-squares line through ``(x, y)``, the slope at least 0."""
+    start, slope = (float(v) for v in np.polyfit(x, y, 1)[::-1])
+    return (start, slope) if slope >= 0 else (float(np.mean(y)), 0.0)
 
 
 def _parser() -> argparse.ArgumentParser:

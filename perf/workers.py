@@ -7,9 +7,10 @@ in its own process: one worker in the driver's process (``--time-limit 0``: no p
 workers.  Per build: wall time, CPU of the whole process tree (``RUSAGE_CHILDREN``), each stage's CPU seconds per
 1,000 frames from ``run_report.json`` (summed over the workers: what a stage costs wherever it runs), the driver's
 share (the tree's CPU less the stages'), the load average, and whether the manifest, shards and statistics are the
-bytes of the first build.  Hardware counters (``perf stat``) are tried and reported as unavailable where the
-machine does not expose them (a KVM guest here).  Run it with nothing else running: CPU seconds per frame rise on a
-loaded machine (shared caches, a busy hypervisor).
+bytes of the first build.  The reference, in the same run: what the machine itself charges a second busy core (a
+pure-Python loop alone and beside a copy of itself, :func:`core_sharing`).  Hardware counters (``perf stat``) are
+tried and reported as unavailable where the machine does not expose them (a KVM guest here).  Run it with nothing
+else running: CPU seconds per frame rise on a loaded machine (shared caches, a busy hypervisor).
 """
 
 from __future__ import annotations
@@ -47,6 +48,21 @@ def _counters() -> str:
                                                             "supported> (no hardware counters in this guest)"
 
 
+_SPIN = ("import time\nt = time.process_time()\ns = 0\nfor i in range(30_000_000):\n    s += i\n"
+         "print(time.process_time() - t)")
+
+
+def core_sharing(rounds: int = 3) -> tuple[float, float]:
+    """The machine's own second-core cost, the reference for the build's: CPU seconds of a pure-Python loop (no
+    memory traffic, no library) run alone and with a copy of itself at once, best of ``rounds`` each."""
+    def run(copies: int) -> float:
+        procs = [subprocess.Popen([sys.executable, "-c", _SPIN], stdout=subprocess.PIPE, text=True)
+                 for _ in range(copies)]
+        return max(float(p.communicate()[0]) for p in procs)
+
+    return min(run(1) for _ in range(rounds)), min(run(2) for _ in range(rounds))
+
+
 def build(corpus: Path, out: Path, extra: tuple[str, ...]) -> dict:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
@@ -75,6 +91,9 @@ def main() -> int:
         subprocess.run([sys.executable, "-m", "beat2g1", "sample", "--out", str(corpus), "--hours", str(args.hours)],
                        check=True, stdout=subprocess.DEVNULL)
     print(_counters())
+    alone, together = core_sharing()
+    print(f"reference: a pure-Python loop takes {alone:.2f} CPU s alone, {together:.2f} with a copy on the other core "
+          f"({together / alone:.3f}x): what the machine itself charges a second busy core")
     results = {}
     for label, extra in BUILDS:
         out = work / label.replace(" ", "-")
@@ -95,7 +114,8 @@ def main() -> int:
     print(f"\n2 workers / 1 pool worker: {one['wall_s'] / two['wall_s']:.2f}x faster; CPU "
           f"{two['cpu_s'] / one['cpu_s']:.3f}x (stages {stage_ratio:.3f}x, driver "
           f"{two['driver_cpu_s'] / max(one['driver_cpu_s'], 1e-9):.3f}x)")
-    (work / "workers.json").write_text(json.dumps(results, indent=1))
+    (work / "workers.json").write_text(json.dumps({"core_sharing": {"alone_s": alone, "together_s": together},
+                                                   **results}, indent=1))
     print(f"wrote {work / 'workers.json'}")
     return 0
 

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Protocol, TypeVar
 
+from threadpoolctl import threadpool_limits
+
 from beat2g1.errors import ConfigurationError
 from beat2g1.pool import Unfinished, WorkerPool
 
@@ -44,15 +46,19 @@ class Executor(Protocol):
 @dataclass(frozen=True)
 class LocalPool:
     """``workers`` processes on this machine (:class:`beat2g1.pool.WorkerPool`: a time limit per item, workers
-    that die with the driver); one worker and no time limit: in this process, no pool."""
+    that die with the driver, one native thread each); one worker and no time limit: in this process, no pool, with
+    its native thread pools limited to one thread too while the takes run.  The thread count changes BLAS's sums,
+    so without that limit an in-process build wrote other bytes (measured: its norm statistics differed from a pool
+    build's in the 11th digit, and so its manifest, shards and statistics)."""
 
     workers: int
     time_limit_s: float | None = None
 
     def map(self, task: Callable[[T], R], items: Sequence[T]) -> Iterator[R | Unfinished[T]]:
         if self.workers <= 1 and self.time_limit_s is None:
-            for item in items:
-                yield task(item)
+            with threadpool_limits(limits=1):
+                for item in items:
+                    yield task(item)
             return
         yield from WorkerPool(max(self.workers, 1), self.time_limit_s).map(task, items)
 

@@ -70,8 +70,8 @@ def write_and_score_reference_rows(dataset: Dataset | str | os.PathLike[str], ou
                                    preview_config: PreviewConfig = PreviewConfig(), workers: int = 1) -> list[dict]:
     """Write every row of :data:`benchmark.baselines.simple.REFERENCE_ROWS` under ``out/<id>``; with
     ``results``, score each into ``results/<id>.json`` (against ``reference``, prepared here if not given) and
-    return the records.  ``workers > 1`` scores that many rows at once, each in its own process (which prepares
-    its own reference and reads the encoder from its file): the same result files, in less time."""
+    return the records.  ``workers > 1`` scores that many rows at once, each worker a process of its own (which
+    prepares its own reference and reads the encoder from its file): the same result files, in less time."""
     dataset = dataset if isinstance(dataset, Dataset) else open_dataset(dataset)  # read the shard index once
     for name, (writer, _) in REFERENCE_ROWS.items():
         writer(dataset, Path(out) / name, split)
@@ -114,10 +114,16 @@ class _RowJob:
     preview_config: PreviewConfig
 
 
+#: ``(job, (reference, encoder))`` of this worker process, prepared for its first row and kept for the next.
+_PREPARED: list = [None, None]
+
+
 def _score_row(job: _RowJob, row: _Row) -> None:
     """Score one reference row in a worker process (:func:`write_and_score_reference_rows`)."""
     from benchmark.fgd import load_encoder
 
-    reference = prepare_reference(job.dataset, job.config)
-    score_to_file(row.submission, reference, load_encoder(job.encoder_path), row.result, job.config,
-                  previews=job.previews, preview_config=job.preview_config, entry_id=row.entry_id, kind=row.kind)
+    if _PREPARED[0] is not job:
+        _PREPARED[:] = [job, (prepare_reference(job.dataset, job.config), load_encoder(job.encoder_path))]
+    reference, encoder = _PREPARED[1]
+    score_to_file(row.submission, reference, encoder, row.result, job.config, previews=job.previews,
+                  preview_config=job.preview_config, entry_id=row.entry_id, kind=row.kind)

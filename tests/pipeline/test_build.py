@@ -118,6 +118,16 @@ def test_rebuild_is_cached_and_byte_identical(corpus, reference, tmp_path):
     assert digests(elsewhere) == before  # same inputs and config, same bytes
 
 
+def test_a_build_in_the_drivers_process_writes_the_pools_bytes_whatever_its_blas_threads(corpus, reference, tmp_path):
+    from threadpoolctl import threadpool_limits
+
+    root, body = corpus
+    out, _ = reference
+    with threadpool_limits(limits=2):   # as a shell without OPENBLAS_NUM_THREADS=1 (the suite sets it) runs it
+        build(Beat2Source(root), tmp_path, str(body), CONFIG, workers=1, progress=False, time_limit_s=None)
+    assert digests(tmp_path) == digests(out)
+
+
 def test_changing_a_stage_config_reruns_it_and_later_stages_only(corpus, reference, tmp_path):
     root, body = corpus
     out, report = reference
