@@ -16,7 +16,6 @@ else running: CPU seconds per frame rise on a loaded machine (shared caches, a b
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import resource
@@ -28,14 +27,10 @@ import time
 from pathlib import Path
 
 import pyarrow.parquet as pq
+from scale import _digests
 
 BUILDS = (("1 in-process", ("--workers", "1", "--time-limit", "0")), ("1 pool worker", ("--workers", "1")),
           ("2 pool workers", ("--workers", "2")))
-
-
-def _digests(out: Path) -> dict[str, str]:
-    names = ["manifest.json", "statistics.parquet", *sorted(p.name for p in out.glob("shard-*.parquet"))]
-    return {name: hashlib.sha256((out / name).read_bytes()).hexdigest() for name in names}
 
 
 def _counters() -> str:
